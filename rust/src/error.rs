@@ -1,0 +1,105 @@
+//! The one error type of the core. Every message names the offending field and value.
+
+use std::fmt;
+
+/// Errors returned by the core. `field` always names the input that was wrong.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Error {
+    /// A value was NaN or infinite.
+    NonFinite { field: &'static str, value: f64 },
+    /// A value lay outside its allowed range.
+    OutOfRange {
+        field: &'static str,
+        value: f64,
+        min: f64,
+        max: f64,
+    },
+    /// A slice had the wrong length.
+    BadLength {
+        field: &'static str,
+        got: usize,
+        expected: usize,
+    },
+    /// A configuration value was inconsistent; `reason` says what was expected.
+    InvalidConfig {
+        field: &'static str,
+        reason: &'static str,
+    },
+    /// The QP solver failed to set up or to return a usable solution.
+    Solver { stage: &'static str, detail: String },
+}
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Error::NonFinite { field, value } => {
+                write!(f, "{field}: value {value} is not finite (expected a finite number)")
+            }
+            Error::OutOfRange {
+                field,
+                value,
+                min,
+                max,
+            } => write!(f, "{field}: value {value} is outside the allowed range [{min}, {max}]"),
+            Error::BadLength {
+                field,
+                got,
+                expected,
+            } => write!(f, "{field}: got {got} values, expected {expected}"),
+            Error::InvalidConfig { field, reason } => write!(f, "{field}: {reason}"),
+            Error::Solver { stage, detail } => write!(f, "QP solver failed during {stage}: {detail}"),
+        }
+    }
+}
+
+impl std::error::Error for Error {}
+
+/// Result alias of the core.
+pub type Result<T> = std::result::Result<T, Error>;
+
+/// Checks that `value` is finite; the error names `field`.
+pub fn check_finite(field: &'static str, value: f64) -> Result<f64> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(Error::NonFinite { field, value })
+    }
+}
+
+/// Checks every element of `values` is finite; the error names `field` and the bad value.
+pub fn check_all_finite(field: &'static str, values: &[f64]) -> Result<()> {
+    match values.iter().find(|v| !v.is_finite()) {
+        Some(&value) => Err(Error::NonFinite { field, value }),
+        None => Ok(()),
+    }
+}
+
+/// Checks `got == expected`; the error names `field`.
+pub fn check_len(field: &'static str, got: usize, expected: usize) -> Result<()> {
+    if got == expected {
+        Ok(())
+    } else {
+        Err(Error::BadLength {
+            field,
+            got,
+            expected,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn non_finite_error_names_field_and_value() {
+        let e = check_all_finite("state.q", &[0.0, f64::NAN]).unwrap_err();
+        assert!(e.to_string().starts_with("state.q: value NaN"));
+    }
+
+    #[test]
+    fn bad_length_error_names_expected_count() {
+        let e = check_len("cmd.tau", 3, 12).unwrap_err();
+        assert_eq!(e.to_string(), "cmd.tau: got 3 values, expected 12");
+    }
+}

@@ -1,0 +1,17 @@
+//! PyO3 bindings: conversion only, no logic. Each concept has its own file with a `register` fn.
+
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+
+use crate::Error;
+
+/// Converts a core error into a Python `ValueError` carrying the same message.
+pub(crate) fn to_py_err(e: Error) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}
