@@ -33,21 +33,29 @@ impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Error::NonFinite { field, value } => {
-                write!(f, "{field}: value {value} is not finite (expected a finite number)")
+                write!(
+                    f,
+                    "{field}: value {value} is not finite (expected a finite number)"
+                )
             }
             Error::OutOfRange {
                 field,
                 value,
                 min,
                 max,
-            } => write!(f, "{field}: value {value} is outside the allowed range [{min}, {max}]"),
+            } => write!(
+                f,
+                "{field}: value {value} is outside the allowed range [{min}, {max}]"
+            ),
             Error::BadLength {
                 field,
                 got,
                 expected,
             } => write!(f, "{field}: got {got} values, expected {expected}"),
             Error::InvalidConfig { field, reason } => write!(f, "{field}: {reason}"),
-            Error::Solver { stage, detail } => write!(f, "QP solver failed during {stage}: {detail}"),
+            Error::Solver { stage, detail } => {
+                write!(f, "QP solver failed during {stage}: {detail}")
+            }
         }
     }
 }

@@ -2,13 +2,15 @@
 //!
 //! Module map (one concept each):
 //! - [`error`]: the error enum every fallible call returns.
-//! - [`robot`]: Go1 constants, leg order, leg kinematics.
+//! - [`plane`]: the support plane shared by estimation and control.
 //!
 //! The PyO3 bindings live in `python/` behind the `python` feature.
 
 pub mod error;
+pub mod plane;
 
 #[cfg(feature = "python")]
 mod python;
 
 pub use error::{Error, Result};
+pub use plane::Plane;
