@@ -30,7 +30,9 @@ class LowLevelError(ValueError):
     """A low-level message had a missing, mis-shaped or non-finite field."""
 
 
-def _as_array(name: str, value: object, shape: tuple[int, ...], *, finite: bool = True) -> np.ndarray:
+def _as_array(
+    name: str, value: object, shape: tuple[int, ...], *, finite: bool = True
+) -> np.ndarray:
     arr = np.asarray(value, dtype=np.float64)
     if arr.shape != shape:
         raise LowLevelError(f"{name}: got shape {arr.shape}, expected {shape}")
@@ -68,12 +70,13 @@ class LowState:
     wireless_remote: bytes = field(default=bytes(40))
 
     def validate(self) -> LowState:
-        """Checks every field's shape and finiteness; returns self. Raises :class:`LowLevelError`."""
+        """Checks every field's shape and finiteness; returns self (raises LowLevelError)."""
         self.quaternion = _as_array("LowState.quaternion", self.quaternion, (4,))
         norm = float(np.linalg.norm(self.quaternion))
         if not 0.9 < norm < 1.1:
             raise LowLevelError(
-                f"LowState.quaternion: norm {norm:.4f} is not close to 1 (expected a unit quaternion)"
+                f"LowState.quaternion: norm {norm:.4f} is not close to 1 "
+                "(expected a unit quaternion)"
             )
         self.gyroscope = _as_array("LowState.gyroscope", self.gyroscope, (3,))
         self.accelerometer = _as_array("LowState.accelerometer", self.accelerometer, (3,))
@@ -124,7 +127,9 @@ class MotorCommand:
     dq: np.ndarray
     kp: np.ndarray
     kd: np.ndarray
-    mode: np.ndarray = field(default_factory=lambda: np.full(NUM_MOTORS, MODE_SERVO, dtype=np.uint8))
+    mode: np.ndarray = field(
+        default_factory=lambda: np.full(NUM_MOTORS, MODE_SERVO, dtype=np.uint8)
+    )
 
     @classmethod
     def zeros(cls) -> MotorCommand:
@@ -145,7 +150,8 @@ class MotorCommand:
         Raises :class:`LowLevelError` naming the field, the value and what was expected.
         """
         for name in ("tau", "q", "dq", "kp", "kd"):
-            setattr(self, name, _as_array(f"MotorCommand.{name}", getattr(self, name), (NUM_MOTORS,)))
+            value = _as_array(f"MotorCommand.{name}", getattr(self, name), (NUM_MOTORS,))
+            setattr(self, name, value)
         for name in ("kp", "kd"):
             arr = getattr(self, name)
             if np.any(arr < 0):
