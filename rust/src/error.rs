@@ -7,6 +7,12 @@ use std::fmt;
 pub enum Error {
     /// A value was NaN or infinite.
     NonFinite { field: &'static str, value: f64 },
+    /// An element of an array field was NaN or infinite.
+    NonFiniteAt {
+        field: &'static str,
+        index: usize,
+        value: f64,
+    },
     /// A value lay outside its allowed range.
     OutOfRange {
         field: &'static str,
@@ -38,6 +44,14 @@ impl fmt::Display for Error {
                     "{field}: value {value} is not finite (expected a finite number)"
                 )
             }
+            Error::NonFiniteAt {
+                field,
+                index,
+                value,
+            } => write!(
+                f,
+                "{field}[{index}]: value {value} is not finite (expected a finite number)"
+            ),
             Error::OutOfRange {
                 field,
                 value,
