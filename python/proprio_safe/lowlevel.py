@@ -161,6 +161,11 @@ class MotorCommand:
         mode = np.asarray(self.mode)
         if mode.shape != (NUM_MOTORS,):
             raise LowLevelError(f"MotorCommand.mode: got shape {mode.shape}, expected (12,)")
+        bad = ~np.isin(mode, (MODE_SERVO, MODE_DAMPING))
+        if np.any(bad):
+            raise LowLevelError(
+                f"MotorCommand.mode: value {mode[bad][0]!r} is not 0x0A (servo) or 0x00 (damping)"
+            )
         self.mode = mode.astype(np.uint8)
         return self
 

@@ -1,0 +1,223 @@
+"""Sensor models of a Go1's proprioception: noise, biases, foot-force scale and pseudo-contacts.
+
+:class:`SensorModel` turns exact MuJoCo readings into what a Go1 ``LowState`` would carry. All
+randomness comes from one seeded :class:`numpy.random.Generator`, so a run is a function of its
+seed.
+
+Pseudo-contacts (paper Sec. III-B): the foot touches the ground, but the force reading stays below
+the contact-detection threshold. Two ways to make them, usable together:
+
+- random: when a foot's true normal force rises above ``stance_force_threshold_n`` (a new stance
+  segment), with probability ``pseudo_contact_prob`` a window opens after a delay drawn uniformly
+  from ``pseudo_contact_delay_s`` and lasts a duration drawn uniformly from
+  ``pseudo_contact_duration_s``;
+- explicit: ``pseudo_contact_windows`` lists ``(leg, t_start_s, t_end_s)`` in simulation time.
+
+Inside a window the reading becomes ``min(pseudo_contact_gain * reading, pseudo_contact_ceiling)``,
+so it is below the ceiling (2 units by default, under the paper's F_mid = 5 of Table II) whatever
+the true force.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence, Tuple
+
+import numpy as np
+
+from ..lowlevel import NUM_LEGS, NUM_MOTORS, LowState
+
+#: Layout of the raw reading vector the simulator hands to :meth:`SensorModel.observe`.
+RAW_QUAT = slice(0, 4)
+RAW_GYRO = slice(4, 7)
+RAW_ACC = slice(7, 10)
+RAW_Q = slice(10, 22)
+RAW_DQ = slice(22, 34)
+RAW_FOOT = slice(34, 38)
+RAW_SIZE = 38
+
+# layout of the per-tick standard-normal draw
+_N_GYRO, _N_ACC = slice(0, 3), slice(3, 6)
+_N_Q, _N_DQ, _N_TAU = slice(6, 18), slice(18, 30), slice(30, 42)
+_N_FOOT = slice(42, 46)
+
+
+def _check_nonneg(name: str, value: float) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
+        raise ValueError(f"SensorConfig.{name}: {value!r} (expected a finite number >= 0)")
+
+
+def _check_interval(name: str, value: Sequence[float]) -> None:
+    if len(value) != 2:
+        raise ValueError(f"SensorConfig.{name}: {value!r} (expected (low, high))")
+    lo, hi = value
+    _check_nonneg(f"{name}[0]", lo)
+    _check_nonneg(f"{name}[1]", hi)
+    if hi < lo:
+        raise ValueError(f"SensorConfig.{name}: {value!r} (expected low <= high)")
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    """Noise and sensor-model parameters, SI units; defaults describe a healthy Go1.
+
+    Attributes:
+        gyro_noise_std: white noise on each gyro axis, rad/s (MEMS IMU class, 0.005).
+        gyro_bias_std: std of a constant per-episode gyro bias drawn at reset, rad/s.
+        accel_noise_std: white noise on each accelerometer axis, m/s^2.
+        accel_bias_std: std of a constant per-episode accelerometer bias, m/s^2.
+        orientation_noise_std: small-angle white noise on the IMU quaternion, rad per axis
+            (0: the onboard filter's output is taken as exact).
+        joint_pos_noise_std: encoder noise, rad.
+        joint_vel_noise_std: joint velocity noise, rad/s.
+        tau_est_noise_std: noise on the torque estimate (from motor current), N m.
+        foot_force_scale: foot-force sensor units per newton of normal force. The Go1's foot
+            airbag reads roughly in proportion to the normal force; 1 unit/N is used so readings
+            are comparable with the paper's F_mid = 5 (Table II).
+        foot_force_offset: constant added to every foot-force reading, units.
+        foot_force_noise_std: white noise on the foot-force reading, units.
+        stance_force_threshold_n: true normal force that starts a stance segment, N.
+        pseudo_contact_prob: probability that a stance segment contains a pseudo-contact window.
+        pseudo_contact_delay_s: (low, high) window start after stance onset, s.
+        pseudo_contact_duration_s: (low, high) window length, s.
+        pseudo_contact_windows: explicit windows ``(leg 0..3, t_start_s, t_end_s)``.
+        pseudo_contact_gain: factor on the reading inside a window.
+        pseudo_contact_ceiling: upper bound of the reading inside a window, units.
+    """
+
+    gyro_noise_std: float = 0.005
+    gyro_bias_std: float = 0.002
+    accel_noise_std: float = 0.05
+    accel_bias_std: float = 0.02
+    orientation_noise_std: float = 0.0
+    joint_pos_noise_std: float = 1e-4
+    joint_vel_noise_std: float = 0.01
+    tau_est_noise_std: float = 0.1
+    foot_force_scale: float = 1.0
+    foot_force_offset: float = 0.0
+    foot_force_noise_std: float = 1.0
+    stance_force_threshold_n: float = 1.0
+    pseudo_contact_prob: float = 0.0
+    pseudo_contact_delay_s: Tuple[float, float] = (0.0, 0.05)
+    pseudo_contact_duration_s: Tuple[float, float] = (0.03, 0.10)
+    pseudo_contact_windows: Tuple[Tuple[int, float, float], ...] = ()
+    pseudo_contact_gain: float = 0.03
+    pseudo_contact_ceiling: float = 2.0
+
+    def __post_init__(self) -> None:
+        for name in ("gyro_noise_std", "gyro_bias_std", "accel_noise_std", "accel_bias_std",
+                     "orientation_noise_std", "joint_pos_noise_std", "joint_vel_noise_std",
+                     "tau_est_noise_std", "foot_force_scale", "foot_force_noise_std",
+                     "stance_force_threshold_n", "pseudo_contact_gain", "pseudo_contact_ceiling"):
+            _check_nonneg(name, getattr(self, name))
+        if not (isinstance(self.foot_force_offset, (int, float))
+                and math.isfinite(self.foot_force_offset)):
+            raise ValueError(
+                f"SensorConfig.foot_force_offset: {self.foot_force_offset!r} (expected finite)"
+            )
+        p = self.pseudo_contact_prob
+        if not (isinstance(p, (int, float)) and 0.0 <= p <= 1.0):
+            raise ValueError(f"SensorConfig.pseudo_contact_prob: {p!r} (expected 0 <= p <= 1)")
+        _check_interval("pseudo_contact_delay_s", self.pseudo_contact_delay_s)
+        _check_interval("pseudo_contact_duration_s", self.pseudo_contact_duration_s)
+        for i, window in enumerate(self.pseudo_contact_windows):
+            where = f"SensorConfig.pseudo_contact_windows[{i}]"
+            if len(window) != 3:
+                raise ValueError(f"{where}: {window!r} (expected (leg, t_start_s, t_end_s))")
+            leg, t0, t1 = window
+            if not (isinstance(leg, (int, np.integer)) and 0 <= leg < NUM_LEGS):
+                raise ValueError(f"{where}: leg {leg!r} (expected 0..3, order FR FL RR RL)")
+            if not (math.isfinite(t0) and math.isfinite(t1) and t1 > t0):
+                raise ValueError(f"{where}: ({t0!r}, {t1!r}) (expected finite t_start < t_end)")
+
+    @classmethod
+    def noiseless(cls) -> SensorConfig:
+        """Exact readings: every noise and bias zero, no pseudo-contacts, 1 unit/N."""
+        return cls(gyro_noise_std=0.0, gyro_bias_std=0.0, accel_noise_std=0.0,
+                   accel_bias_std=0.0, joint_pos_noise_std=0.0, joint_vel_noise_std=0.0,
+                   tau_est_noise_std=0.0, foot_force_noise_std=0.0)
+
+
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return np.array([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw])
+
+
+class SensorModel:
+    """Stateful sensor model: per-episode biases, stance tracking and pseudo-contact windows."""
+
+    def __init__(self, config: SensorConfig, seed: int) -> None:
+        self.config = config
+        c = config
+        # one standard-normal draw per tick covers gyro, acc, q, dq, tau, foot (layout _N_*)
+        self._std = np.concatenate([
+            np.full(3, c.gyro_noise_std), np.full(3, c.accel_noise_std),
+            np.full(NUM_MOTORS, c.joint_pos_noise_std), np.full(NUM_MOTORS, c.joint_vel_noise_std),
+            np.full(NUM_MOTORS, c.tau_est_noise_std), np.full(NUM_LEGS, c.foot_force_noise_std),
+        ])
+        windows = np.array(c.pseudo_contact_windows, dtype=float).reshape(-1, 3)
+        self._win_leg = windows[:, 0].astype(int)
+        self._win_t0 = windows[:, 1]
+        self._win_t1 = windows[:, 2]
+        self.reset(seed)
+
+    def reset(self, seed: int) -> None:
+        """Restart the random stream from ``seed`` and draw new biases."""
+        c = self.config
+        self._rng = np.random.default_rng(seed)
+        self._gyro_bias = self._rng.normal(0.0, 1.0, 3) * c.gyro_bias_std
+        self._acc_bias = self._rng.normal(0.0, 1.0, 3) * c.accel_bias_std
+        self._in_stance = np.zeros(NUM_LEGS, dtype=bool)
+        self._rand_t0 = np.full(NUM_LEGS, np.inf)
+        self._rand_t1 = np.full(NUM_LEGS, -np.inf)
+        self.pseudo_active = np.zeros(NUM_LEGS, dtype=bool)
+
+    def _update_pseudo(self, normal_force: np.ndarray, time_s: float) -> np.ndarray:
+        c = self.config
+        stance = normal_force > c.stance_force_threshold_n
+        onset = stance & ~self._in_stance
+        self._in_stance = stance
+        if c.pseudo_contact_prob > 0.0 and onset.any():
+            u = self._rng.random(NUM_LEGS)
+            delay = self._rng.uniform(*c.pseudo_contact_delay_s, NUM_LEGS)
+            duration = self._rng.uniform(*c.pseudo_contact_duration_s, NUM_LEGS)
+            new = onset & (u < c.pseudo_contact_prob)
+            self._rand_t0 = np.where(new, time_s + delay, self._rand_t0)
+            self._rand_t1 = np.where(new, time_s + delay + duration, self._rand_t1)
+        active = (time_s >= self._rand_t0) & (time_s < self._rand_t1)
+        if self._win_leg.size:
+            on = (time_s >= self._win_t0) & (time_s < self._win_t1)
+            active[self._win_leg[on]] = True
+        return active
+
+    def observe(self, raw: np.ndarray, applied_tau: np.ndarray, time_s: float,
+                wireless_remote: bytes = bytes(40)) -> LowState:
+        """A LowState from exact readings ``raw`` (layout ``RAW_*``; foot entries are normal
+        forces in N), the applied torques (N m), the simulation time (s) and the remote bytes."""
+        c = self.config
+        noise = self._rng.standard_normal(self._std.size) * self._std
+        quat = raw[RAW_QUAT]
+        if c.orientation_noise_std > 0.0:
+            half = 0.5 * self._rng.standard_normal(3) * c.orientation_noise_std
+            angle = float(np.linalg.norm(half))
+            axis_part = half * (math.sin(angle) / angle) if angle > 0.0 else half
+            quat = _quat_mul(quat, np.concatenate([[math.cos(angle)], axis_part]))
+        normal_force = raw[RAW_FOOT]
+        foot = c.foot_force_scale * normal_force + c.foot_force_offset + noise[_N_FOOT]
+        self.pseudo_active = self._update_pseudo(normal_force, time_s)
+        foot = np.where(self.pseudo_active,
+                        np.minimum(c.pseudo_contact_gain * foot, c.pseudo_contact_ceiling), foot)
+        return LowState(
+            quaternion=quat.copy(),
+            gyroscope=raw[RAW_GYRO] + self._gyro_bias + noise[_N_GYRO],
+            accelerometer=raw[RAW_ACC] + self._acc_bias + noise[_N_ACC],
+            q=raw[RAW_Q] + noise[_N_Q],
+            dq=raw[RAW_DQ] + noise[_N_DQ],
+            tau_est=applied_tau + noise[_N_TAU],
+            foot_force=foot,
+            tick=int(round(time_s * 1000.0)) % (2**32),
+            wireless_remote=wireless_remote,
+        )

@@ -1,0 +1,503 @@
+"""The simulator adapter: LowState out, MotorCommand in, ground truth apart, seeded sensors."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from proprio_safe.lowlevel import TORQUE_LIMITS, LowLevelError, LowState, MotorCommand
+from proprio_safe.sim.go1_model import build_model, go1_spec, pose_q
+from proprio_safe.sim.go1sim import Go1Sim, SimulationDivergedError
+from proprio_safe.sim.instrument import JOINT_NAMES_MODEL
+from proprio_safe.sim.sensors import SensorConfig
+from proprio_safe.sim.stand import run_stand
+
+LOWSTATE_FIELDS = ["quaternion", "gyroscope", "accelerometer", "q", "dq", "tau_est", "foot_force",
+                   "tick", "wireless_remote"]
+
+
+def stand_cmd(kp: float = 70.0, kd: float = 2.5) -> MotorCommand:
+    cmd = MotorCommand.zeros()
+    cmd.q[:] = pose_q("stand")
+    cmd.kp[:] = kp
+    cmd.kd[:] = kd
+    return cmd
+
+
+def as_vector(state: LowState) -> np.ndarray:
+    return np.concatenate([state.quaternion, state.gyroscope, state.accelerometer, state.q,
+                           state.dq, state.tau_est, state.foot_force, [state.tick]])
+
+
+# ---- a Go1 MJCF written differently (menagerie style), generated from the fact-sheet numbers ----
+_MEN_HIP_POS = {"FR": "0.1881 -0.04675 0", "FL": "0.1881 0.04675 0",
+                "RR": "-0.1881 -0.04675 0", "RL": "-0.1881 0.04675 0"}
+_MEN_HIP_COM = {"FR": "-0.0049166 0.00762615 -8.865e-05", "FL": "-0.0049166 -0.00762615 -8.865e-05",
+                "RR": "0.0049166 0.00762615 -8.865e-05", "RL": "0.0049166 -0.00762615 -8.865e-05"}
+_MEN_HIP_QUAT = {"FR": "0.507341 0.514169 0.495027 0.482891",
+                 "FL": "0.482891 0.495027 0.514169 0.507341",
+                 "RR": "0.495027 0.482891 0.507341 0.514169",
+                 "RL": "0.514169 0.507341 0.482891 0.495027"}
+_MEN_THIGH_QUAT = {"FR": "0.65243 -0.0272313 0.0775126 0.753383",
+                   "FL": "0.753383 0.0775126 -0.0272313 0.65243"}
+
+
+def _menagerie_like_leg(leg: str) -> str:
+    side = -1.0 if leg[1] == "R" else 1.0
+    thigh_quat = _MEN_THIGH_QUAT["FR" if side < 0 else "FL"]
+    return f"""
+      <body name="{leg}_hip" pos="{_MEN_HIP_POS[leg]}">
+        <inertial mass="0.68" pos="{_MEN_HIP_COM[leg]}" quat="{_MEN_HIP_QUAT[leg]}"
+                  diaginertia="0.000734064 0.000468438 0.000398719"/>
+        <joint name="{leg}_hip_joint" class="abduction"/>
+        <geom type="cylinder" size="0.046 0.02" pos="0 {side * 0.045} 0" zaxis="0 1 0"/>
+        <body name="{leg}_thigh" pos="0 {side * 0.08} 0">
+          <inertial mass="1.009" pos="-0.00304722 {-side * 0.019315} -0.0305004"
+                    quat="{thigh_quat}" diaginertia="0.00478717 0.00460903 0.000709268"/>
+          <joint name="{leg}_thigh_joint" class="hip"/>
+          <geom type="capsule" size="0.015" fromto="-0.02 0 0 -0.02 0 -0.16"/>
+          <body name="{leg}_calf" pos="0 0 -0.213">
+            <inertial mass="0.195862" pos="0.00429862 0.000976676 -0.146197"
+                      quat="0.691246 0.00357467 0.00511118 0.722592"
+                      diaginertia="0.00149767 0.00148468 3.58427e-05"/>
+            <joint name="{leg}_calf_joint" class="knee"/>
+            <geom type="capsule" size="0.01" fromto="0 0 0 0.02 0 -0.13"/>
+            <geom type="capsule" size="0.01" fromto="0.02 0 -0.13 0 0 -0.2"/>
+            <geom name="{leg}" class="foot"/>
+            <site name="{leg}" pos="0 0 -0.213"/>
+          </body>
+        </body>
+      </body>"""
+
+
+def menagerie_like_mjcf() -> str:
+    legs = "".join(_menagerie_like_leg(leg) for leg in ("FR", "FL", "RR", "RL"))
+    actuators = "".join(
+        f'<position class="{cls}" name="{leg}_{part}" joint="{leg}_{part}_joint"/>'
+        for leg in ("FR", "FL", "RR", "RL")
+        for part, cls in (("hip", "abduction"), ("thigh", "hip"), ("calf", "knee"))
+    )
+    return f"""<mujoco model="go1_menagerie_like">
+  <compiler angle="radian" autolimits="true"/>
+  <option cone="elliptic" impratio="100"/>
+  <default>
+    <default class="go1">
+      <geom friction="0.6" margin="0.001" condim="1"/>
+      <joint axis="0 1 0" damping="2" armature="0.01" frictionloss="0.2"/>
+      <position kp="100" forcerange="-23.7 23.7"/>
+      <default class="abduction">
+        <joint axis="1 0 0" damping="1" range="-0.863 0.863"/>
+        <position ctrlrange="-0.863 0.863"/>
+      </default>
+      <default class="hip">
+        <joint range="-0.686 4.501"/>
+        <position ctrlrange="-0.686 4.501"/>
+      </default>
+      <default class="knee">
+        <joint range="-2.818 -0.888"/>
+        <position forcerange="-35.55 35.55" ctrlrange="-2.818 -0.888"/>
+      </default>
+      <default class="foot">
+        <geom type="sphere" size="0.023" pos="0 0 -0.213" priority="1" solimp="0.015 1 0.031"
+              condim="6" friction="0.8 0.02 0.01"/>
+      </default>
+    </default>
+  </default>
+  <worldbody>
+    <geom name="floor" type="plane" size="0 0 0.05"/>
+    <body name="trunk" pos="0 0 0.445" childclass="go1">
+      <inertial mass="5.204" pos="0.0223 0.002 -0.0005"
+                quat="-0.00342088 0.705204 0.000106698 0.708996"
+                diaginertia="0.0716565 0.0630105 0.0168101"/>
+      <freejoint/>
+      <geom type="box" size="0.125 0.04 0.057"/>
+      <geom type="cylinder" size="0.058 0.125" pos="0 0.04 0" zaxis="1 0 0"/>
+      <geom type="cylinder" size="0.058 0.125" pos="0 -0.04 0" zaxis="1 0 0"/>
+      <site name="imu" pos="0 0 0"/>{legs}
+    </body>
+  </worldbody>
+  <actuator>{actuators}</actuator>
+  <keyframe>
+    <key name="home" qpos="0 0 0.27 1 0 0 0 0 0.9 -1.8 0 0.9 -1.8 0 0.9 -1.8 0 0.9 -1.8"
+         ctrl="0 0.9 -1.8 0 0.9 -1.8 0 0.9 -1.8 0 0.9 -1.8"/>
+  </keyframe>
+</mujoco>
+"""
+
+
+@pytest.fixture(scope="module")
+def foreign_model_path(tmp_path_factory):
+    path = tmp_path_factory.mktemp("foreign") / "go1_menagerie_like.xml"
+    path.write_text(menagerie_like_mjcf())
+    return path
+
+
+@pytest.fixture(scope="module")
+def flat_sim() -> Go1Sim:
+    return Go1Sim("flat", seed=1)
+
+
+# ---- standing ----------------------------------------------------------------------------------
+def test_stands_ten_seconds_on_flat_ground():
+    result = run_stand("flat", seconds=10.0, seed=0)
+    assert not result["fell"]
+    assert 0.24 < result["base_height_mean_m"] < 0.29
+    assert result["base_xy_drift_m"] < 0.02
+    assert result["sim_time_s"] == pytest.approx(10.0)
+    assert result["max_abs_torque_nm"] < 23.7
+
+
+def test_stands_ten_seconds_on_15_degree_slope_without_sliding_away():
+    result = run_stand("slope15", seconds=10.0, seed=0)
+    assert not result["fell"]
+    assert result["base_xy_drift_m"] < 0.03
+    assert result["base_height_min_m"] > 0.22
+
+
+def test_stands_with_joint_pd_alone_on_flat_ground():
+    result = run_stand("flat", seconds=5.0, seed=0, feedforward=False)
+    assert not result["fell"]
+    assert result["base_height_min_m"] > 0.22
+
+
+# ---- observation contents ----------------------------------------------------------------------
+def test_observation_has_exactly_the_go1_lowstate_fields(flat_sim):
+    state = flat_sim.reset()
+    assert type(state) is LowState
+    assert [f.name for f in dataclasses.fields(state)] == LOWSTATE_FIELDS
+    assert sorted(vars(state)) == sorted(LOWSTATE_FIELDS)
+    state.validate()
+    assert len(state.wireless_remote) == 40
+
+
+def test_observation_does_not_depend_on_base_xy():
+    config = SensorConfig.noiseless()
+    a = Go1Sim("flat", seed=0, sensors=config)
+    b = Go1Sim("flat", seed=0, sensors=config)
+    a.reset()
+    b.reset()
+    b.data.qpos[0:2] += (0.7, -0.4)
+    mujoco.mj_forward(b.model, b.data)
+    cmd = stand_cmd()
+    for _ in range(50):
+        sa, sb = a.step(cmd), b.step(cmd)
+    assert not np.allclose(a.truth().base_pos[:2], b.truth().base_pos[:2])
+    np.testing.assert_allclose(as_vector(sa), as_vector(sb), atol=1e-8)
+
+
+def test_joint_readings_follow_motor_order_by_joint_name():
+    sim = Go1Sim("flat", sensors=SensorConfig.noiseless())
+    sim.reset()
+    rng = np.random.default_rng(0)
+    cmd = MotorCommand.zeros()
+    cmd.tau[:] = rng.uniform(-3, 3, 12)
+    state = sim.step(cmd)
+    for i, name in enumerate(JOINT_NAMES_MODEL):
+        assert state.q[i] == pytest.approx(sim.data.joint(name).qpos[0], abs=1e-12)
+        assert state.dq[i] == pytest.approx(sim.data.joint(name).qvel[0], abs=1e-12)
+        assert sim.data.actuator(sim.model.actuator(i).name).ctrl[0] == pytest.approx(cmd.tau[i])
+
+
+def test_imu_reads_true_orientation_and_gravity_at_rest():
+    sim = Go1Sim("flat", sensors=SensorConfig.noiseless())
+    sim.reset()
+    cmd = stand_cmd()
+    for _ in range(1000):
+        state = sim.step(cmd)
+    quat = sim.truth().base_quat
+    np.testing.assert_allclose(state.quaternion, quat, atol=1e-12)
+    mat = np.zeros(9)
+    mujoco.mju_quat2Mat(mat, quat)
+    gravity_in_body = mat.reshape(3, 3).T @ np.array([0.0, 0.0, 9.81])
+    np.testing.assert_allclose(state.accelerometer, gravity_in_body, atol=0.02)
+    np.testing.assert_allclose(state.gyroscope, 0.0, atol=1e-3)
+    assert state.tick == 2000
+
+
+def test_foot_force_reads_normal_force_in_newtons_at_one_unit_per_newton():
+    sim = Go1Sim("flat", sensors=SensorConfig.noiseless())
+    sim.reset()
+    cmd = stand_cmd()
+    for _ in range(1000):
+        state = sim.step(cmd)
+    truth = sim.truth()
+    assert truth.foot_contact.all()
+    weight = float(sim.model.body_mass.sum()) * 9.81
+    assert truth.foot_force_world[:, 2].sum() == pytest.approx(weight, rel=1e-3)
+    np.testing.assert_allclose(state.foot_force, truth.foot_force_world[:, 2], rtol=1e-3, atol=0.2)
+
+
+# ---- command validation and torque limits -------------------------------------------------------
+def _snapshot(sim: Go1Sim) -> tuple:
+    return sim.time, sim.data.qpos.copy(), sim.data.qvel.copy(), sim.data.ctrl.copy()
+
+
+@pytest.mark.parametrize(
+    "field, value, message",
+    [("q", np.r_[np.zeros(11), np.nan], "MotorCommand.q"),
+     ("tau", np.zeros(11), "MotorCommand.tau: got shape (11,)"),
+     ("kd", np.full(12, np.inf), "MotorCommand.kd"),
+     ("kp", -np.ones(12), "MotorCommand.kp")],
+)
+def test_bad_command_is_refused_and_state_unchanged(flat_sim, field, value, message):
+    flat_sim.reset()
+    flat_sim.step(stand_cmd())
+    before = _snapshot(flat_sim)
+    cmd = stand_cmd()
+    setattr(cmd, field, value)
+    with pytest.raises(LowLevelError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        flat_sim.step(cmd)
+    after = _snapshot(flat_sim)
+    assert before[0] == after[0]
+    for x, y in zip(before[1:], after[1:]):
+        np.testing.assert_array_equal(x, y)
+
+
+def test_torques_are_clamped_to_go1_limits():
+    sim = Go1Sim("flat", sensors=SensorConfig.noiseless())
+    sim.reset()
+    cmd = MotorCommand.zeros()
+    cmd.tau[:] = np.tile([100.0, -100.0, 100.0], 4)
+    state = sim.step(cmd)
+    expected = np.tile([23.7, -23.7, 35.55], 4)
+    np.testing.assert_allclose(sim.truth().applied_torque, expected)
+    np.testing.assert_allclose(state.tau_est, expected)
+    np.testing.assert_allclose(np.abs(sim.data.ctrl), TORQUE_LIMITS)
+
+
+def test_damping_mode_applies_only_damping():
+    sim = Go1Sim("flat", sensors=SensorConfig.noiseless())
+    sim.reset()
+    cmd = stand_cmd(kp=70.0, kd=2.0)
+    cmd.q[:] += 0.5
+    cmd.mode[:] = 0x00
+    sim.step(cmd)
+    dq = sim.data.qvel[sim.indices.dof_adr]
+    np.testing.assert_allclose(sim.truth().applied_torque, -2.0 * dq, atol=0.5)
+    assert np.all(np.abs(sim.truth().applied_torque) < 5.0)
+
+
+# ---- seeding -----------------------------------------------------------------------------------
+def _run(sim: Go1Sim, ticks: int = 100) -> np.ndarray:
+    cmd = stand_cmd()
+    return np.array([as_vector(sim.step(cmd)) for _ in range(ticks)])
+
+
+def test_same_seed_gives_identical_runs_and_other_seed_differs():
+    a = _run(Go1Sim("flat", seed=5))
+    b = _run(Go1Sim("flat", seed=5))
+    c = _run(Go1Sim("flat", seed=6))
+    np.testing.assert_array_equal(a, b)
+    assert not np.allclose(a, c)
+
+
+def test_reset_with_seed_reseeds_the_noise():
+    sim = Go1Sim("flat", seed=5)
+    first = _run(sim)
+    sim.reset(seed=9)
+    other = _run(sim)
+    sim.reset(seed=5)
+    again = _run(sim)
+    np.testing.assert_array_equal(first, again)
+    assert not np.allclose(first, other)
+
+
+# ---- pseudo-contacts ---------------------------------------------------------------------------
+def test_explicit_pseudo_contact_window_reads_below_threshold_while_in_contact():
+    config = SensorConfig(pseudo_contact_windows=((1, 0.5, 1.0),))
+    sim = Go1Sim("flat", sensors=config, seed=2)
+    sim.reset()
+    cmd = stand_cmd()
+    inside, outside = [], []
+    for _ in range(750):
+        state = sim.step(cmd)
+        truth = sim.truth()
+        assert truth.foot_contact[1]
+        if 0.5 <= sim.time < 1.0:
+            assert truth.pseudo_contact[1]
+            inside.append(state.foot_force[1])
+        elif sim.time > 0.2:
+            outside.append(state.foot_force[1])
+    assert len(inside) == 250
+    assert max(inside) <= config.pseudo_contact_ceiling
+    assert min(outside) > 10.0
+
+
+def test_random_pseudo_contacts_open_a_window_per_stance_segment():
+    config = SensorConfig(pseudo_contact_prob=1.0, pseudo_contact_delay_s=(0.1, 0.1),
+                          pseudo_contact_duration_s=(0.2, 0.2))
+    sim = Go1Sim("flat", sensors=config, seed=3)
+    sim.reset()
+    cmd = stand_cmd()
+    low_in_contact = np.zeros(4, dtype=int)
+    for _ in range(500):
+        state = sim.step(cmd)
+        truth = sim.truth()
+        loaded = truth.foot_contact & (truth.foot_force_world[:, 2] > 10.0)
+        low_in_contact += loaded & (state.foot_force < 5.0)
+    # every foot touched down once, in the first ticks; its window covers 0.2 s = 100 ticks
+    assert np.all(np.abs(low_in_contact - 100) <= 2)
+
+
+def test_no_pseudo_contacts_by_default():
+    sim = Go1Sim("flat", seed=4)
+    sim.reset()
+    cmd = stand_cmd()
+    for _ in range(300):
+        state = sim.step(cmd)
+    assert np.all(state.foot_force > 10.0)
+    assert not sim.truth().pseudo_contact.any()
+
+
+# ---- reset placement and falls -----------------------------------------------------------------
+def _clearances(sim: Go1Sim) -> np.ndarray:
+    truth = sim.truth()
+    out = []
+    for p in truth.foot_pos_world:
+        n = sim.scene.normal_at(p[0], p[1])
+        out.append((p[2] - sim.scene.height_at(p[0], p[1])) * n[2] - 0.02)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("scene", ["flat", "slope15"])
+def test_reset_puts_feet_on_the_terrain_not_inside(scene):
+    sim = Go1Sim(scene)
+    sim.reset()
+    clearance = _clearances(sim)
+    assert clearance.min() >= -1e-9
+    assert clearance.max() <= 1e-3
+    truth = sim.truth()
+    assert truth.base_pos[:2] == pytest.approx(sim.scene.spawn[:2])
+    np.testing.assert_allclose(truth.base_lin_vel_world, 0.0)
+    assert not sim.fell()
+
+
+def test_reset_on_slope_aligns_trunk_with_the_terrain_normal():
+    sim = Go1Sim("slope15")
+    sim.reset()
+    quat = sim.truth().base_quat
+    mat = np.zeros(9)
+    mujoco.mju_quat2Mat(mat, quat)
+    body_z = mat.reshape(3, 3)[:, 2]
+    x, y, _ = sim.scene.spawn
+    np.testing.assert_allclose(body_z, sim.scene.normal_at(x, y), atol=1e-9)
+    assert math.degrees(math.acos(body_z[2])) == pytest.approx(15.0, abs=0.01)
+
+
+def test_lying_pose_counts_as_fallen_and_standing_does_not():
+    sim = Go1Sim("flat")
+    sim.reset(pose="stand")
+    assert not sim.fell()
+    sim.reset(pose="lying")
+    assert sim.truth().base_height_above_terrain == pytest.approx(0.057, abs=1e-6)
+    assert sim.fell()
+
+
+def test_tilted_trunk_counts_as_fallen():
+    sim = Go1Sim("flat")
+    sim.reset()
+    angle = math.radians(70.0)
+    sim.data.qpos[3:7] = (math.cos(angle / 2), math.sin(angle / 2), 0.0, 0.0)
+    sim.data.qpos[2] = 1.0
+    mujoco.mj_forward(sim.model, sim.data)
+    assert sim.fell()
+
+
+def test_bad_arguments_are_refused_with_clear_messages():
+    with pytest.raises(ValueError, match="control_dt / physics_dt"):
+        Go1Sim("flat", control_dt=0.002, physics_dt=0.0015)
+    with pytest.raises(ValueError, match="physics_dt"):
+        Go1Sim("flat", physics_dt=float("nan"))
+    sim = Go1Sim("flat")
+    with pytest.raises(ValueError, match="pose: 'sitting'"):
+        sim.reset(pose="sitting")
+    with pytest.raises(ValueError, match="pseudo_contact_prob"):
+        SensorConfig(pseudo_contact_prob=1.5)
+    with pytest.raises(ValueError, match=r"pseudo_contact_windows\[0\]: leg 4"):
+        SensorConfig(pseudo_contact_windows=((4, 0.0, 1.0),))
+
+
+# ---- foreign model -----------------------------------------------------------------------------
+def test_foreign_model_is_adapted_to_torque_motors_and_onboard_sensors(foreign_model_path):
+    model = build_model("flat", model_path=foreign_model_path)
+    assert model.nu == 12
+    for i in range(12):
+        assert model.actuator_biastype[i] == mujoco.mjtBias.mjBIAS_NONE  # kp 100 servo gone
+        limit = TORQUE_LIMITS[i]
+        np.testing.assert_allclose(model.actuator_ctrlrange[i], (-limit, limit))
+    assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor") == -1
+    assert model.nkey == 0
+    assert float(model.body_mass.sum()) == pytest.approx(12.743, abs=1e-3)
+    assert model.sensor("FR_foot_force").type == mujoco.mjtSensor.mjSENS_TOUCH
+    assert model.site("FR_foot_site").size[0] == pytest.approx(0.028)
+
+
+def test_foreign_model_stands_ten_seconds(foreign_model_path):
+    result = run_stand("flat", seconds=10.0, seed=0, model_path=foreign_model_path)
+    assert not result["fell"]
+    assert result["base_height_min_m"] > 0.22
+    assert result["base_xy_drift_m"] < 0.03
+
+
+def test_foreign_model_feet_rest_on_the_terrain_at_reset(foreign_model_path):
+    sim = Go1Sim("slope15", model_path=foreign_model_path)
+    sim.reset()
+    truth = sim.truth()
+    for p in truth.foot_pos_world:
+        n = sim.scene.normal_at(p[0], p[1])
+        clearance = (p[2] - sim.scene.height_at(p[0], p[1])) * n[2] - 0.023
+        assert -1e-9 <= clearance <= 1e-3
+
+
+def test_diverged_physics_raises_instead_of_returning_reset_state(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo appends its warning to MUJOCO_LOG.TXT in the cwd
+    sim = Go1Sim("flat")
+    sim.reset()
+    sim.data.qvel[:] = 1e300
+    with pytest.raises(SimulationDivergedError, match="physics diverged"):
+        sim.step(stand_cmd())
+    sim.reset()
+    assert not sim.fell()
+
+
+def test_model_written_here_round_trips_through_the_foreign_model_path(tmp_path):
+    spec = go1_spec(None)
+    spec.compile()
+    path = tmp_path / "go1_here.xml"
+    path.write_text(spec.to_xml())
+    native = build_model("flat")
+    adapted = build_model("flat", model_path=path)
+    assert adapted.nu == native.nu == 12
+    assert adapted.nsensordata == native.nsensordata
+    assert float(adapted.body_mass.sum()) == pytest.approx(float(native.body_mass.sum()))
+    a = Go1Sim("flat", sensors=SensorConfig.noiseless())
+    b = Go1Sim("flat", model_path=path, sensors=SensorConfig.noiseless())
+    a.reset()
+    b.reset()
+    cmd = stand_cmd()
+    for _ in range(100):
+        sa, sb = a.step(cmd), b.step(cmd)
+    np.testing.assert_allclose(as_vector(sa), as_vector(sb), atol=1e-6)
+
+
+def test_sensor_noise_has_the_configured_spread():
+    config = SensorConfig(gyro_bias_std=0.0, accel_bias_std=0.0, orientation_noise_std=0.01)
+    sim = Go1Sim("flat", sensors=config, seed=11)
+    sim.reset()
+    cmd = stand_cmd()
+    err_q, err_tau, angle = [], [], []
+    for _ in range(400):
+        state = sim.step(cmd)
+        err_q.append(state.q - sim.data.qpos[sim.indices.qpos_adr])
+        err_tau.append(state.tau_est - sim.applied_torque)
+        assert np.linalg.norm(state.quaternion) == pytest.approx(1.0, abs=1e-12)
+        dot = abs(float(state.quaternion @ sim.truth().base_quat))
+        angle.append(2.0 * math.acos(min(1.0, dot)))
+    assert np.std(err_q) == pytest.approx(config.joint_pos_noise_std, rel=0.1)
+    assert np.std(err_tau) == pytest.approx(config.tau_est_noise_std, rel=0.1)
+    # the rotation angle of 3-axis small-angle noise has rms sqrt(3) * std
+    assert np.sqrt(np.mean(np.square(angle))) == pytest.approx(math.sqrt(3) * 0.01, rel=0.1)
