@@ -3,14 +3,17 @@
 //! Module map (one concept each):
 //! - [`error`]: the error enum every fallible call returns.
 //! - [`plane`]: the support plane shared by estimation and control.
+//! - [`robot`]: Go1 constants, leg order, leg kinematics (FK, Jacobian, IK) and composite inertia.
 //!
 //! The PyO3 bindings live in `python/` behind the `python` feature.
 
 pub mod error;
 pub mod plane;
+pub mod robot;
 
 #[cfg(feature = "python")]
 mod python;
 
 pub use error::{Error, Result};
 pub use plane::Plane;
+pub use robot::Leg;
