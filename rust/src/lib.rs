@@ -3,11 +3,13 @@
 //! Module map (one concept each):
 //! - [`error`]: the error enum every fallible call returns.
 //! - [`plane`]: the support plane shared by estimation and control.
+//! - [`gait`]: gait schedules (stand, trot, walk, pace, bound), leg phases, contact prediction.
 //! - [`robot`]: Go1 constants, leg order, leg kinematics (FK, Jacobian, IK) and composite inertia.
 //!
 //! The PyO3 bindings live in `python/` behind the `python` feature.
 
 pub mod error;
+pub mod gait;
 pub mod plane;
 pub mod robot;
 
@@ -15,5 +17,6 @@ pub mod robot;
 mod python;
 
 pub use error::{Error, Result};
+pub use gait::{GaitKind, GaitParams, GaitScheduler, LegPhase};
 pub use plane::Plane;
 pub use robot::Leg;
