@@ -5,6 +5,7 @@
 //! - [`plane`]: the support plane shared by estimation and control.
 //! - [`gait`]: gait schedules (stand, trot, walk, pace, bound), leg phases, contact prediction.
 //! - [`robot`]: Go1 constants, leg order, leg kinematics (FK, Jacobian, IK) and composite inertia.
+//! - [`swing`]: Raibert footholds on the support plane and swing-foot trajectories.
 //!
 //! The PyO3 bindings live in `python/` behind the `python` feature.
 
@@ -12,6 +13,7 @@ pub mod error;
 pub mod gait;
 pub mod plane;
 pub mod robot;
+pub mod swing;
 
 #[cfg(feature = "python")]
 mod python;
@@ -20,3 +22,4 @@ pub use error::{Error, Result};
 pub use gait::{GaitKind, GaitParams, GaitScheduler, LegPhase};
 pub use plane::Plane;
 pub use robot::Leg;
+pub use swing::{BaseMotion, Foothold, FootholdPlanner, RaibertParams, SwingTrajectory};
