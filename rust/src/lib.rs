@@ -3,10 +3,12 @@
 //! Module map (one concept each):
 //! - [`error`]: the error enum every fallible call returns.
 //! - [`plane`]: the support plane shared by estimation and control.
+//! - [`mpc`]: the convex single-rigid-body CBF-MPC over ground reaction forces (clarabel).
 //!
 //! The PyO3 bindings live in `python/` behind the `python` feature.
 
 pub mod error;
+pub mod mpc;
 pub mod plane;
 
 #[cfg(feature = "python")]

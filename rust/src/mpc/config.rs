@@ -1,0 +1,238 @@
+//! MPC parameters with documented defaults (paper Table I for the CBFs; the Go1 trot numbers
+//! from the project's MPC feasibility study for the rest).
+
+use nalgebra::Matrix3;
+
+use crate::error::{Error, Result};
+
+/// Gravitational acceleration used by the model's affine term C_d, m/s^2 (world -z).
+pub const GRAVITY: f64 = 9.81;
+
+/// Control-barrier-function rows of the QP (paper Sec. IV-A and IV-B, Table I).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CbfConfig {
+    /// Use the global half-plane row when a hazard is given. Default true.
+    pub global_enabled: bool,
+    /// Use the local pitch/roll rows when a slope is given. Default true.
+    pub local_enabled: bool,
+    /// Safety margin gamma of the global safe set d.(S' - P) >= gamma, m. Default 0.15.
+    pub gamma: f64,
+    /// Class-K gain alpha_glob of the global row, 1/s. Default 1.5.
+    pub alpha_global: f64,
+    /// Class-K gain alpha_local of the pitch/roll rows, 1/s. Default 0.5.
+    pub alpha_local: f64,
+    /// Pitch tolerance Delta_phi around the estimated slope pitch, rad. Default 10 deg.
+    pub delta_pitch: f64,
+    /// Roll tolerance Delta_psi around the estimated slope roll, rad. Default 10 deg.
+    pub delta_roll: f64,
+}
+
+impl Default for CbfConfig {
+    fn default() -> Self {
+        Self {
+            global_enabled: true,
+            local_enabled: true,
+            gamma: 0.15,
+            alpha_global: 1.5,
+            alpha_local: 0.5,
+            delta_pitch: 10f64.to_radians(),
+            delta_roll: 10f64.to_radians(),
+        }
+    }
+}
+
+/// Parameters of the single-rigid-body MPC. Fixed after [`crate::mpc::Mpc::new`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct MpcConfig {
+    /// Number of prediction steps N. Default 10.
+    pub horizon: usize,
+    /// Step length of the prediction, s. Default 0.034 (N dt = one 0.34 s trot period).
+    pub dt: f64,
+    /// Diagonal of Q for (roll, pitch, yaw, x, y, z, wx, wy, wz, vx, vy, vz), SI units.
+    /// Default 50, 50, 50, 50, 50, 200, 1, 1, 10, 10, 20, 10.
+    pub q_weights: [f64; 12],
+    /// Weight R on every force component (force in N). Default 1e-5.
+    pub r_weight: f64,
+    /// Total robot mass, kg. Default 12.743 (Go1 model).
+    pub mass: f64,
+    /// Composite inertia of the whole robot about its COM in the body frame, kg m^2 (full,
+    /// symmetric positive definite). Default: Go1 at the home pose, Ixx 0.1268, Iyy 0.3940,
+    /// Izz 0.4229, Ixy -0.0004, Ixz -0.0143, Iyz -0.0001.
+    pub inertia: Matrix3<f64>,
+    /// Friction coefficient of the pyramid in the plane frame. Default 0.5.
+    pub mu: f64,
+    /// Lower bound of the normal force of a stance foot, N. Default 0.
+    pub f_min: f64,
+    /// Upper bound of the normal force of a stance foot, N. Default 150 (about 1.2 m g).
+    pub f_max: f64,
+    /// Barrier-function rows.
+    pub cbf: CbfConfig,
+    /// Linear penalty on each CBF slack (exact-penalty term), per unit of slack. Default 1e5.
+    pub slack_linear: f64,
+    /// Quadratic penalty on each CBF slack, cost slack_quadratic * s^2. Default 1e6.
+    pub slack_quadratic: f64,
+    /// Clarabel gap and feasibility tolerance (tol_gap_abs, tol_gap_rel, tol_feas). Default 1e-7.
+    pub tol: f64,
+    /// Clarabel iteration limit. Default 50.
+    pub max_iter: u32,
+}
+
+/// Go1 composite inertia about the whole-robot COM at the home pose, body frame, kg m^2.
+pub fn go1_composite_inertia() -> Matrix3<f64> {
+    let (ixx, iyy, izz, ixy, ixz, iyz) = (0.1268, 0.3940, 0.4229, -0.0004, -0.0143, -0.0001);
+    Matrix3::new(ixx, ixy, ixz, ixy, iyy, iyz, ixz, iyz, izz)
+}
+
+impl Default for MpcConfig {
+    fn default() -> Self {
+        Self {
+            horizon: 10,
+            dt: 0.034,
+            q_weights: [
+                50.0, 50.0, 50.0, 50.0, 50.0, 200.0, 1.0, 1.0, 10.0, 10.0, 20.0, 10.0,
+            ],
+            r_weight: 1e-5,
+            mass: 12.743,
+            inertia: go1_composite_inertia(),
+            mu: 0.5,
+            f_min: 0.0,
+            f_max: 150.0,
+            cbf: CbfConfig::default(),
+            slack_linear: 1e5,
+            slack_quadratic: 1e6,
+            tol: 1e-7,
+            max_iter: 50,
+        }
+    }
+}
+
+fn positive(field: &'static str, value: f64, max: f64) -> Result<()> {
+    if value.is_finite() && value > 0.0 && value <= max {
+        Ok(())
+    } else {
+        Err(Error::OutOfRange {
+            field,
+            value,
+            min: 0.0,
+            max,
+        })
+    }
+}
+
+fn non_negative(field: &'static str, value: f64, max: f64) -> Result<()> {
+    if value.is_finite() && (0.0..=max).contains(&value) {
+        Ok(())
+    } else {
+        Err(Error::OutOfRange {
+            field,
+            value,
+            min: 0.0,
+            max,
+        })
+    }
+}
+
+impl MpcConfig {
+    /// Checks every parameter; the error names the field (e.g. `mpc.mu`).
+    pub fn validate(&self) -> Result<()> {
+        if !(1..=200).contains(&self.horizon) {
+            return Err(Error::OutOfRange {
+                field: "mpc.horizon",
+                value: self.horizon as f64,
+                min: 1.0,
+                max: 200.0,
+            });
+        }
+        positive("mpc.dt", self.dt, 1.0)?;
+        for &w in &self.q_weights {
+            non_negative("mpc.q_weights", w, 1e8)?;
+        }
+        // R > 0 makes the QP strictly convex in the forces, so its solution is unique.
+        positive("mpc.r_weight", self.r_weight, 1e8)?;
+        positive("mpc.mass", self.mass, 1e4)?;
+        self.validate_inertia()?;
+        positive("mpc.mu", self.mu, 10.0)?;
+        non_negative("mpc.f_min", self.f_min, 1e5)?;
+        positive("mpc.f_max", self.f_max, 1e5)?;
+        if self.f_min >= self.f_max {
+            return Err(Error::InvalidConfig {
+                field: "mpc.f_min",
+                reason: "f_min must be smaller than f_max",
+            });
+        }
+        non_negative("mpc.cbf.gamma", self.cbf.gamma, 100.0)?;
+        positive("mpc.cbf.alpha_global", self.cbf.alpha_global, 1e3)?;
+        positive("mpc.cbf.alpha_local", self.cbf.alpha_local, 1e3)?;
+        positive("mpc.cbf.delta_pitch", self.cbf.delta_pitch, 1.5)?;
+        positive("mpc.cbf.delta_roll", self.cbf.delta_roll, 1.5)?;
+        non_negative("mpc.slack_linear", self.slack_linear, 1e12)?;
+        positive("mpc.slack_quadratic", self.slack_quadratic, 1e12)?;
+        positive("mpc.tol", self.tol, 1e-2)?;
+        if !(1..=10_000).contains(&self.max_iter) {
+            return Err(Error::OutOfRange {
+                field: "mpc.max_iter",
+                value: f64::from(self.max_iter),
+                min: 1.0,
+                max: 10_000.0,
+            });
+        }
+        Ok(())
+    }
+
+    fn validate_inertia(&self) -> Result<()> {
+        let i = &self.inertia;
+        crate::error::check_all_finite("mpc.inertia", i.as_slice())?;
+        if (i - i.transpose()).amax() > 1e-9 * i.amax().max(1e-12) {
+            return Err(Error::InvalidConfig {
+                field: "mpc.inertia",
+                reason: "inertia must be symmetric",
+            });
+        }
+        if i.cholesky().is_none() {
+            return Err(Error::InvalidConfig {
+                field: "mpc.inertia",
+                reason: "inertia must be positive definite",
+            });
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_config_is_valid_and_matches_table_one() {
+        let c = MpcConfig::default();
+        c.validate().unwrap();
+        assert_eq!(c.cbf.gamma, 0.15);
+        assert_eq!(c.cbf.alpha_global, 1.5);
+        assert_eq!(c.cbf.alpha_local, 0.5);
+        assert!((c.cbf.delta_pitch.to_degrees() - 10.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn f_min_above_f_max_is_rejected_naming_the_field() {
+        let c = MpcConfig {
+            f_min: 200.0,
+            ..MpcConfig::default()
+        };
+        assert!(c
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .starts_with("mpc.f_min"));
+    }
+
+    #[test]
+    fn indefinite_inertia_is_rejected() {
+        let mut c = MpcConfig::default();
+        c.inertia[(2, 2)] = -1.0;
+        assert!(c
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("mpc.inertia"));
+    }
+}

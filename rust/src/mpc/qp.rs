@@ -1,0 +1,125 @@
+//! Clarabel setup (once), in-place data updates and the solve call.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+
+use super::config::MpcConfig;
+use super::layout::Layout;
+use crate::error::{Error, Result};
+
+/// Solver settings: no printing (it allocates), no presolve (it would forbid data updates),
+/// equilibration on (computed once at setup from a nominal instance), direct QDLDL.
+pub fn settings(cfg: &MpcConfig) -> Result<DefaultSettings<f64>> {
+    DefaultSettingsBuilder::default()
+        .verbose(false)
+        .presolve_enable(false)
+        .equilibrate_enable(true)
+        .input_sparse_dropzeros(false)
+        .direct_solve_method("qdldl".to_string())
+        .max_iter(cfg.max_iter)
+        .tol_gap_abs(cfg.tol)
+        .tol_gap_rel(cfg.tol)
+        .tol_feas(cfg.tol)
+        .build()
+        .map_err(|e| Error::Solver {
+            stage: "settings",
+            detail: e.to_string(),
+        })
+}
+
+/// The QP data buffers and the solver built on their fixed pattern.
+pub struct Qp {
+    pub p: CscMatrix<f64>,
+    pub a: CscMatrix<f64>,
+    pub q: Vec<f64>,
+    pub b: Vec<f64>,
+    solver: DefaultSolver<f64>,
+}
+
+impl Qp {
+    /// Sets the solver up once. `a` holds the full pattern with nominal values in every
+    /// updatable entry (so the equilibration fits all later instances); `q`, `b` likewise.
+    pub fn new(
+        layout: &Layout,
+        cfg: &MpcConfig,
+        p: CscMatrix<f64>,
+        a: CscMatrix<f64>,
+        q: Vec<f64>,
+        b: Vec<f64>,
+    ) -> Result<Self> {
+        let cones = [
+            SupportedConeT::ZeroConeT(layout.n_eq()),
+            SupportedConeT::NonnegativeConeT(layout.n_ineq()),
+        ];
+        let solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings(cfg)?).map_err(|e| {
+            Error::Solver {
+                stage: "setup",
+                detail: e.to_string(),
+            }
+        })?;
+        if !solver.is_data_update_allowed() {
+            return Err(Error::Solver {
+                stage: "setup",
+                detail: "clarabel does not allow in-place data updates for this problem".into(),
+            });
+        }
+        Ok(Self { p, a, q, b, solver })
+    }
+
+    /// Copies q, A and b (same pattern) into the solver. P is constant and set at setup.
+    pub fn push_update(&mut self) -> Result<()> {
+        let err = |e: clarabel::solver::DataUpdateError| Error::Solver {
+            stage: "update",
+            detail: e.to_string(),
+        };
+        self.solver.update_q(&self.q).map_err(err)?;
+        self.solver.update_A(&self.a.nzval).map_err(err)?;
+        self.solver.update_b(&self.b).map_err(err)?;
+        Ok(())
+    }
+
+    /// Runs the interior-point method on the current data.
+    pub fn solve(&mut self) -> (SolverStatus, u32) {
+        self.solver.solve();
+        (self.solver.solution.status, self.solver.solution.iterations)
+    }
+
+    /// Primal solution of the last solve.
+    pub fn x(&self) -> &[f64] {
+        &self.solver.solution.x
+    }
+}
+
+/// Short name of a clarabel status for reports.
+pub fn status_name(s: SolverStatus) -> &'static str {
+    match s {
+        SolverStatus::Unsolved => "Unsolved",
+        SolverStatus::Solved => "Solved",
+        SolverStatus::PrimalInfeasible => "PrimalInfeasible",
+        SolverStatus::DualInfeasible => "DualInfeasible",
+        SolverStatus::AlmostSolved => "AlmostSolved",
+        SolverStatus::AlmostPrimalInfeasible => "AlmostPrimalInfeasible",
+        SolverStatus::AlmostDualInfeasible => "AlmostDualInfeasible",
+        SolverStatus::MaxIterations => "MaxIterations",
+        SolverStatus::MaxTime => "MaxTime",
+        SolverStatus::NumericalError => "NumericalError",
+        SolverStatus::InsufficientProgress => "InsufficientProgress",
+        SolverStatus::CallbackTerminated => "CallbackTerminated",
+    }
+}
+
+#[cfg(test)]
+impl Qp {
+    /// Lowers the iteration limit of the built solver (to provoke failures in tests).
+    pub fn set_max_iter_for_test(&mut self, cfg: &MpcConfig, max_iter: u32) {
+        let cfg = MpcConfig {
+            max_iter,
+            ..cfg.clone()
+        };
+        self.solver
+            .update_settings(settings(&cfg).unwrap())
+            .unwrap();
+    }
+}
