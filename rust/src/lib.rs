@@ -3,14 +3,25 @@
 //! Module map (one concept each):
 //! - [`error`]: the error enum every fallible call returns.
 //! - [`plane`]: the support plane shared by estimation and control.
+//! - [`robot`]: Go1 constants, leg order, leg kinematics (FK, Jacobian, IK) and composite inertia.
+//! - [`gait`]: gait schedules (stand, trot, walk, pace, bound), leg phases, contact prediction.
+//! - [`swing`]: Raibert footholds on the support plane and swing-foot trajectories.
+//! - [`mpc`]: the convex single-rigid-body CBF-MPC over ground reaction forces (clarabel).
 //!
 //! The PyO3 bindings live in `python/` behind the `python` feature.
 
 pub mod error;
+pub mod gait;
+pub mod mpc;
 pub mod plane;
+pub mod robot;
+pub mod swing;
 
 #[cfg(feature = "python")]
 mod python;
 
 pub use error::{Error, Result};
+pub use gait::{GaitKind, GaitParams, GaitScheduler, LegPhase};
 pub use plane::Plane;
+pub use robot::Leg;
+pub use swing::{BaseMotion, Foothold, FootholdPlanner, RaibertParams, SwingTrajectory};
