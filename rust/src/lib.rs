@@ -7,9 +7,11 @@
 //! - [`gait`]: gait schedules (stand, trot, walk, pace, bound), leg phases, contact prediction.
 //! - [`swing`]: Raibert footholds on the support plane and swing-foot trajectories.
 //! - [`mpc`]: the convex single-rigid-body CBF-MPC over ground reaction forces (clarabel).
+//! - [`controller`]: one control tick, LowState fields in, LowCmd motor fields out.
 //!
 //! The PyO3 bindings live in `python/` behind the `python` feature.
 
+pub mod controller;
 pub mod error;
 pub mod gait;
 pub mod mpc;
@@ -20,6 +22,7 @@ pub mod swing;
 #[cfg(feature = "python")]
 mod python;
 
+pub use controller::{Controller, ControllerConfig};
 pub use error::{Error, Result};
 pub use gait::{GaitKind, GaitParams, GaitScheduler, LegPhase};
 pub use plane::Plane;

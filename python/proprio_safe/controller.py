@@ -1,0 +1,171 @@
+"""The locomotion controller: Go1 ``LowState`` fields and a user command in, motor commands out.
+
+A thin wrapper over the Rust ``_core.Controller``, which runs one 500 Hz tick: leg kinematics,
+state source (the estimator, or a supplied base state), gait, footholds and swing, the CBF-MPC
+(re-solved every MPC step and at every contact switch), and stance/swing leg torques.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Optional
+
+import numpy as np
+
+from . import _core
+from .config import ControllerConfig
+from .lowlevel import LowState, MotorCommand
+
+GAITS = ("stand", "trot", "walk", "pace", "bound")
+
+
+@dataclass(frozen=True)
+class Command:
+    """A user command.
+
+    Attributes:
+        vx: forward velocity in the heading frame, m/s.
+        vy: lateral velocity (left positive), m/s.
+        yaw_rate: yaw rate, rad/s (counter-clockwise positive).
+        body_height: trunk origin height above the support plane, m.
+        gait: one of ``stand``, ``trot``, ``walk``, ``pace``, ``bound``.
+        pitch: body pitch offset from the slope-aligned attitude, rad (positive nose down).
+        roll: body roll offset from the slope-aligned attitude, rad.
+    """
+
+    vx: float = 0.0
+    vy: float = 0.0
+    yaw_rate: float = 0.0
+    body_height: float = 0.28
+    gait: str = "trot"
+    pitch: float = 0.0
+    roll: float = 0.0
+
+    def validate(self) -> Command:
+        """Checks the command; returns self. Raises ValueError naming the field."""
+        for name, lo, hi in (
+            ("vx", -2.0, 2.0),
+            ("vy", -1.0, 1.0),
+            ("yaw_rate", -3.0, 3.0),
+            ("body_height", 0.15, 0.40),
+            ("pitch", -0.6, 0.6),
+            ("roll", -0.6, 0.6),
+        ):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ValueError(f"command.{name}: {v!r} is not a finite number")
+            if not lo <= v <= hi:
+                raise ValueError(f"command.{name}: {v} is outside [{lo}, {hi}]")
+        if self.gait not in GAITS:
+            raise ValueError(f"command.gait: {self.gait!r} is not one of {', '.join(GAITS)}")
+        return self
+
+
+@dataclass(frozen=True)
+class BaseState:
+    """A base state supplied from outside (``state_source="truth"``), world frame.
+
+    Attributes:
+        position: trunk origin, m.
+        quaternion: orientation (w, x, y, z), body to world.
+        velocity_world: trunk origin velocity, m/s.
+        omega_body: angular velocity in the body frame, rad/s.
+        plane_normal: support plane unit normal (pointing up).
+        plane_d: support plane offset: ``n . p + d = 0``, m.
+    """
+
+    position: np.ndarray
+    quaternion: np.ndarray
+    velocity_world: np.ndarray
+    omega_body: np.ndarray
+    plane_normal: np.ndarray
+    plane_d: float
+
+
+class Controller:
+    """The Go1 locomotion controller (Rust core).
+
+    Args:
+        config: the configuration; its ``state_source`` decides whether :meth:`step` takes the
+            base state from the estimator (``"estimate"``) or from its ``base`` argument
+            (``"truth"``).
+    """
+
+    def __init__(self, config: Optional[ControllerConfig] = None) -> None:
+        self.config = (config or ControllerConfig()).validate()
+        self._core = _core.Controller(self.config.to_dict())
+        self._solve_ms: list[float] = []
+        self._last_solves = 0
+
+    @property
+    def state_source(self) -> str:
+        """``"estimate"`` or ``"truth"``: where the base state comes from."""
+        return self.config.state_source
+
+    def reset(self, state: LowState, *, position: Optional[np.ndarray] = None) -> None:
+        """Resets gait, reference, MPC and estimator at the current pose.
+
+        Args:
+            state: the current LowState (orientation and joint angles are used).
+            position: initial trunk position in the world, m (default: origin at the standing
+                height above z = 0). The estimator starts here.
+        """
+        state.validate()
+        pos = np.zeros(3) if position is None else np.asarray(position, dtype=float)
+        self._core.reset(np.asarray(state.quaternion, float), np.asarray(state.q, float), pos)
+        self._solve_ms.clear()
+        self._last_solves = 0
+
+    def step(
+        self, state: LowState, command: Command, base: Optional[BaseState] = None
+    ) -> MotorCommand:
+        """One control tick (0.002 s). Returns the 12 motor commands.
+
+        Raises ValueError naming the field when an input is missing, mis-shaped or not finite;
+        never returns a non-finite command.
+        """
+        command.validate()
+        if self.state_source == "truth" and base is None:
+            raise ValueError("base: state_source is 'truth' but no base state was supplied")
+        base_tuple = None
+        if base is not None and self.state_source == "truth":
+            base_tuple = (
+                np.asarray(base.position, float),
+                np.asarray(base.quaternion, float),
+                np.asarray(base.velocity_world, float),
+                np.asarray(base.omega_body, float),
+                np.asarray(base.plane_normal, float),
+                float(base.plane_d),
+            )
+        tau, q, dq, kp, kd = self._core.step(
+            np.asarray(state.quaternion, float),
+            np.asarray(state.gyroscope, float),
+            np.asarray(state.accelerometer, float),
+            np.asarray(state.q, float),
+            np.asarray(state.dq, float),
+            np.asarray(state.foot_force, float),
+            (
+                float(command.vx),
+                float(command.vy),
+                float(command.yaw_rate),
+                float(command.body_height),
+                command.gait,
+                float(command.pitch),
+                float(command.roll),
+            ),
+            base_tuple,
+        )
+        st = self._core.mpc_stats()
+        if st["solves"] != self._last_solves:
+            self._last_solves = st["solves"]
+            self._solve_ms.append(1e3 * st["last_solve_time_s"])
+        return MotorCommand(tau=tau, q=q, dq=dq, kp=kp, kd=kd)
+
+    def solve_times_ms(self) -> list[float]:
+        """Wall times of the MPC solves since reset, ms."""
+        return list(self._solve_ms)
+
+    def status(self) -> dict[str, Any]:
+        """Diagnostics of the last tick: state source, base estimate, plane, MPC counters."""
+        return dict(self._core.status())

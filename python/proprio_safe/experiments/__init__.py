@@ -1,0 +1,1 @@
+"""The paper's experiments and the closed-loop walk, each a function returning results."""

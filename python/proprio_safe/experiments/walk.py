@@ -1,0 +1,221 @@
+"""Closed-loop walks in MuJoCo: the `proprio-safe walk` experiment and its JSON result.
+
+A walk runs :class:`~proprio_safe.controller.Controller` on :class:`~proprio_safe.sim.Go1Sim` at
+the Go1's 500 Hz, following a command or a timed route, and scores the run against the
+simulator's ground truth (which the controller never sees unless ``state_source="truth"``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable, Optional, Sequence
+
+import numpy as np
+
+from ..config import ControllerConfig
+from ..controller import BaseState, Command, Controller
+from ..sim import Go1Sim
+from ..sim.scene import Scene, load_scene
+from .route import Route
+
+#: Time after start before velocities are scored, s.
+SETTLE_S = 2.0
+
+
+@dataclass
+class WalkRecorder:
+    """Per-tick records of a walk, decimated to ``every`` ticks (ground truth and estimates)."""
+
+    every: int = 10
+    t: list[float] = field(default_factory=list)
+    base_pos: list[np.ndarray] = field(default_factory=list)
+    base_rpy: list[np.ndarray] = field(default_factory=list)
+    base_vel_body: list[np.ndarray] = field(default_factory=list)
+    est_pos: list[np.ndarray] = field(default_factory=list)
+    command: list[tuple[float, float, float]] = field(default_factory=list)
+    terrain_z: list[float] = field(default_factory=list)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The records as numpy arrays keyed by name."""
+        return {
+            "t": np.asarray(self.t),
+            "base_pos": np.asarray(self.base_pos).reshape(-1, 3),
+            "base_rpy": np.asarray(self.base_rpy).reshape(-1, 3),
+            "base_vel_body": np.asarray(self.base_vel_body).reshape(-1, 3),
+            "est_pos": np.asarray(self.est_pos).reshape(-1, 3),
+            "command": np.asarray(self.command).reshape(-1, 3),
+            "terrain_z": np.asarray(self.terrain_z),
+        }
+
+
+def quat_to_rotation(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix (body to world) of a unit quaternion (w, x, y, z)."""
+    w, x, y, z = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def rpy_of(q: np.ndarray) -> np.ndarray:
+    """Roll, pitch, yaw (ZYX) of a unit quaternion (w, x, y, z), rad."""
+    r = quat_to_rotation(q)
+    return np.array(
+        [
+            math.atan2(r[2, 1], r[2, 2]),
+            -math.asin(max(-1.0, min(1.0, r[2, 0]))),
+            math.atan2(r[1, 0], r[0, 0]),
+        ]
+    )
+
+
+def scene_base_state(scene: Scene, truth: Any) -> BaseState:
+    """The base state from ground truth, with the support plane taken from the scene under the
+    base (used with ``state_source="truth"``)."""
+    x, y = float(truth.base_pos[0]), float(truth.base_pos[1])
+    n = np.asarray(scene.normal_at(x, y), dtype=float)
+    z = float(scene.height_at(x, y))
+    return BaseState(
+        position=np.asarray(truth.base_pos, dtype=float),
+        quaternion=np.asarray(truth.base_quat, dtype=float),
+        velocity_world=np.asarray(truth.base_lin_vel_world, dtype=float),
+        omega_body=np.asarray(truth.base_ang_vel_body, dtype=float),
+        plane_normal=n,
+        plane_d=-float(n @ np.array([x, y, z])),
+    )
+
+
+def run_walk(
+    scene: str | Scene = "flat",
+    *,
+    command: Optional[Command] = None,
+    route: Optional[Route] = None,
+    seconds: float = 20.0,
+    config: Optional[ControllerConfig] = None,
+    model_path: Optional[str] = None,
+    seed: int = 0,
+    frame_callback: Optional[Callable[[Go1Sim, Controller], None]] = None,
+    frame_every: int = 17,
+    progress: Optional[Callable[[float], None]] = None,
+    recorder: Optional[WalkRecorder] = None,
+) -> dict[str, Any]:
+    """Walks the Go1 in MuJoCo and returns the `walk` JSON result.
+
+    Args:
+        scene: built-in scene name, TOML path or a :class:`Scene`.
+        command: constant command (ignored when ``route`` is given); default trot in place.
+        route: a timed list of commands.
+        seconds: simulated duration, s.
+        config: controller configuration (default: :class:`ControllerConfig`).
+        model_path: another Go1 MJCF with the standard names.
+        seed: seed of the sensor noise.
+        frame_callback: called every ``frame_every`` ticks (video recording).
+        progress: called with the fraction done, about 100 times.
+        recorder: filled with decimated per-tick records when given.
+
+    Returns:
+        A dict with ``fell``, ``sim_time_s``, ``command``, ``mean_velocity`` (body-frame vx, vy
+        and yaw rate from truth after a 2 s settle), ``base_height_mean_m`` (above terrain),
+        ``final_position``, ``mpc_solve_ms`` {median, p99, max}, ``qp_relaxed_count``,
+        ``realtime_factor``, ``max_abs_torque_nm`` and ``state_source``.
+    """
+    scene_obj = load_scene(scene) if not isinstance(scene, Scene) else scene
+    cfg = (config or ControllerConfig()).validate()
+    if route is None:
+        route = Route.constant(command or Command(), seconds)
+    sim = Go1Sim(scene_obj, model_path=model_path, seed=seed)
+    state = sim.reset()
+    controller = Controller(cfg)
+    truth = sim.truth()
+    use_truth = cfg.state_source == "truth"
+    controller.reset(state, position=truth.base_pos)
+
+    n_ticks = int(round(seconds / sim.control_dt))
+    vel_body: list[np.ndarray] = []
+    heights: list[float] = []
+    max_tau = 0.0
+    fell = False
+    fell_at: Optional[float] = None
+    wall0 = time.perf_counter()
+    report_every = max(1, n_ticks // 100)
+    for tick in range(n_ticks):
+        t = tick * sim.control_dt
+        cmd = route.command_at(t)
+        base = scene_base_state(scene_obj, truth) if use_truth else None
+        motor = controller.step(state, cmd, base)
+        state = sim.step(motor)
+        truth = sim.truth()
+        max_tau = max(max_tau, float(np.max(np.abs(truth.applied_torque))))
+        if t >= SETTLE_S:
+            r = quat_to_rotation(truth.base_quat)
+            v_b = r.T @ truth.base_lin_vel_world
+            vel_body.append(np.array([v_b[0], v_b[1], truth.base_ang_vel_body[2]]))
+            heights.append(truth.base_height_above_terrain)
+        if recorder is not None and tick % recorder.every == 0:
+            r = quat_to_rotation(truth.base_quat)
+            recorder.t.append(t)
+            recorder.base_pos.append(np.array(truth.base_pos))
+            recorder.base_rpy.append(rpy_of(truth.base_quat))
+            recorder.base_vel_body.append(r.T @ truth.base_lin_vel_world)
+            recorder.est_pos.append(np.array(controller.status()["base_position"]))
+            recorder.command.append((cmd.vx, cmd.vy, cmd.yaw_rate))
+            recorder.terrain_z.append(truth.terrain_height_under_base)
+        if frame_callback is not None and tick % frame_every == 0:
+            frame_callback(sim, controller)
+        if progress is not None and tick % report_every == 0:
+            progress(tick / n_ticks)
+        if sim.fell():
+            fell = True
+            fell_at = t
+            break
+    wall = time.perf_counter() - wall0
+    sim_time = sim.time
+    solve_ms = np.asarray(controller.solve_times_ms(), dtype=float)
+    status = controller.status()
+    mean_v = np.mean(vel_body, axis=0) if vel_body else np.full(3, math.nan)
+    first = route.segments[0].command if route.segments else Command()
+    result: dict[str, Any] = {
+        "scene": scene_obj.name,
+        "fell": fell,
+        "fell_at_s": fell_at,
+        "sim_time_s": sim_time,
+        "command": {
+            "vx": first.vx,
+            "vy": first.vy,
+            "yaw_rate": first.yaw_rate,
+            "gait": first.gait,
+            "body_height": first.body_height,
+        },
+        "mean_velocity": {"vx": float(mean_v[0]), "vy": float(mean_v[1]), "wz": float(mean_v[2])},
+        "base_height_mean_m": float(np.mean(heights)) if heights else math.nan,
+        "final_position": [float(v) for v in truth.base_pos],
+        "mpc_solve_ms": {
+            "median": float(np.median(solve_ms)) if solve_ms.size else math.nan,
+            "p99": float(np.percentile(solve_ms, 99)) if solve_ms.size else math.nan,
+            "max": float(np.max(solve_ms)) if solve_ms.size else math.nan,
+            "count": int(solve_ms.size),
+        },
+        "qp_relaxed_count": int(status["qp_relaxed_count"]),
+        "realtime_factor": sim_time / wall if wall > 0 else math.nan,
+        "max_abs_torque_nm": max_tau,
+        "state_source": cfg.state_source,
+        "seed": seed,
+    }
+    return result
+
+
+def summarize(results: Sequence[dict[str, Any]]) -> str:
+    """A one-line-per-run text table of walk results."""
+    lines = [f"{'scene':14s} {'fell':5s} {'vx':>6s} {'vy':>6s} {'wz':>6s} {'h':>6s} {'rtf':>5s}"]
+    for r in results:
+        v = r["mean_velocity"]
+        lines.append(
+            f"{r['scene']:14s} {str(r['fell']):5s} {v['vx']:6.3f} {v['vy']:6.3f} {v['wz']:6.3f} "
+            f"{r['base_height_mean_m']:6.3f} {r['realtime_factor']:5.1f}"
+        )
+    return "\n".join(lines)

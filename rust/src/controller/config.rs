@@ -1,0 +1,170 @@
+//! Controller configuration. Defaults follow a parameter set known to trot a Go1 in MuJoCo
+//! and the paper's tables (via the MPC and estimator configs).
+
+use nalgebra::Vector3;
+
+use crate::error::{check_finite, Error, Result};
+use crate::gait::{GaitKind, GaitParams};
+use crate::mpc::MpcConfig;
+use crate::robot::{composite_inertia, HOME_POSE, NUM_LEGS};
+use crate::swing::RaibertParams;
+
+use super::legs::SwingGains;
+
+/// Where the controller takes its base state from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StateSource {
+    /// The proprioceptive estimator (no ground truth).
+    Estimate,
+    /// A base state supplied by the caller every tick (e.g. the simulator's truth).
+    Truth,
+}
+
+impl StateSource {
+    /// "estimate" or "truth".
+    pub fn name(self) -> &'static str {
+        match self {
+            StateSource::Estimate => "estimate",
+            StateSource::Truth => "truth",
+        }
+    }
+}
+
+/// Gait timing per gait family.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GaitTable {
+    pub trot: GaitParams,
+    pub walk: GaitParams,
+    pub pace: GaitParams,
+    pub bound: GaitParams,
+}
+
+impl Default for GaitTable {
+    fn default() -> Self {
+        Self {
+            trot: GaitParams::default_for(GaitKind::Trot),
+            walk: GaitParams::default_for(GaitKind::Walk),
+            pace: GaitParams::default_for(GaitKind::Pace),
+            bound: GaitParams::default_for(GaitKind::Bound),
+        }
+    }
+}
+
+impl GaitTable {
+    /// The timing of `kind` (Stand returns the trot timing, which the scheduler ignores).
+    pub fn params(&self, kind: GaitKind) -> GaitParams {
+        match kind {
+            GaitKind::Stand | GaitKind::Trot => self.trot,
+            GaitKind::Walk => self.walk,
+            GaitKind::Pace => self.pace,
+            GaitKind::Bound => self.bound,
+        }
+    }
+}
+
+/// Everything the [`Controller`](super::Controller) needs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerConfig {
+    /// Control period, s (the Go1 SDK's 0.002).
+    pub dt: f64,
+    /// Base-state source.
+    pub state_source: StateSource,
+    /// The CBF-MPC (mass and inertia default to the Go1's composite values at the home pose).
+    pub mpc: MpcConfig,
+    /// Whole-robot centre of mass relative to the trunk origin, trunk frame, m.
+    pub com_offset: Vector3<f64>,
+    /// Gait timing.
+    pub gaits: GaitTable,
+    /// Footstep planner.
+    pub raibert: RaibertParams,
+    /// Swing-leg gains.
+    pub swing: SwingGains,
+    /// Swing apex above max(lift-off, touchdown), m.
+    pub apex_height: f64,
+    /// Largest |desired - actual| xy of the integrated reference, per axis, m.
+    pub xy_clamp: f64,
+    /// Largest |desired - actual| yaw of the integrated reference, rad.
+    pub yaw_clamp: f64,
+}
+
+impl Default for ControllerConfig {
+    fn default() -> Self {
+        let home = [Vector3::from(HOME_POSE); NUM_LEGS];
+        let body = composite_inertia(&home);
+        let mpc = MpcConfig {
+            mass: body.mass,
+            inertia: body.inertia,
+            ..MpcConfig::default()
+        };
+        Self {
+            dt: 0.002,
+            state_source: StateSource::Estimate,
+            mpc,
+            com_offset: body.com,
+            gaits: GaitTable::default(),
+            raibert: RaibertParams::default(),
+            swing: SwingGains::default(),
+            apex_height: 0.08,
+            xy_clamp: 0.10,
+            yaw_clamp: 0.20,
+        }
+    }
+}
+
+fn positive(field: &'static str, value: f64, max: f64) -> Result<()> {
+    check_finite(field, value)?;
+    if value <= 0.0 || value > max {
+        return Err(Error::OutOfRange {
+            field,
+            value,
+            min: 0.0,
+            max,
+        });
+    }
+    Ok(())
+}
+
+impl ControllerConfig {
+    /// Checks every value; errors name the field.
+    pub fn validate(&self) -> Result<()> {
+        positive("controller.dt", self.dt, 0.02)?;
+        self.mpc.validate()?;
+        if self.mpc.dt < self.dt {
+            return Err(Error::InvalidConfig {
+                field: "mpc.dt",
+                reason: "must be at least the control period controller.dt",
+            });
+        }
+        for (i, v) in self.com_offset.iter().enumerate() {
+            if !v.is_finite() || v.abs() > 0.2 {
+                return Err(Error::OutOfRange {
+                    field: ["com_offset.x", "com_offset.y", "com_offset.z"][i],
+                    value: *v,
+                    min: -0.2,
+                    max: 0.2,
+                });
+            }
+        }
+        for kind in [
+            GaitKind::Trot,
+            GaitKind::Walk,
+            GaitKind::Pace,
+            GaitKind::Bound,
+        ] {
+            self.gaits.params(kind).validate()?;
+        }
+        self.raibert.validate()?;
+        positive("swing.kp", self.swing.kp, 1e5)?;
+        positive("swing.kd", self.swing.kd, 1e4)?;
+        check_finite("swing.joint_kd", self.swing.joint_kd)?;
+        positive("swing.apex_height", self.apex_height, 0.25)?;
+        positive("controller.xy_clamp", self.xy_clamp, 2.0)?;
+        positive("controller.yaw_clamp", self.yaw_clamp, 3.2)?;
+        Ok(())
+    }
+
+    /// Control ticks per MPC step (rounded; at least 1).
+    pub fn ticks_per_mpc(&self) -> u64 {
+        ((self.mpc.dt / self.dt).round() as u64).max(1)
+    }
+}

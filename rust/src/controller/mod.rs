@@ -1,0 +1,387 @@
+//! One control tick (DESIGN.md section 3): sensors -> base state -> gait -> reference ->
+//! CBF-MPC (every MPC step and at every contact switch) -> stance and swing leg commands.
+//!
+//! The tick makes no heap allocation after construction: every buffer (MPC input, contact
+//! plan) is sized in [`Controller::new`].
+
+pub mod config;
+pub mod io;
+pub mod legs;
+pub mod reference;
+mod status;
+
+use nalgebra::{Matrix3, Rotation3, SVector, Vector2, Vector3};
+
+use crate::error::{Error, Result};
+use crate::gait::{GaitKind, GaitScheduler};
+use crate::mpc::{LocalCbfInput, Mpc};
+use crate::plane::Plane;
+use crate::robot::{foot_jacobian, foot_position, Leg, NUM_LEGS, TORQUE_LIMITS};
+use crate::swing::{BaseMotion, FootholdPlanner, SwingTrajectory};
+
+pub use config::{ControllerConfig, GaitTable, StateSource};
+pub use io::{MotorOutput, SensorInput, SuppliedBaseState, UserCommand};
+pub use legs::SwingGains;
+pub use status::ControllerStatus;
+
+use legs::{stance_torque, swing_command, BaseKinematics, LegKinematics};
+use reference::ReferenceTracker;
+
+/// The base state used by one tick, world frame.
+#[derive(Debug, Clone, Copy)]
+struct BaseState {
+    position: Vector3<f64>,
+    velocity: Vector3<f64>,
+    rotation: Matrix3<f64>,
+    omega: Vector3<f64>,
+    rpy: Vector3<f64>,
+    plane: Plane,
+}
+
+/// The Go1 locomotion controller.
+pub struct Controller {
+    cfg: ControllerConfig,
+    gait: GaitScheduler,
+    requested_gait: GaitKind,
+    mpc: Mpc,
+    planner: FootholdPlanner,
+    reference: ReferenceTracker,
+    swing: [Option<SwingTrajectory>; NUM_LEGS],
+    legs: [LegKinematics; NUM_LEGS],
+    forces: [Vector3<f64>; NUM_LEGS],
+    contact_plan: Vec<[bool; NUM_LEGS]>,
+    ticks_per_mpc: u64,
+    tick: u64,
+    last_solve_tick: Option<u64>,
+    output: MotorOutput,
+    status: ControllerStatus,
+}
+
+impl Controller {
+    /// Builds the controller (and its MPC solver) once.
+    pub fn new(cfg: ControllerConfig) -> Result<Self> {
+        cfg.validate()?;
+        let mpc = Mpc::new(cfg.mpc.clone())?;
+        let planner = FootholdPlanner::new(cfg.raibert)?;
+        let n = cfg.mpc.horizon;
+        let leg0 = LegKinematics {
+            p_body: Vector3::zeros(),
+            v_body: Vector3::zeros(),
+            jacobian: Matrix3::identity(),
+        };
+        let status = ControllerStatus::new(cfg.state_source);
+        Ok(Self {
+            ticks_per_mpc: cfg.ticks_per_mpc(),
+            reference: ReferenceTracker::new(Vector2::zeros(), 0.0, cfg.xy_clamp, cfg.yaw_clamp),
+            cfg,
+            gait: GaitScheduler::new(),
+            requested_gait: GaitKind::Stand,
+            mpc,
+            planner,
+            swing: [None; NUM_LEGS],
+            legs: [leg0; NUM_LEGS],
+            forces: [Vector3::zeros(); NUM_LEGS],
+            contact_plan: vec![[true; NUM_LEGS]; n],
+            tick: 0,
+            last_solve_tick: None,
+            output: MotorOutput::default(),
+            status,
+        })
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &ControllerConfig {
+        &self.cfg
+    }
+
+    /// Diagnostics of the last tick.
+    pub fn status(&self) -> &ControllerStatus {
+        &self.status
+    }
+
+    /// The last motor commands.
+    pub fn output(&self) -> &MotorOutput {
+        &self.output
+    }
+
+    /// Resets gait (standing), reference, MPC schedule and counters at the given pose.
+    pub fn reset(&mut self, position: Vector3<f64>, yaw: f64) -> Result<()> {
+        crate::error::check_all_finite("reset.position", position.as_slice())?;
+        crate::error::check_finite("reset.yaw", yaw)?;
+        self.gait = GaitScheduler::new();
+        self.requested_gait = GaitKind::Stand;
+        self.reference =
+            ReferenceTracker::new(position.xy(), yaw, self.cfg.xy_clamp, self.cfg.yaw_clamp);
+        self.swing = [None; NUM_LEGS];
+        self.forces = [Vector3::zeros(); NUM_LEGS];
+        self.tick = 0;
+        self.last_solve_tick = None;
+        self.status = ControllerStatus::new(self.cfg.state_source);
+        Ok(())
+    }
+
+    /// One control tick. `supplied` is the base state when the state source is
+    /// [`StateSource::Truth`] (ignored otherwise).
+    pub fn step(
+        &mut self,
+        sensors: &SensorInput,
+        cmd: &UserCommand,
+        supplied: Option<&SuppliedBaseState>,
+    ) -> Result<&MotorOutput> {
+        sensors.validate()?;
+        cmd.validate()?;
+        self.update_leg_kinematics(sensors);
+        let base = self.base_state(sensors, supplied)?;
+
+        if cmd.gait != self.requested_gait {
+            self.gait
+                .request(cmd.gait, self.cfg.gaits.params(cmd.gait))?;
+            self.requested_gait = cmd.gait;
+        }
+        let was_stance = self.gait.contacts();
+        self.gait.advance(self.cfg.dt)?;
+        let switched = self.gait.contact_switch_since_last_advance();
+        self.reference
+            .advance(cmd, &base.position.xy(), base.rpy.z, self.cfg.dt);
+
+        let base_motion = BaseMotion {
+            position: base.position,
+            rotation: base.rotation,
+            velocity: base.velocity,
+            yaw_rate: cmd.yaw_rate,
+        };
+        let (s, c) = self.reference.yaw.sin_cos();
+        let v_des = Vector2::new(c * cmd.vx - s * cmd.vy, s * cmd.vx + c * cmd.vy);
+        let mut footholds = [Vector3::zeros(); NUM_LEGS];
+        for leg in Leg::ALL {
+            let i = leg.index();
+            let phase = self.gait.leg_phase(leg);
+            let t_td = if phase.stance {
+                phase.time_left_s + phase.swing_duration_s
+            } else {
+                phase.time_left_s
+            };
+            footholds[i] = self
+                .planner
+                .plan(
+                    leg,
+                    &base_motion,
+                    &v_des,
+                    t_td,
+                    phase.stance_duration_s,
+                    &base.plane,
+                )?
+                .position;
+            let foot_world = base.position + base.rotation * self.legs[i].p_body;
+            if !phase.stance && (was_stance[i] || self.swing[i].is_none()) {
+                self.swing[i] = Some(SwingTrajectory::new(
+                    foot_world,
+                    footholds[i],
+                    self.cfg.apex_height,
+                )?);
+            } else if phase.stance {
+                self.swing[i] = None;
+            }
+        }
+
+        let due = match self.last_solve_tick {
+            None => true,
+            Some(t) => self.tick - t >= self.ticks_per_mpc,
+        };
+        if due || switched {
+            self.solve_mpc(cmd, &base, &footholds)?;
+            self.last_solve_tick = Some(self.tick);
+        }
+
+        self.command_legs(sensors, &base, &footholds)?;
+        self.output.check_finite()?;
+        self.status.tick = self.tick;
+        self.status.base_position = base.position;
+        self.status.base_velocity = base.velocity;
+        self.status.rpy = base.rpy;
+        self.status.plane = base.plane;
+        self.status.contacts = self.gait.contacts();
+        self.status.forces = self.forces;
+        self.tick += 1;
+        Ok(&self.output)
+    }
+
+    fn update_leg_kinematics(&mut self, sensors: &SensorInput) {
+        for leg in Leg::ALL {
+            let i = leg.index();
+            let q = sensors.leg_q(i);
+            let j = foot_jacobian(leg, &q);
+            self.legs[i] = LegKinematics {
+                p_body: foot_position(leg, &q),
+                v_body: j * sensors.leg_dq(i),
+                jacobian: j,
+            };
+        }
+    }
+
+    fn base_state(
+        &self,
+        sensors: &SensorInput,
+        supplied: Option<&SuppliedBaseState>,
+    ) -> Result<BaseState> {
+        match self.cfg.state_source {
+            StateSource::Truth => {
+                let b = supplied.ok_or(Error::InvalidConfig {
+                    field: "base",
+                    reason: "the state source is 'truth' but no base state was supplied",
+                })?;
+                b.validate()?;
+                let [w, x, y, z] = b.quaternion;
+                let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                    w, x, y, z,
+                ));
+                let rot = q.to_rotation_matrix();
+                let (roll, pitch, yaw) = rot.euler_angles();
+                Ok(BaseState {
+                    position: b.position,
+                    velocity: b.velocity,
+                    rotation: *rot.matrix(),
+                    omega: rot * b.omega_body,
+                    rpy: Vector3::new(roll, pitch, yaw),
+                    plane: b.plane,
+                })
+            }
+            StateSource::Estimate => {
+                let _ = sensors;
+                Err(Error::InvalidConfig {
+                    field: "state_source",
+                    reason: "the estimator is not available in this build",
+                })
+            }
+        }
+    }
+
+    fn solve_mpc(
+        &mut self,
+        cmd: &UserCommand,
+        base: &BaseState,
+        footholds: &[Vector3<f64>; NUM_LEGS],
+    ) -> Result<()> {
+        let n = self.cfg.mpc.horizon;
+        let dt = self.cfg.mpc.dt;
+        self.gait.predict_contacts(dt, &mut self.contact_plan)?;
+        let com_world = base.position + base.rotation * self.cfg.com_offset;
+        let v_com = base.velocity + base.omega.cross(&(base.rotation * self.cfg.com_offset));
+        let current = self.gait.contacts();
+        let slope = if self.cfg.mpc.cbf.local_enabled {
+            let (pitch, roll) = base.plane.pitch_roll_at_yaw(base.rpy.z);
+            Some(LocalCbfInput { pitch, roll })
+        } else {
+            None
+        };
+        let input = self.mpc.input_mut();
+        input.x0 = SVector::<f64, 12>::from_column_slice(&[
+            base.rpy.x,
+            base.rpy.y,
+            base.rpy.z,
+            com_world.x,
+            com_world.y,
+            com_world.z,
+            base.omega.x,
+            base.omega.y,
+            base.omega.z,
+            v_com.x,
+            v_com.y,
+            v_com.z,
+        ]);
+        self.reference
+            .fill_horizon(cmd, &base.plane, &self.cfg.com_offset, dt, &mut input.x_ref);
+        // Lever arms: the current foot while the leg stays down, the planned foothold after a
+        // swing; measured from the COM predicted by moving the actual COM with the reference
+        // velocity (not from the reference itself, which may lead the body by up to xy_clamp:
+        // that would bias every lever arm and hence the pitch torque).
+        let mut lifted = [false; NUM_LEGS];
+        for k in 0..n {
+            let com_k =
+                com_world + input.x_ref[0].fixed_rows::<3>(9).into_owned() * (k as f64 * dt);
+            for leg in Leg::ALL {
+                let i = leg.index();
+                let planned = self.contact_plan[k][i];
+                if !planned {
+                    lifted[i] = true;
+                }
+                let foot = if current[i] && !lifted[i] {
+                    base.position + base.rotation * self.legs[i].p_body
+                } else {
+                    footholds[i]
+                };
+                input.foot_lever[k][i] = foot - com_k;
+            }
+            input.contact[k] = self.contact_plan[k];
+        }
+        input.plane = base.plane;
+        input.hazard = None;
+        input.slope = slope;
+        let out = self.mpc.solve()?;
+        self.forces = out.forces;
+        self.status.mpc_solves += 1;
+        self.status.last_solve_time_s = out.solve_time_s;
+        self.status.last_iterations = out.iterations;
+        self.status.last_mpc_status = out.status;
+        if out.relaxed {
+            self.status.qp_relaxed_count += 1;
+        }
+        if !out.status.is_solution() {
+            self.status.mpc_failures += 1;
+        }
+        Ok(())
+    }
+
+    fn command_legs(
+        &mut self,
+        sensors: &SensorInput,
+        base: &BaseState,
+        footholds: &[Vector3<f64>; NUM_LEGS],
+    ) -> Result<()> {
+        let base_kin = BaseKinematics {
+            position: base.position,
+            velocity: base.velocity,
+            rotation: base.rotation,
+            omega: base.omega,
+        };
+        let contacts = self.gait.contacts();
+        for leg in Leg::ALL {
+            let i = leg.index();
+            let lk = &self.legs[i];
+            let (tau, dq_des, kd) = match (contacts[i], self.swing[i].as_mut()) {
+                (false, Some(traj)) => {
+                    traj.set_target(footholds[i])?;
+                    let phase = self.gait.leg_phase(leg);
+                    let (p, v, _a) = traj.sample(phase.phase, phase.swing_duration_s)?;
+                    let sc = swing_command(lk, &base_kin, &p, &v, &self.cfg.swing);
+                    (sc.tau, sc.dq, self.cfg.swing.joint_kd)
+                }
+                _ => (
+                    stance_torque(&lk.jacobian, &base.rotation, &self.forces[i]),
+                    Vector3::zeros(),
+                    0.0,
+                ),
+            };
+            for j in 0..3 {
+                let m = 3 * i + j;
+                let limit = TORQUE_LIMITS[j];
+                let t = tau[j];
+                if t.abs() > limit {
+                    self.status.torque_saturations += 1;
+                }
+                self.output.tau[m] = t.clamp(-limit, limit);
+                self.output.q[m] = sensors.q[m];
+                self.output.dq[m] = dq_des[j];
+                self.output.kp[m] = 0.0;
+                self.output.kd[m] = kd;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Roll, pitch, yaw (ZYX) of a rotation matrix.
+pub fn rpy_of(r: &Matrix3<f64>) -> Vector3<f64> {
+    let (roll, pitch, yaw) = Rotation3::from_matrix_unchecked(*r).euler_angles();
+    Vector3::new(roll, pitch, yaw)
+}

@@ -1,0 +1,67 @@
+//! Diagnostics of the controller, refreshed every tick (copied out by the bindings).
+
+use nalgebra::Vector3;
+
+use crate::mpc::MpcStatus;
+use crate::plane::Plane;
+use crate::robot::NUM_LEGS;
+
+use super::config::StateSource;
+
+/// What the last tick did, and counters since reset.
+#[derive(Debug, Clone, Copy)]
+pub struct ControllerStatus {
+    /// Where the base state came from.
+    pub state_source: StateSource,
+    /// Ticks since reset.
+    pub tick: u64,
+    /// Base position used by the tick (trunk origin, world), m.
+    pub base_position: Vector3<f64>,
+    /// Base velocity used by the tick, world, m/s.
+    pub base_velocity: Vector3<f64>,
+    /// Roll, pitch, yaw used by the tick, rad.
+    pub rpy: Vector3<f64>,
+    /// Support plane used by the tick.
+    pub plane: Plane,
+    /// Scheduled contacts after the tick.
+    pub contacts: [bool; NUM_LEGS],
+    /// Ground reaction forces held from the last MPC solve, world, N.
+    pub forces: [Vector3<f64>; NUM_LEGS],
+    /// MPC solves since reset.
+    pub mpc_solves: u64,
+    /// Solves whose CBF rows had to be relaxed.
+    pub qp_relaxed_count: u64,
+    /// Solves that returned no solution (forces from the documented fallback).
+    pub mpc_failures: u64,
+    /// Wall time of the last solve, s.
+    pub last_solve_time_s: f64,
+    /// Interior-point iterations of the last solve.
+    pub last_iterations: u32,
+    /// Solver status of the last solve.
+    pub last_mpc_status: MpcStatus,
+    /// Motor torques that exceeded the motor limit and were saturated to it, count.
+    pub torque_saturations: u64,
+}
+
+impl ControllerStatus {
+    /// Zeroed counters.
+    pub fn new(state_source: StateSource) -> Self {
+        Self {
+            state_source,
+            tick: 0,
+            base_position: Vector3::zeros(),
+            base_velocity: Vector3::zeros(),
+            rpy: Vector3::zeros(),
+            plane: Plane::default(),
+            contacts: [true; NUM_LEGS],
+            forces: [Vector3::zeros(); NUM_LEGS],
+            mpc_solves: 0,
+            qp_relaxed_count: 0,
+            mpc_failures: 0,
+            last_solve_time_s: 0.0,
+            last_iterations: 0,
+            last_mpc_status: MpcStatus::NotSolved,
+            torque_saturations: 0,
+        }
+    }
+}

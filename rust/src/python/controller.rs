@@ -1,0 +1,312 @@
+//! Python binding of the controller: config dict -> Rust config, arrays in, arrays out.
+
+use nalgebra::Vector3;
+use numpy::{AllowTypeChange, PyArray1, PyArrayLike1};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyAny, PyDict};
+
+use super::to_py_err;
+use crate::controller::{
+    Controller, ControllerConfig, SensorInput, StateSource, SuppliedBaseState, UserCommand,
+};
+use crate::gait::{GaitKind, GaitParams};
+use crate::mpc::MpcStatus;
+use crate::Plane;
+
+type Array1<'py> = PyArrayLike1<'py, f64, AllowTypeChange>;
+
+/// Copies a 1-D array of exactly N values, naming `field` on a wrong length.
+fn fixed<const N: usize>(field: &str, a: &Array1<'_>) -> PyResult<[f64; N]> {
+    let view = a.as_array();
+    if view.len() != N {
+        return Err(PyValueError::new_err(format!(
+            "{field}: got {} values, expected {N}",
+            view.len()
+        )));
+    }
+    let mut out = [0.0; N];
+    for (o, v) in out.iter_mut().zip(view.iter()) {
+        *o = *v;
+    }
+    Ok(out)
+}
+
+/// Reads `section.key` from the nested config dict; absent keys keep `default`.
+fn get<'py, T>(
+    cfg: &Bound<'py, PyDict>,
+    section: Option<&str>,
+    key: &str,
+    default: T,
+) -> PyResult<T>
+where
+    T: for<'a> FromPyObject<'a, 'py>,
+    for<'a> <T as FromPyObject<'a, 'py>>::Error: Into<PyErr>,
+{
+    let table = match section {
+        None => cfg.clone(),
+        Some(s) => match cfg.get_item(s)? {
+            None => return Ok(default),
+            Some(t) => t
+                .cast_into::<PyDict>()
+                .map_err(|_| PyValueError::new_err(format!("{s}: expected a dict")))?,
+        },
+    };
+    match table.get_item(key)? {
+        None => Ok(default),
+        Some(v) if v.is_none() => Ok(default),
+        Some(v) => v.extract::<T>().map_err(|e| {
+            let path = section.map_or(key.to_string(), |s| format!("{s}.{key}"));
+            let e: PyErr = e.into();
+            PyValueError::new_err(format!("{path}: {e}"))
+        }),
+    }
+}
+
+pub(crate) fn gait_from_name(name: &str) -> PyResult<GaitKind> {
+    match name {
+        "stand" => Ok(GaitKind::Stand),
+        "trot" => Ok(GaitKind::Trot),
+        "walk" => Ok(GaitKind::Walk),
+        "pace" => Ok(GaitKind::Pace),
+        "bound" => Ok(GaitKind::Bound),
+        other => Err(PyValueError::new_err(format!(
+            "command.gait: {other:?} is not one of stand, trot, walk, pace, bound"
+        ))),
+    }
+}
+
+fn config_from_dict(d: &Bound<'_, PyDict>) -> PyResult<ControllerConfig> {
+    let mut cfg = ControllerConfig::default();
+    cfg.state_source = match get(d, None, "state_source", "estimate".to_string())?.as_str() {
+        "estimate" => StateSource::Estimate,
+        "truth" => StateSource::Truth,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "state_source: {other:?} is not one of 'estimate', 'truth'"
+            )))
+        }
+    };
+    cfg.mpc.mass = get(d, None, "mass", cfg.mpc.mass)?;
+    let m = Some("mpc");
+    cfg.mpc.horizon = get(d, m, "horizon", cfg.mpc.horizon)?;
+    cfg.mpc.dt = get(d, m, "dt", cfg.mpc.dt)?;
+    let qw: Vec<f64> = get(d, m, "q_weights", cfg.mpc.q_weights.to_vec())?;
+    cfg.mpc.q_weights = qw.as_slice().try_into().map_err(|_| {
+        PyValueError::new_err(format!(
+            "mpc.q_weights: got {} values, expected 12",
+            qw.len()
+        ))
+    })?;
+    cfg.mpc.r_weight = get(d, m, "r_weight", cfg.mpc.r_weight)?;
+    cfg.mpc.mu = get(d, m, "mu", cfg.mpc.mu)?;
+    cfg.mpc.f_min = get(d, m, "f_min", cfg.mpc.f_min)?;
+    cfg.mpc.f_max = get(d, m, "f_max", cfg.mpc.f_max)?;
+    cfg.mpc.slack_linear = get(d, m, "slack_linear", cfg.mpc.slack_linear)?;
+    cfg.mpc.slack_quadratic = get(d, m, "slack_quadratic", cfg.mpc.slack_quadratic)?;
+    cfg.mpc.tol = get(d, m, "tol", cfg.mpc.tol)?;
+    cfg.mpc.max_iter = get(d, m, "max_iter", cfg.mpc.max_iter)?;
+    let s = Some("safety");
+    let cbf = &mut cfg.mpc.cbf;
+    cbf.global_enabled = get(d, s, "global_cbf", cbf.global_enabled)?;
+    cbf.local_enabled = get(d, s, "local_cbf", cbf.local_enabled)?;
+    cbf.gamma = get(d, s, "gamma", cbf.gamma)?;
+    cbf.alpha_global = get(d, s, "alpha_global", cbf.alpha_global)?;
+    cbf.alpha_local = get(d, s, "alpha_local", cbf.alpha_local)?;
+    cbf.delta_pitch = get(d, s, "delta_pitch", cbf.delta_pitch)?;
+    cbf.delta_roll = get(d, s, "delta_roll", cbf.delta_roll)?;
+    let g = Some("gait");
+    let with = |p: GaitParams, period: f64, duty: f64| GaitParams {
+        period_s: period,
+        duty,
+        ..p
+    };
+    let t = cfg.gaits;
+    cfg.gaits.trot = with(
+        t.trot,
+        get(d, g, "trot_period", t.trot.period_s)?,
+        get(d, g, "trot_duty", t.trot.duty)?,
+    );
+    cfg.gaits.walk = with(
+        t.walk,
+        get(d, g, "walk_period", t.walk.period_s)?,
+        get(d, g, "walk_duty", t.walk.duty)?,
+    );
+    cfg.gaits.pace = with(
+        t.pace,
+        get(d, g, "pace_period", t.pace.period_s)?,
+        get(d, g, "pace_duty", t.pace.duty)?,
+    );
+    cfg.gaits.bound = with(
+        t.bound,
+        get(d, g, "bound_period", t.bound.period_s)?,
+        get(d, g, "bound_duty", t.bound.duty)?,
+    );
+    let w = Some("swing");
+    cfg.apex_height = get(d, w, "apex_height", cfg.apex_height)?;
+    cfg.raibert.velocity_gain_s = get(d, w, "raibert_gain", cfg.raibert.velocity_gain_s)?;
+    cfg.raibert.max_offset_m = get(d, w, "foothold_clamp", cfg.raibert.max_offset_m)?;
+    cfg.swing.kp = get(d, w, "kp", cfg.swing.kp)?;
+    cfg.swing.kd = get(d, w, "kd", cfg.swing.kd)?;
+    cfg.swing.joint_kd = get(d, w, "joint_kd", cfg.swing.joint_kd)?;
+    cfg.validate().map_err(to_py_err)?;
+    Ok(cfg)
+}
+
+fn status_name(s: &MpcStatus) -> String {
+    match s {
+        MpcStatus::NotSolved => "not_solved".into(),
+        MpcStatus::Solved => "solved".into(),
+        MpcStatus::AlmostSolved => "almost_solved".into(),
+        MpcStatus::Failed { solver, .. } => format!("failed:{solver}"),
+    }
+}
+
+/// The locomotion controller (see `_core.pyi`).
+#[pyclass(name = "Controller", module = "proprio_safe._core")]
+pub struct PyController {
+    inner: Controller,
+}
+
+type CommandTuple = (f64, f64, f64, f64, String, f64, f64);
+
+#[pymethods]
+impl PyController {
+    #[new]
+    #[pyo3(signature = (config=None))]
+    fn new(config: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let cfg = match config {
+            None => ControllerConfig::default(),
+            Some(d) => config_from_dict(d)?,
+        };
+        Ok(Self {
+            inner: Controller::new(cfg).map_err(to_py_err)?,
+        })
+    }
+
+    /// Resets at `position` (world, m) with the yaw of `quaternion` (w, x, y, z).
+    #[pyo3(signature = (quaternion, q, position))]
+    fn reset(
+        &mut self,
+        quaternion: Array1<'_>,
+        q: Array1<'_>,
+        position: Array1<'_>,
+    ) -> PyResult<()> {
+        let quat = fixed::<4>("quaternion", &quaternion)?;
+        let _ = fixed::<12>("q", &q)?;
+        let p = fixed::<3>("position", &position)?;
+        let s = SensorInput {
+            quaternion: quat,
+            ..SensorInput::default()
+        };
+        let rpy = crate::controller::rpy_of(s.orientation().to_rotation_matrix().matrix());
+        self.inner.reset(Vector3::from(p), rpy.z).map_err(to_py_err)
+    }
+
+    /// One tick; returns (tau, q, dq, kp, kd), each a (12,) array.
+    #[pyo3(signature = (quaternion, gyroscope, accelerometer, q, dq, foot_force, command, base=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        quaternion: Array1<'py>,
+        gyroscope: Array1<'py>,
+        accelerometer: Array1<'py>,
+        q: Array1<'py>,
+        dq: Array1<'py>,
+        foot_force: Array1<'py>,
+        command: CommandTuple,
+        base: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        let sensors = SensorInput {
+            quaternion: fixed::<4>("low_state.quaternion", &quaternion)?,
+            gyroscope: fixed::<3>("low_state.gyroscope", &gyroscope)?,
+            accelerometer: fixed::<3>("low_state.accelerometer", &accelerometer)?,
+            q: fixed::<12>("low_state.q", &q)?,
+            dq: fixed::<12>("low_state.dq", &dq)?,
+            foot_force: fixed::<4>("low_state.foot_force", &foot_force)?,
+        };
+        let (vx, vy, yaw_rate, body_height, gait, pitch, roll) = command;
+        let cmd = UserCommand {
+            vx,
+            vy,
+            yaw_rate,
+            body_height,
+            gait: gait_from_name(&gait)?,
+            pitch,
+            roll,
+        };
+        let supplied = match base {
+            None => None,
+            Some(b) => {
+                let (p, qt, v, w, n, d): (
+                    Array1<'_>,
+                    Array1<'_>,
+                    Array1<'_>,
+                    Array1<'_>,
+                    Array1<'_>,
+                    f64,
+                ) = b.extract()?;
+                let n = Vector3::from(fixed::<3>("base.plane_normal", &n)?);
+                Some(SuppliedBaseState {
+                    position: Vector3::from(fixed::<3>("base.position", &p)?),
+                    quaternion: fixed::<4>("base.quaternion", &qt)?,
+                    velocity: Vector3::from(fixed::<3>("base.velocity", &v)?),
+                    omega_body: Vector3::from(fixed::<3>("base.omega_body", &w)?),
+                    plane: Plane::from_coefficients(n, d).map_err(to_py_err)?,
+                })
+            }
+        };
+        let inner = &mut self.inner;
+        let out = py
+            .detach(|| inner.step(&sensors, &cmd, supplied.as_ref()).copied())
+            .map_err(to_py_err)?;
+        let arrays = [
+            PyArray1::from_slice(py, &out.tau),
+            PyArray1::from_slice(py, &out.q),
+            PyArray1::from_slice(py, &out.dq),
+            PyArray1::from_slice(py, &out.kp),
+            PyArray1::from_slice(py, &out.kd),
+        ];
+        pyo3::types::PyTuple::new(py, arrays)
+    }
+
+    /// MPC counters: solves, last_solve_time_s, last_iterations, qp_relaxed_count.
+    fn mpc_stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let s = self.inner.status();
+        let d = PyDict::new(py);
+        d.set_item("solves", s.mpc_solves)?;
+        d.set_item("last_solve_time_s", s.last_solve_time_s)?;
+        d.set_item("last_iterations", s.last_iterations)?;
+        d.set_item("qp_relaxed_count", s.qp_relaxed_count)?;
+        Ok(d)
+    }
+
+    /// Diagnostics of the last tick (see `_core.pyi`).
+    fn status<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let s = self.inner.status();
+        let d = PyDict::new(py);
+        d.set_item("state_source", s.state_source.name())?;
+        d.set_item("tick", s.tick)?;
+        d.set_item("base_position", s.base_position.as_slice().to_vec())?;
+        d.set_item("base_velocity", s.base_velocity.as_slice().to_vec())?;
+        d.set_item("rpy", s.rpy.as_slice().to_vec())?;
+        d.set_item("plane_normal", s.plane.normal.as_slice().to_vec())?;
+        d.set_item("plane_d", s.plane.d)?;
+        d.set_item("contacts", s.contacts.to_vec())?;
+        let forces: Vec<Vec<f64>> = s.forces.iter().map(|f| f.as_slice().to_vec()).collect();
+        d.set_item("forces", forces)?;
+        d.set_item("mpc_solves", s.mpc_solves)?;
+        d.set_item("qp_relaxed_count", s.qp_relaxed_count)?;
+        d.set_item("mpc_failures", s.mpc_failures)?;
+        d.set_item("last_solve_time_s", s.last_solve_time_s)?;
+        d.set_item("last_mpc_status", status_name(&s.last_mpc_status))?;
+        d.set_item("torque_saturations", s.torque_saturations)?;
+        Ok(d)
+    }
+}
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyController>()?;
+    Ok(())
+}
