@@ -798,12 +798,18 @@ mod tests {
                         + nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), q[0])
                             * Vector3::new(0.0, abduction_offset(leg), 0.0);
                     let d = (reached - thigh_joint).norm();
-                    assert!(
-                        (d - d_min).abs() < 1e-9 || (d - d_max).abs() < 1e-9 || {
-                            // Only the lateral projection applied: the distance stays in range.
-                            (d_min - 1e-9..=d_max + 1e-9).contains(&d)
-                        }
-                    );
+                    let r = p - hip_offset(leg);
+                    if r.y.hypot(r.z) >= ABDUCTION_LENGTH {
+                        // Only the radial projection applied: the foot lands on a reach
+                        // boundary, in the same abducted leg plane and direction as the target.
+                        let at_min = (d - d_min).abs() < 1e-9;
+                        assert!(at_min || (d - d_max).abs() < 1e-9, "d {d}");
+                        let to_target = (p - thigh_joint).normalize();
+                        assert!(((reached - thigh_joint) / d - to_target).norm() < 1e-9);
+                    } else {
+                        // Lateral projection: the distance is within reach.
+                        assert!((d_min - 1e-9..=d_max + 1e-9).contains(&d), "d {d}");
+                    }
                     assert!(q[2] >= URDF_JOINT_LIMITS.min[2] - 1e-9);
                     assert!(q[2] <= URDF_JOINT_LIMITS.max[2] + 1e-9);
                 }

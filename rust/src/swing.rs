@@ -164,7 +164,8 @@ impl FootholdPlanner {
     /// configured joint margin.
     ///
     /// * `desired_velocity`: commanded horizontal velocity v_des, world, m/s.
-    /// * `time_to_touchdown_s` (t_td >= 0): for a swinging leg, `LegPhase::time_left_s`.
+    /// * `time_to_touchdown_s` (t_td >= 0): for a swinging leg, `LegPhase::time_left_s`; for the
+    ///   next touchdown of a stance leg, `time_left_s + swing_duration_s`.
     /// * `stance_duration_s` (T_st >= 0): the stance after touchdown, `LegPhase::stance_duration_s`
     ///   of the swinging leg.
     /// * h is the trunk origin's height above `plane` (vertical); it must be positive.
