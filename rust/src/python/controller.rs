@@ -77,8 +77,7 @@ pub(crate) fn gait_from_name(name: &str) -> PyResult<GaitKind> {
 }
 
 fn config_from_dict(d: &Bound<'_, PyDict>) -> PyResult<ControllerConfig> {
-    let mut cfg = ControllerConfig::default();
-    cfg.state_source = match get(d, None, "state_source", "estimate".to_string())?.as_str() {
+    let state_source = match get(d, None, "state_source", "estimate".to_string())?.as_str() {
         "estimate" => StateSource::Estimate,
         "truth" => StateSource::Truth,
         other => {
@@ -86,6 +85,10 @@ fn config_from_dict(d: &Bound<'_, PyDict>) -> PyResult<ControllerConfig> {
                 "state_source: {other:?} is not one of 'estimate', 'truth'"
             )))
         }
+    };
+    let mut cfg = ControllerConfig {
+        state_source,
+        ..ControllerConfig::default()
     };
     cfg.mpc.mass = get(d, None, "mass", cfg.mpc.mass)?;
     let m = Some("mpc");

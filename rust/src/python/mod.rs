@@ -6,6 +6,7 @@ use pyo3::prelude::*;
 use crate::Error;
 
 mod controller;
+mod kinematics;
 
 /// Converts a core error into a Python `ValueError` carrying the same message.
 pub(crate) fn to_py_err(e: Error) -> PyErr {
@@ -16,5 +17,6 @@ pub(crate) fn to_py_err(e: Error) -> PyErr {
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     controller::register(m)?;
+    kinematics::register(m)?;
     Ok(())
 }
