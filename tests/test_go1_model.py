@@ -131,7 +131,7 @@ def test_options_and_foot_contact_parameters(model):
     for leg in LEG_NAMES:
         foot = model.geom(f"{leg}_foot")
         assert foot.size[0] == FOOT_R
-        assert foot.condim[0] == 6
+        assert foot.condim[0] == 3
         assert foot.priority[0] == 1
         np.testing.assert_allclose(foot.friction, (0.8, 0.02, 0.01))
         np.testing.assert_allclose(foot.solimp[:3], (0.9, 0.95, 0.001))

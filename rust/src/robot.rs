@@ -579,6 +579,81 @@ impl Accumulator {
     }
 }
 
+/// Joint origins and link orientations of one leg in the trunk frame.
+struct LegChain {
+    p_hip: Vector3<f64>,
+    r_hip: Matrix3<f64>,
+    p_thigh: Vector3<f64>,
+    r_thigh: Matrix3<f64>,
+    p_calf: Vector3<f64>,
+    r_calf: Matrix3<f64>,
+    p_foot: Vector3<f64>,
+}
+
+impl LegChain {
+    fn new(leg: Leg, q: &Vector3<f64>) -> Self {
+        let p_hip = hip_offset(leg);
+        let r_hip = *nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), q[0]).matrix();
+        let p_thigh = p_hip + r_hip * Vector3::new(0.0, abduction_offset(leg), 0.0);
+        let r_thigh = r_hip * nalgebra::Rotation3::from_axis_angle(&Vector3::y_axis(), q[1]).matrix();
+        let p_calf = p_thigh + r_thigh * Vector3::new(0.0, 0.0, -THIGH_LENGTH);
+        let r_calf = r_thigh * nalgebra::Rotation3::from_axis_angle(&Vector3::y_axis(), q[2]).matrix();
+        let p_foot = p_calf + r_calf * Vector3::new(0.0, 0.0, -CALF_LENGTH);
+        Self {
+            p_hip,
+            r_hip,
+            p_thigh,
+            r_thigh,
+            p_calf,
+            r_calf,
+            p_foot,
+        }
+    }
+
+    /// Thigh rotor position (fixed to the hip link).
+    fn thigh_rotor(&self, leg: Leg) -> Vector3<f64> {
+        self.p_hip + self.r_hip * Vector3::new(0.0, leg.side_sign() * THIGH_ROTOR_Y_FL, 0.0)
+    }
+
+    /// Calf rotor position (fixed to the thigh link).
+    fn calf_rotor(&self, leg: Leg) -> Vector3<f64> {
+        self.p_thigh + self.r_thigh * Vector3::new(0.0, leg.side_sign() * CALF_ROTOR_Y_FL, 0.0)
+    }
+}
+
+/// Joint torques that hold the links of `leg` against gravity at joint angles `q`, N m, given
+/// gravity in the trunk frame (`R^T (0, 0, -9.81)`). Adding them to a stance leg's
+/// `-J^T R^T f` makes the ground force equal `f` (the MPC's model carries the legs' mass in
+/// the whole-body mass); without them each stance foot also pushes the leg's own weight.
+pub fn leg_gravity_compensation(leg: Leg, q: &Vector3<f64>, gravity_body: &Vector3<f64>) -> Vector3<f64> {
+    let ch = LegChain::new(leg, q);
+    // Point masses (world position of the CoM, mass) and the last joint each hangs from.
+    let link_com = |link: &LinkInertial, p: &Vector3<f64>, r: &Matrix3<f64>| p + r * Vector3::from(link.com);
+    let hip = leg_link(LegLink::Hip, leg);
+    let thigh = leg_link(LegLink::Thigh, leg);
+    let masses: [(Vector3<f64>, f64, usize); 6] = [
+        (link_com(&hip, &ch.p_hip, &ch.r_hip), hip.mass, 0),
+        (ch.thigh_rotor(leg), ROTOR_MASS, 0),
+        (link_com(&thigh, &ch.p_thigh, &ch.r_thigh), thigh.mass, 1),
+        (ch.calf_rotor(leg), ROTOR_MASS, 1),
+        (link_com(&CALF, &ch.p_calf, &ch.r_calf), CALF.mass, 2),
+        (ch.p_foot, FOOT.mass, 2),
+    ];
+    let axes = [Vector3::x(), ch.r_hip * Vector3::y(), ch.r_hip * Vector3::y()];
+    let origins = [ch.p_hip, ch.p_thigh, ch.p_calf];
+    let mut tau = Vector3::zeros();
+    for j in 0..JOINTS_PER_LEG {
+        // Generalised gravity force on joint j: sum over the links it carries of a_j . (c - o_j) x m g.
+        let moment: Vector3<f64> = masses
+            .iter()
+            .filter(|(_, _, last)| *last >= j)
+            .map(|(c, m, _)| (c - origins[j]).cross(&(gravity_body * *m)))
+            .sum();
+        tau[j] = -axes[j].dot(&moment);
+    }
+    tau
+}
+
 /// Whole-robot mass, CoM and composite inertia about the CoM (trunk frame) for joint angles `q`
 /// (one (hip, thigh, calf) vector per leg, SDK order), from the URDF link data: trunk, IMU link,
 /// and per leg hip, thigh, calf, foot and the hip/thigh/calf rotors (fixed to trunk, hip and
@@ -607,25 +682,13 @@ pub fn composite_inertia(q: &[Vector3<f64>; NUM_LEGS]) -> CompositeInertia {
         );
         acc.add(&HIP_ROTOR, &hip_rotor_at, &eye);
 
-        let p_hip = hip_offset(leg);
-        let r_hip = *nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), qi[0]).matrix();
-        acc.add(&leg_link(LegLink::Hip, leg), &p_hip, &r_hip);
-        let thigh_rotor_at = p_hip + r_hip * Vector3::new(0.0, side * THIGH_ROTOR_Y_FL, 0.0);
-        acc.add(&KNEE_ROTOR, &thigh_rotor_at, &r_hip);
-
-        let p_thigh = p_hip + r_hip * Vector3::new(0.0, abduction_offset(leg), 0.0);
-        let r_thigh =
-            r_hip * nalgebra::Rotation3::from_axis_angle(&Vector3::y_axis(), qi[1]).matrix();
-        acc.add(&leg_link(LegLink::Thigh, leg), &p_thigh, &r_thigh);
-        let calf_rotor_at = p_thigh + r_thigh * Vector3::new(0.0, side * CALF_ROTOR_Y_FL, 0.0);
-        acc.add(&KNEE_ROTOR, &calf_rotor_at, &r_thigh);
-
-        let p_calf = p_thigh + r_thigh * Vector3::new(0.0, 0.0, -THIGH_LENGTH);
-        let r_calf =
-            r_thigh * nalgebra::Rotation3::from_axis_angle(&Vector3::y_axis(), qi[2]).matrix();
-        acc.add(&CALF, &p_calf, &r_calf);
-        let p_foot = p_calf + r_calf * Vector3::new(0.0, 0.0, -CALF_LENGTH);
-        acc.add(&FOOT, &p_foot, &r_calf);
+        let ch = LegChain::new(leg, qi);
+        acc.add(&leg_link(LegLink::Hip, leg), &ch.p_hip, &ch.r_hip);
+        acc.add(&KNEE_ROTOR, &ch.thigh_rotor(leg), &ch.r_hip);
+        acc.add(&leg_link(LegLink::Thigh, leg), &ch.p_thigh, &ch.r_thigh);
+        acc.add(&KNEE_ROTOR, &ch.calf_rotor(leg), &ch.r_thigh);
+        acc.add(&CALF, &ch.p_calf, &ch.r_calf);
+        acc.add(&FOOT, &ch.p_foot, &ch.r_calf);
     }
     let com = acc.moment / acc.mass;
     let inertia = acc.inertia_origin
@@ -898,4 +961,27 @@ mod tests {
         assert!(out.com.y > base.com.y + 1e-3);
         assert!((out.mass - base.mass).abs() < 1e-12);
     }
+    #[test]
+    fn gravity_compensation_is_the_gradient_of_the_potential_energy() {
+        let g = Vector3::new(0.3, -0.5, -9.7);
+        let mut rng = Rng(7);
+        for leg in Leg::ALL {
+            let mut q = [Vector3::from(HOME_POSE); NUM_LEGS];
+            q[leg.index()] = rng.joint_angles(leg);
+            let hold = leg_gravity_compensation(leg, &q[leg.index()], &g);
+            // V(q) = -g . (m c(q)) of the whole robot; holding torque = dV/dq.
+            let potential = |q: &[Vector3<f64>; NUM_LEGS]| {
+                let c = composite_inertia(q);
+                -g.dot(&(c.com * c.mass))
+            };
+            for j in 0..JOINTS_PER_LEG {
+                let (mut qp, mut qm) = (q, q);
+                qp[leg.index()][j] += 1e-6;
+                qm[leg.index()][j] -= 1e-6;
+                let fd = (potential(&qp) - potential(&qm)) / 2e-6;
+                assert!((hold[j] - fd).abs() < 1e-6, "{leg:?} joint {j}: {} vs {fd}", hold[j]);
+            }
+        }
+    }
+
 }

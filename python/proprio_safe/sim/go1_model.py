@@ -22,7 +22,7 @@ Choices that are not in the URDF (documented here because the URDF has none, or 
 - joint frictionloss 0.2 N m: the Coulomb friction of the URDF before 2024 and of menagerie;
 - robot geoms collide with the terrain only (contype 1, conaffinity 0): no self-collision, which
   the Go1's leg layout (legs outboard of the trunk) makes rare in walking;
-- foot sphere r 0.02 (URDF collision), condim 6, friction (0.8, 0.02, 0.01), priority 1 and the
+- foot sphere r 0.02 (URDF collision), condim 3 (sliding friction 0.8), priority 1 and the
   soft solimp (0.015, 1, 0.031) of menagerie's rubber feet, so foot-terrain contacts use the foot's
   parameters whatever the terrain says. This contact is soft: under the standing load (about 32 N
   per foot) the foot centre sinks to about 1.5 mm above the terrain, i.e. 18.5 mm of its 20 mm
@@ -74,7 +74,10 @@ FOOT_FRICTION = (0.8, 0.02, 0.01)
 # menagerie setting (0.015, 1, 0.031) lets it sink 18.5 mm of its 20 mm radius, which would bias
 # every foot-height measurement the estimator scores against.
 FOOT_SOLIMP = (0.9, 0.95, 0.001)
-FOOT_CONDIM = 6
+# Sliding friction only. Menagerie's condim 6 adds rolling friction 0.01 m (a 1 cm rolling lever
+# on a 2 cm rubber ball, some 30x a rubber-on-floor rolling resistance): it resists the calf
+# rotating over the foot and absorbed ~5 N of every walking stride's propulsion in our runs.
+FOOT_CONDIM = 3
 FOOT_PRIORITY = 1
 TIMESTEP = 0.001  #: physics step (s); the adapter takes 2 per 500 Hz control tick
 IMPRATIO = 100.0

@@ -16,7 +16,7 @@ use crate::error::{Error, Result};
 use crate::gait::{GaitKind, GaitScheduler};
 use crate::mpc::{LocalCbfInput, Mpc};
 use crate::plane::Plane;
-use crate::robot::{foot_jacobian, foot_position, Leg, NUM_LEGS, TORQUE_LIMITS};
+use crate::robot::{foot_jacobian, foot_position, leg_gravity_compensation, Leg, NUM_LEGS, TORQUE_LIMITS};
 use crate::swing::{BaseMotion, FootholdPlanner, SwingTrajectory};
 
 pub use config::{ControllerConfig, GaitTable, StateSource};
@@ -317,8 +317,11 @@ impl Controller {
         input.plane = base.plane;
         input.hazard = None;
         input.slope = slope;
+        self.status.mpc_x0 = input.x0;
+        self.status.mpc_x_ref0 = input.x_ref[0];
         let out = self.mpc.solve()?;
         self.forces = out.forces;
+        self.status.mpc_x_pred0 = out.predicted[0];
         self.status.mpc_solves += 1;
         self.status.last_solve_time_s = out.solve_time_s;
         self.status.last_iterations = out.iterations;
@@ -345,9 +348,13 @@ impl Controller {
             omega: base.omega,
         };
         let contacts = self.gait.contacts();
+        let gravity_body = base.rotation.transpose() * Vector3::new(0.0, 0.0, -crate::mpc::GRAVITY);
         for leg in Leg::ALL {
             let i = leg.index();
             let lk = &self.legs[i];
+            // Holding the leg's own links against gravity makes the realised ground force equal
+            // the MPC's force (whose model carries the legs in the whole-body mass).
+            let hold = leg_gravity_compensation(leg, &sensors.leg_q(i), &gravity_body);
             let (tau, dq_des, kd) = match (contacts[i], self.swing[i].as_mut()) {
                 (false, Some(traj)) => {
                     traj.set_target(footholds[i])?;
@@ -365,7 +372,7 @@ impl Controller {
             for j in 0..3 {
                 let m = 3 * i + j;
                 let limit = TORQUE_LIMITS[j];
-                let t = tau[j];
+                let t = tau[j] + hold[j];
                 if t.abs() > limit {
                     self.status.torque_saturations += 1;
                 }

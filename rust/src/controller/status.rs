@@ -1,6 +1,6 @@
 //! Diagnostics of the controller, refreshed every tick (copied out by the bindings).
 
-use nalgebra::Vector3;
+use nalgebra::{SVector, Vector3};
 
 use crate::mpc::MpcStatus;
 use crate::plane::Plane;
@@ -39,6 +39,12 @@ pub struct ControllerStatus {
     pub last_iterations: u32,
     /// Solver status of the last solve.
     pub last_mpc_status: MpcStatus,
+    /// MPC initial state of the last solve [rpy, p_com, omega, v_com].
+    pub mpc_x0: SVector<f64, 12>,
+    /// MPC reference of the first horizon step of the last solve.
+    pub mpc_x_ref0: SVector<f64, 12>,
+    /// MPC prediction of the first horizon step of the last solve.
+    pub mpc_x_pred0: SVector<f64, 12>,
     /// Motor torques that exceeded the motor limit and were saturated to it, count.
     pub torque_saturations: u64,
 }
@@ -61,6 +67,9 @@ impl ControllerStatus {
             last_solve_time_s: 0.0,
             last_iterations: 0,
             last_mpc_status: MpcStatus::NotSolved,
+            mpc_x0: SVector::zeros(),
+            mpc_x_ref0: SVector::zeros(),
+            mpc_x_pred0: SVector::zeros(),
             torque_saturations: 0,
         }
     }

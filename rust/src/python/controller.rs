@@ -305,6 +305,9 @@ impl PyController {
         d.set_item("last_solve_time_s", s.last_solve_time_s)?;
         d.set_item("last_mpc_status", status_name(&s.last_mpc_status))?;
         d.set_item("torque_saturations", s.torque_saturations)?;
+        d.set_item("mpc_x0", s.mpc_x0.as_slice().to_vec())?;
+        d.set_item("mpc_x_ref0", s.mpc_x_ref0.as_slice().to_vec())?;
+        d.set_item("mpc_x_pred0", s.mpc_x_pred0.as_slice().to_vec())?;
         Ok(d)
     }
 }
