@@ -8,7 +8,7 @@ use super::config::MpcConfig;
 use super::friction;
 use super::input::MpcInput;
 use super::layout::{local_state, Layout, GLOBAL_STATE, LEGS, LOCAL_ROWS, NX, SLACKS_PER_STEP};
-use super::srb::{self, RPY};
+use super::srb::{self, Vec12, POS, RPY};
 
 /// Heading used by the model at step k (the transition k -> k+1 and the CBF rows on x_k):
 /// the measured yaw for k = 0, the reference yaw of x_k for k >= 1.
@@ -20,8 +20,22 @@ pub fn model_yaw(input: &MpcInput, k: usize) -> f64 {
     }
 }
 
-/// Writes q (cost), the updatable nzval entries of A and all of b for `input`.
-/// `input` must have been validated for `layout.n` steps.
+/// Origin of the QP's state variables: the QP's x_k is the state minus this shift, i.e. yaw and
+/// position are relative to x0's yaw and position. The model is invariant to that shift ((A_d - I)
+/// is zero on the yaw and position columns), so the solution is unchanged, but the cost vector no
+/// longer grows with the distance walked from the world origin, which keeps the solver's
+/// relative tolerances meaningful.
+pub fn origin_shift(input: &MpcInput) -> Vec12 {
+    let mut s = Vec12::zeros();
+    s[RPY + 2] = input.x0[RPY + 2];
+    for j in POS..POS + 3 {
+        s[j] = input.x0[j];
+    }
+    s
+}
+
+/// Writes q (cost), the updatable nzval entries of A and all of b for `input`, in the shifted
+/// coordinates of [`origin_shift`]. `input` must have been validated for `layout.n` steps.
 pub fn write(
     layout: &Layout,
     cfg: &MpcConfig,
@@ -32,7 +46,8 @@ pub fn write(
     b: &mut [f64],
 ) {
     let n = layout.n;
-    write_cost(layout, cfg, input, q);
+    let shift = origin_shift(input);
+    write_cost(layout, cfg, input, &shift, q);
     let plane_rows = friction::rows(&input.plane.rotation(), cfg.mu);
     for k in 0..n {
         let model = srb::discretise(
@@ -54,7 +69,7 @@ pub fn write(
         }
         // x_1 - B_d u_0 = A_d x_0 + C_d; x_{k+1} - A_d x_k - B_d u_k = C_d.
         let rhs = if k == 0 {
-            model.a * input.x0 + model.c
+            model.a * (input.x0 - shift) + model.c
         } else {
             model.c
         };
@@ -78,7 +93,11 @@ pub fn write(
             }
         }
     }
-    let global = cbf::global_row(input.hazard.as_ref(), &cfg.cbf);
+    let global = cbf::global_row(
+        input.hazard.as_ref(),
+        &shift.fixed_rows::<2>(POS).into(),
+        &cfg.cbf,
+    );
     for k in 1..=n {
         for i in 0..GLOBAL_STATE.len() {
             a_nz[layout.nz_global(k, i)] = global.coeffs[i];
@@ -97,11 +116,11 @@ pub fn write(
     }
 }
 
-/// q = -2 Q x_ref on the states, 0 on the forces, slack_linear on the slacks.
-fn write_cost(layout: &Layout, cfg: &MpcConfig, input: &MpcInput, q: &mut [f64]) {
+/// q = -2 Q (x_ref - shift) on the states, 0 on the forces, slack_linear on the slacks.
+fn write_cost(layout: &Layout, cfg: &MpcConfig, input: &MpcInput, shift: &Vec12, q: &mut [f64]) {
     for k in 1..=layout.n {
         for j in 0..NX {
-            q[layout.var_x(k, j)] = -2.0 * cfg.q_weights[j] * input.x_ref[k - 1][j];
+            q[layout.var_x(k, j)] = -2.0 * cfg.q_weights[j] * (input.x_ref[k - 1][j] - shift[j]);
         }
     }
     for k in 0..layout.n {

@@ -2,6 +2,8 @@
 //! its own non-negative slack s. Inactive rows keep their structural entries with zero
 //! coefficients and the harmless bound 0 <= 1.
 
+use nalgebra::Vector2;
+
 use super::config::CbfConfig;
 use super::input::{GlobalCbfInput, LocalCbfInput};
 
@@ -22,16 +24,20 @@ impl<const K: usize> Row<K> {
     };
 }
 
-/// Global row on (vx, vy, px, py) of x_k. From -d.Pdot >= -alpha (d.S' - d.P - gamma):
-/// d.v + alpha d.p <= alpha (d.S' - gamma).
-pub fn global_row(hazard: Option<&GlobalCbfInput>, cfg: &CbfConfig) -> Row<4> {
+/// Global row on (vx, vy, px, py) of x_k, with positions relative to `origin_xy`. From
+/// -d.Pdot >= -alpha (d.S' - d.P - gamma): d.v + alpha d.p <= alpha (d.(S' - origin) - gamma).
+pub fn global_row(
+    hazard: Option<&GlobalCbfInput>,
+    origin_xy: &Vector2<f64>,
+    cfg: &CbfConfig,
+) -> Row<4> {
     match hazard {
         Some(h) if cfg.global_enabled => {
             let d = h.direction_xy;
             let a = cfg.alpha_global;
             Row {
                 coeffs: [d.x, d.y, a * d.x, a * d.y],
-                b: a * (d.dot(&h.boundary_point_xy) - cfg.gamma),
+                b: a * (d.dot(&(h.boundary_point_xy - origin_xy)) - cfg.gamma),
             }
         }
         _ => Row::INACTIVE,
@@ -75,7 +81,6 @@ pub fn local_rows(slope: Option<&LocalCbfInput>, yaw: f64, cfg: &CbfConfig) -> [
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::Vector2;
 
     #[test]
     fn global_row_is_tight_exactly_at_the_margin_with_zero_speed() {
@@ -84,9 +89,10 @@ mod tests {
             direction_xy: Vector2::new(0.6, 0.8),
             boundary_point_xy: Vector2::new(2.0, 1.0),
         };
-        let row = global_row(Some(&h), &cfg);
+        let origin = Vector2::new(0.5, -0.3);
+        let row = global_row(Some(&h), &origin, &cfg);
         // A point at distance gamma before the boundary along d, standing still.
-        let p = h.boundary_point_xy - h.direction_xy * cfg.gamma;
+        let p = h.boundary_point_xy - h.direction_xy * cfg.gamma - origin;
         let lhs = row.coeffs[2] * p.x + row.coeffs[3] * p.y;
         assert!((lhs - row.b).abs() < 1e-12);
     }
@@ -104,7 +110,7 @@ mod tests {
         assert!(local_rows(Some(&slope), 0.3, &cfg)
             .iter()
             .all(|r| r.coeffs == [0.0; 3] && r.b == INACTIVE_B));
-        assert_eq!(global_row(None, &cfg).b, INACTIVE_B);
+        assert_eq!(global_row(None, &Vector2::zeros(), &cfg).b, INACTIVE_B);
     }
 
     #[test]

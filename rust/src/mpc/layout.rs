@@ -1,6 +1,7 @@
 //! Variable and row index maps of the sparse (x, u) QP and its fixed CSC sparsity pattern.
 //!
-//! Variables (n = 29 N): `[x_1 .. x_N (12 each), u_0 .. u_{N-1} (12 each, leg-major: FR, FL,
+//! Variables (n = 29 N): `[x_1 .. x_N (12 each, yaw and position relative to those of x_0, see
+//! `assemble::origin_shift`), u_0 .. u_{N-1} (12 each, leg-major: FR, FL,
 //! RR, RL, each x y z), slacks]`, where the slacks are one per CBF row per step:
 //! for step k = 1..N, `[global, pitch_lower, pitch_upper, roll_lower, roll_upper]`.
 //!

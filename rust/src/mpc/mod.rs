@@ -139,9 +139,10 @@ impl Mpc {
                 let i = self.layout.var_u(0, leg, 0);
                 out.forces[leg] = Vector3::new(x[i], x[i + 1], x[i + 2]);
             }
+            let shift = assemble::origin_shift(&self.input);
             for (k, pred) in out.predicted.iter_mut().enumerate() {
                 let i = self.layout.var_x(k + 1, 0);
-                *pred = SVector::<f64, NX>::from_column_slice(&x[i..i + NX]);
+                *pred = SVector::<f64, NX>::from_column_slice(&x[i..i + NX]) + shift;
             }
             out.status = if status == clarabel::solver::SolverStatus::Solved {
                 MpcStatus::Solved

@@ -9,8 +9,16 @@ use super::config::MpcConfig;
 use super::layout::Layout;
 use crate::error::{Error, Result};
 
+/// Static KKT regularisation. Clarabel's default 1e-8 is of the order of the force curvature 2R
+/// after its cost scaling (about 1.6e-8 with R = 1e-5 and the slack penalties), so it needed
+/// iterative refinement to undo; 1e-10 keeps the factorisation close to the true KKT matrix.
+/// Measured on seeded instances against a tight reference: equal or better force accuracy
+/// without refinement, about 35 % less time per solve, no failed solve.
+pub const STATIC_REGULARIZATION: f64 = 1e-10;
+
 /// Solver settings: no printing (it allocates), no presolve (it would forbid data updates),
-/// equilibration on (computed once at setup from a nominal instance), direct QDLDL.
+/// equilibration on (computed once at setup from a nominal instance), direct QDLDL, small static
+/// regularisation and no iterative refinement (see [`STATIC_REGULARIZATION`]).
 pub fn settings(cfg: &MpcConfig) -> Result<DefaultSettings<f64>> {
     DefaultSettingsBuilder::default()
         .verbose(false)
@@ -22,6 +30,8 @@ pub fn settings(cfg: &MpcConfig) -> Result<DefaultSettings<f64>> {
         .tol_gap_abs(cfg.tol)
         .tol_gap_rel(cfg.tol)
         .tol_feas(cfg.tol)
+        .static_regularization_constant(STATIC_REGULARIZATION)
+        .iterative_refinement_enable(false)
         .build()
         .map_err(|e| Error::Solver {
             stage: "settings",
