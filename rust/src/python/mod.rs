@@ -7,6 +7,7 @@ use crate::Error;
 
 mod controller;
 mod kinematics;
+mod mpc;
 
 /// Converts a core error into a Python `ValueError` carrying the same message.
 pub(crate) fn to_py_err(e: Error) -> PyErr {
@@ -18,5 +19,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     controller::register(m)?;
     kinematics::register(m)?;
+    mpc::register(m)?;
     Ok(())
 }
