@@ -52,7 +52,8 @@ def test_to_dict_round_trips_through_config_from_dict():
         ({"safety": {"l_max": 0.1}}, "safety.l_max"),
         ({"estimator": {"mode": "fancy"}}, "estimator.mode: 'fancy'"),
         ({"mpc": {"q_weights": [1.0, 2.0]}}, "mpc.q_weights: got 2 values, expected 12"),
-        ({"body_height": float("nan")}, "body_height"),
+        ({"mass": float("nan")}, "mass"),
+        ({"mpc": {"solve_every_ticks": 30}}, "mpc.solve_every_ticks"),
         ({"swing": 3}, "swing: expected a table"),
     ],
 )

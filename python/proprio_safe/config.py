@@ -143,6 +143,8 @@ class MpcConfig:
         slack_quadratic: quadratic penalty of CBF slack.
         tol: solver tolerance (gap and feasibility), -.
         max_iter: solver iteration limit (-).
+        solve_every_ticks: control ticks (0.002 s) between re-solves, besides the re-solve at
+            every contact switch; at most dt / 0.002.
     """
 
     horizon: int = 10
@@ -158,6 +160,7 @@ class MpcConfig:
     slack_quadratic: float = 1e6
     tol: float = 1e-7
     max_iter: int = 100
+    solve_every_ticks: int = 8
 
     def validate(self, prefix: str = "mpc") -> None:
         if not isinstance(self.horizon, int) or not 1 <= self.horizon <= 50:
@@ -176,6 +179,12 @@ class MpcConfig:
         _check_range(f"{prefix}.tol", self.tol, 1e-12, 1e-2)
         if not isinstance(self.max_iter, int) or self.max_iter < 1:
             raise ConfigError(f"{prefix}.max_iter: {self.max_iter!r} is not a positive integer")
+        per_step = round(self.dt / 0.002)
+        if not isinstance(self.solve_every_ticks, int) or not 1 <= self.solve_every_ticks <= per_step:
+            raise ConfigError(
+                f"{prefix}.solve_every_ticks: {self.solve_every_ticks!r} is not an integer "
+                f"in [1, {per_step}]"
+            )
 
 
 @dataclass(frozen=True)
@@ -269,14 +278,12 @@ class ControllerConfig:
     """Everything the :class:`proprio_safe.Controller` needs.
 
     Attributes:
-        body_height: trunk origin height above the support plane, m.
         state_source: ``"estimate"`` (the estimator, no ground truth) or ``"truth"`` (a base
             state supplied by the caller each tick, e.g. the simulator's ground truth).
         mass: whole-robot mass used by the MPC, kg (None: computed from the Go1 link data).
         contact, safety, mpc, gait, swing, estimator: the sub-configurations.
     """
 
-    body_height: float = 0.28
     state_source: str = "estimate"
     mass: float | None = None
     contact: ContactConfig = field(default_factory=ContactConfig)
@@ -288,7 +295,6 @@ class ControllerConfig:
 
     def validate(self) -> ControllerConfig:
         """Checks every value; returns self. Raises :class:`ConfigError` naming the key."""
-        _check_range("body_height", self.body_height, 0.15, 0.40)
         if self.state_source not in ("estimate", "truth"):
             raise ConfigError(
                 f"state_source: {self.state_source!r} is not one of 'estimate', 'truth'"

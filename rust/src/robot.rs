@@ -595,9 +595,11 @@ impl LegChain {
         let p_hip = hip_offset(leg);
         let r_hip = *nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), q[0]).matrix();
         let p_thigh = p_hip + r_hip * Vector3::new(0.0, abduction_offset(leg), 0.0);
-        let r_thigh = r_hip * nalgebra::Rotation3::from_axis_angle(&Vector3::y_axis(), q[1]).matrix();
+        let r_thigh =
+            r_hip * nalgebra::Rotation3::from_axis_angle(&Vector3::y_axis(), q[1]).matrix();
         let p_calf = p_thigh + r_thigh * Vector3::new(0.0, 0.0, -THIGH_LENGTH);
-        let r_calf = r_thigh * nalgebra::Rotation3::from_axis_angle(&Vector3::y_axis(), q[2]).matrix();
+        let r_calf =
+            r_thigh * nalgebra::Rotation3::from_axis_angle(&Vector3::y_axis(), q[2]).matrix();
         let p_foot = p_calf + r_calf * Vector3::new(0.0, 0.0, -CALF_LENGTH);
         Self {
             p_hip,
@@ -625,10 +627,15 @@ impl LegChain {
 /// gravity in the trunk frame (`R^T (0, 0, -9.81)`). Adding them to a stance leg's
 /// `-J^T R^T f` makes the ground force equal `f` (the MPC's model carries the legs' mass in
 /// the whole-body mass); without them each stance foot also pushes the leg's own weight.
-pub fn leg_gravity_compensation(leg: Leg, q: &Vector3<f64>, gravity_body: &Vector3<f64>) -> Vector3<f64> {
+pub fn leg_gravity_compensation(
+    leg: Leg,
+    q: &Vector3<f64>,
+    gravity_body: &Vector3<f64>,
+) -> Vector3<f64> {
     let ch = LegChain::new(leg, q);
     // Point masses (world position of the CoM, mass) and the last joint each hangs from.
-    let link_com = |link: &LinkInertial, p: &Vector3<f64>, r: &Matrix3<f64>| p + r * Vector3::from(link.com);
+    let link_com =
+        |link: &LinkInertial, p: &Vector3<f64>, r: &Matrix3<f64>| p + r * Vector3::from(link.com);
     let hip = leg_link(LegLink::Hip, leg);
     let thigh = leg_link(LegLink::Thigh, leg);
     let masses: [(Vector3<f64>, f64, usize); 6] = [
@@ -639,7 +646,11 @@ pub fn leg_gravity_compensation(leg: Leg, q: &Vector3<f64>, gravity_body: &Vecto
         (link_com(&CALF, &ch.p_calf, &ch.r_calf), CALF.mass, 2),
         (ch.p_foot, FOOT.mass, 2),
     ];
-    let axes = [Vector3::x(), ch.r_hip * Vector3::y(), ch.r_hip * Vector3::y()];
+    let axes = [
+        Vector3::x(),
+        ch.r_hip * Vector3::y(),
+        ch.r_hip * Vector3::y(),
+    ];
     let origins = [ch.p_hip, ch.p_thigh, ch.p_calf];
     let mut tau = Vector3::zeros();
     for j in 0..JOINTS_PER_LEG {
@@ -979,9 +990,12 @@ mod tests {
                 qp[leg.index()][j] += 1e-6;
                 qm[leg.index()][j] -= 1e-6;
                 let fd = (potential(&qp) - potential(&qm)) / 2e-6;
-                assert!((hold[j] - fd).abs() < 1e-6, "{leg:?} joint {j}: {} vs {fd}", hold[j]);
+                assert!(
+                    (hold[j] - fd).abs() < 1e-6,
+                    "{leg:?} joint {j}: {} vs {fd}",
+                    hold[j]
+                );
             }
         }
     }
-
 }

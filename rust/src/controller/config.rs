@@ -9,6 +9,7 @@ use crate::mpc::MpcConfig;
 use crate::robot::{composite_inertia, HOME_POSE, NUM_LEGS};
 use crate::swing::RaibertParams;
 
+use super::disturbance::DisturbanceConfig;
 use super::legs::SwingGains;
 
 /// Where the controller takes its base state from.
@@ -71,6 +72,12 @@ pub struct ControllerConfig {
     pub state_source: StateSource,
     /// The CBF-MPC (mass and inertia default to the Go1's composite values at the home pose).
     pub mpc: MpcConfig,
+    /// Control ticks between MPC re-solves (besides the re-solve at every contact switch). The
+    /// prediction step stays `mpc.dt`; re-solving faster than it (8 ticks = 62.5 Hz by default)
+    /// keeps the held forces from over-correcting the trunk's rotation, whose effective inertia
+    /// with force-controlled legs is smaller than the composite one the model uses (at one
+    /// solve per 0.034 s the roll/pitch rates oscillated and grew at 1 m/s and in fast turns).
+    pub solve_every_ticks: u64,
     /// Whole-robot centre of mass relative to the trunk origin, trunk frame, m.
     pub com_offset: Vector3<f64>,
     /// Gait timing.
@@ -85,6 +92,12 @@ pub struct ControllerConfig {
     pub xy_clamp: f64,
     /// Largest |desired - actual| yaw of the integrated reference, rad.
     pub yaw_clamp: f64,
+    /// Largest change of the commanded vx, vy per second, m/s^2.
+    pub max_accel: f64,
+    /// Largest change of the commanded yaw rate per second, rad/s^2.
+    pub max_yaw_accel: f64,
+    /// Disturbance observer feeding the MPC.
+    pub disturbance: DisturbanceConfig,
 }
 
 impl Default for ControllerConfig {
@@ -100,6 +113,7 @@ impl Default for ControllerConfig {
             dt: 0.002,
             state_source: StateSource::Estimate,
             mpc,
+            solve_every_ticks: 8,
             com_offset: body.com,
             gaits: GaitTable::default(),
             raibert: RaibertParams::default(),
@@ -107,6 +121,9 @@ impl Default for ControllerConfig {
             apex_height: 0.08,
             xy_clamp: 0.10,
             yaw_clamp: 0.20,
+            max_accel: 1.0,
+            max_yaw_accel: 2.0,
+            disturbance: DisturbanceConfig::default(),
         }
     }
 }
@@ -160,11 +177,21 @@ impl ControllerConfig {
         positive("swing.apex_height", self.apex_height, 0.25)?;
         positive("controller.xy_clamp", self.xy_clamp, 2.0)?;
         positive("controller.yaw_clamp", self.yaw_clamp, 3.2)?;
+        if self.solve_every_ticks == 0 || self.solve_every_ticks > self.ticks_per_mpc_step() {
+            return Err(Error::OutOfRange {
+                field: "mpc.solve_every_ticks",
+                value: self.solve_every_ticks as f64,
+                min: 1.0,
+                max: self.ticks_per_mpc_step() as f64,
+            });
+        }
+        positive("controller.max_accel", self.max_accel, 20.0)?;
+        positive("controller.max_yaw_accel", self.max_yaw_accel, 50.0)?;
         Ok(())
     }
 
-    /// Control ticks per MPC step (rounded; at least 1).
-    pub fn ticks_per_mpc(&self) -> u64 {
+    /// Control ticks per MPC prediction step (rounded; at least 1).
+    pub fn ticks_per_mpc_step(&self) -> u64 {
         ((self.mpc.dt / self.dt).round() as u64).max(1)
     }
 }

@@ -5,6 +5,7 @@
 //! plan) is sized in [`Controller::new`].
 
 pub mod config;
+pub mod disturbance;
 pub mod io;
 pub mod legs;
 pub mod reference;
@@ -16,7 +17,9 @@ use crate::error::{Error, Result};
 use crate::gait::{GaitKind, GaitScheduler};
 use crate::mpc::{LocalCbfInput, Mpc};
 use crate::plane::Plane;
-use crate::robot::{foot_jacobian, foot_position, leg_gravity_compensation, Leg, NUM_LEGS, TORQUE_LIMITS};
+use crate::robot::{
+    foot_jacobian, foot_position, leg_gravity_compensation, Leg, NUM_LEGS, TORQUE_LIMITS,
+};
 use crate::swing::{BaseMotion, FootholdPlanner, SwingTrajectory};
 
 pub use config::{ControllerConfig, GaitTable, StateSource};
@@ -24,8 +27,9 @@ pub use io::{MotorOutput, SensorInput, SuppliedBaseState, UserCommand};
 pub use legs::SwingGains;
 pub use status::ControllerStatus;
 
+use disturbance::{DisturbanceObserver, ModelTick};
 use legs::{stance_torque, swing_command, BaseKinematics, LegKinematics};
-use reference::ReferenceTracker;
+use reference::{CommandRamp, ReferenceTracker};
 
 /// The base state used by one tick, world frame.
 #[derive(Debug, Clone, Copy)]
@@ -45,10 +49,15 @@ pub struct Controller {
     requested_gait: GaitKind,
     mpc: Mpc,
     planner: FootholdPlanner,
+    observer: DisturbanceObserver,
+    inv_inertia_body: Matrix3<f64>,
     reference: ReferenceTracker,
+    ramp: CommandRamp,
     swing: [Option<SwingTrajectory>; NUM_LEGS],
     legs: [LegKinematics; NUM_LEGS],
     forces: [Vector3<f64>; NUM_LEGS],
+    /// Ground forces the last motor command realises on stance feet (after torque saturation).
+    applied_forces: [Vector3<f64>; NUM_LEGS],
     contact_plan: Vec<[bool; NUM_LEGS]>,
     ticks_per_mpc: u64,
     tick: u64,
@@ -70,17 +79,26 @@ impl Controller {
             jacobian: Matrix3::identity(),
         };
         let status = ControllerStatus::new(cfg.state_source);
+        let observer = DisturbanceObserver::new(cfg.disturbance);
+        let inv_inertia_body = cfg.mpc.inertia.try_inverse().ok_or(Error::InvalidConfig {
+            field: "mpc.inertia",
+            reason: "is singular (expected a positive-definite inertia)",
+        })?;
         Ok(Self {
-            ticks_per_mpc: cfg.ticks_per_mpc(),
+            ticks_per_mpc: cfg.solve_every_ticks,
             reference: ReferenceTracker::new(Vector2::zeros(), 0.0, cfg.xy_clamp, cfg.yaw_clamp),
+            ramp: CommandRamp::new(cfg.max_accel, cfg.max_yaw_accel),
             cfg,
             gait: GaitScheduler::new(),
             requested_gait: GaitKind::Stand,
             mpc,
             planner,
+            observer,
+            inv_inertia_body,
             swing: [None; NUM_LEGS],
             legs: [leg0; NUM_LEGS],
             forces: [Vector3::zeros(); NUM_LEGS],
+            applied_forces: [Vector3::zeros(); NUM_LEGS],
             contact_plan: vec![[true; NUM_LEGS]; n],
             tick: 0,
             last_solve_tick: None,
@@ -114,6 +132,9 @@ impl Controller {
             ReferenceTracker::new(position.xy(), yaw, self.cfg.xy_clamp, self.cfg.yaw_clamp);
         self.swing = [None; NUM_LEGS];
         self.forces = [Vector3::zeros(); NUM_LEGS];
+        self.applied_forces = [Vector3::zeros(); NUM_LEGS];
+        self.observer.reset();
+        self.ramp = CommandRamp::new(self.cfg.max_accel, self.cfg.max_yaw_accel);
         self.tick = 0;
         self.last_solve_tick = None;
         self.status = ControllerStatus::new(self.cfg.state_source);
@@ -130,6 +151,7 @@ impl Controller {
     ) -> Result<&MotorOutput> {
         sensors.validate()?;
         cmd.validate()?;
+        let cmd = &self.ramp.apply(cmd, self.cfg.dt);
         self.update_leg_kinematics(sensors);
         let base = self.base_state(sensors, supplied)?;
 
@@ -184,6 +206,8 @@ impl Controller {
             }
         }
 
+        self.observe_disturbance(&base);
+
         let due = match self.last_solve_tick {
             None => true,
             Some(t) => self.tick - t >= self.ticks_per_mpc,
@@ -204,6 +228,33 @@ impl Controller {
         self.status.forces = self.forces;
         self.tick += 1;
         Ok(&self.output)
+    }
+
+    /// Compares the body's measured acceleration with what the applied forces explain.
+    fn observe_disturbance(&mut self, base: &BaseState) {
+        let com_lever = base.rotation * self.cfg.com_offset;
+        let v_com = base.velocity + base.omega.cross(&com_lever);
+        let com = base.position + com_lever;
+        let mut levers = [Vector3::zeros(); NUM_LEGS];
+        let mut forces = [Vector3::zeros(); NUM_LEGS];
+        for i in 0..NUM_LEGS {
+            levers[i] = base.position + base.rotation * self.legs[i].p_body - com;
+            forces[i] = self.applied_forces[i];
+        }
+        let (s, c) = base.rpy.z.sin_cos();
+        let rz = Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0);
+        let inv_inertia_world = rz * self.inv_inertia_body * rz.transpose();
+        let model = ModelTick {
+            forces: &forces,
+            levers: &levers,
+            inv_inertia_world: &inv_inertia_world,
+            mass: self.cfg.mpc.mass,
+            gravity: crate::mpc::GRAVITY,
+        };
+        self.observer
+            .update(&v_com, &base.omega, &model, self.cfg.dt);
+        self.status.disturbance_linear = self.observer.linear;
+        self.status.disturbance_angular = self.observer.angular;
     }
 
     fn update_leg_kinematics(&mut self, sensors: &SensorInput) {
@@ -315,6 +366,15 @@ impl Controller {
             input.contact[k] = self.contact_plan[k];
         }
         input.plane = base.plane;
+        input.disturbance.fill(0.0);
+        input
+            .disturbance
+            .fixed_rows_mut::<3>(6)
+            .copy_from(&self.observer.angular);
+        input
+            .disturbance
+            .fixed_rows_mut::<3>(9)
+            .copy_from(&self.observer.linear);
         input.hazard = None;
         input.slope = slope;
         self.status.mpc_x0 = input.x0;
@@ -369,6 +429,7 @@ impl Controller {
                     0.0,
                 ),
             };
+            let mut tau_out = Vector3::zeros();
             for j in 0..3 {
                 let m = 3 * i + j;
                 let limit = TORQUE_LIMITS[j];
@@ -376,12 +437,25 @@ impl Controller {
                 if t.abs() > limit {
                     self.status.torque_saturations += 1;
                 }
-                self.output.tau[m] = t.clamp(-limit, limit);
+                tau_out[j] = t.clamp(-limit, limit);
+                self.output.tau[m] = tau_out[j];
                 self.output.q[m] = sensors.q[m];
                 self.output.dq[m] = dq_des[j];
                 self.output.kp[m] = 0.0;
                 self.output.kd[m] = kd;
             }
+            // The force a stance foot really receives: tau = -J^T R^T f + hold, inverted, so that a
+            // saturated torque is not mistaken by the disturbance observer for a disturbance.
+            self.applied_forces[i] = if contacts[i] {
+                lk.jacobian
+                    .transpose()
+                    .try_inverse()
+                    .map(|jt_inv| -(base.rotation * (jt_inv * (tau_out - hold))))
+                    .filter(|f| f.iter().all(|v| v.is_finite()))
+                    .unwrap_or(self.forces[i])
+            } else {
+                Vector3::zeros()
+            };
         }
         Ok(())
     }

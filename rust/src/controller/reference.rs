@@ -19,6 +19,47 @@ pub fn wrap_angle(a: f64) -> f64 {
     r
 }
 
+/// Rate-limits the user's velocity command so that a step command becomes a ramp the body can
+/// follow (a 1 m/s step from standstill otherwise asks for an impossible acceleration).
+#[derive(Debug, Clone, Copy)]
+pub struct CommandRamp {
+    /// Largest change of vx, vy per second, m/s^2.
+    pub max_accel: f64,
+    /// Largest change of the yaw rate per second, rad/s^2.
+    pub max_yaw_accel: f64,
+    vx: f64,
+    vy: f64,
+    yaw_rate: f64,
+}
+
+impl CommandRamp {
+    /// A ramp starting from standstill.
+    pub fn new(max_accel: f64, max_yaw_accel: f64) -> Self {
+        Self {
+            max_accel,
+            max_yaw_accel,
+            vx: 0.0,
+            vy: 0.0,
+            yaw_rate: 0.0,
+        }
+    }
+
+    /// Moves the filtered command towards `cmd` by at most one tick's worth of acceleration and
+    /// returns it (other fields pass through unchanged).
+    pub fn apply(&mut self, cmd: &UserCommand, dt: f64) -> UserCommand {
+        let step = |from: f64, to: f64, rate: f64| from + (to - from).clamp(-rate * dt, rate * dt);
+        self.vx = step(self.vx, cmd.vx, self.max_accel);
+        self.vy = step(self.vy, cmd.vy, self.max_accel);
+        self.yaw_rate = step(self.yaw_rate, cmd.yaw_rate, self.max_yaw_accel);
+        UserCommand {
+            vx: self.vx,
+            vy: self.vy,
+            yaw_rate: self.yaw_rate,
+            ..*cmd
+        }
+    }
+}
+
 /// Integrates the desired planar pose from the commanded velocities. Integrating (rather than
 /// rebuilding the reference from the current pose every tick) removes steady-state velocity
 /// deficits; clamping the error keeps the MPC from chasing a far-away reference.
@@ -110,6 +151,23 @@ mod tests {
     fn wrap_angle_maps_into_half_open_interval() {
         assert!((wrap_angle(3.0 * std::f64::consts::PI) - std::f64::consts::PI).abs() < 1e-12);
         assert!((wrap_angle(-0.5) + 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn command_ramp_limits_the_acceleration_and_reaches_the_target() {
+        let mut ramp = CommandRamp::new(1.0, 2.0);
+        let cmd = UserCommand {
+            vx: 1.0,
+            yaw_rate: -1.0,
+            ..UserCommand::default()
+        };
+        let first = ramp.apply(&cmd, 0.002);
+        assert!((first.vx - 0.002).abs() < 1e-12 && (first.yaw_rate + 0.004).abs() < 1e-12);
+        for _ in 0..600 {
+            ramp.apply(&cmd, 0.002);
+        }
+        let last = ramp.apply(&cmd, 0.002);
+        assert_eq!((last.vx, last.yaw_rate), (1.0, -1.0));
     }
 
     #[test]

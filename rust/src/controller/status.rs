@@ -45,6 +45,10 @@ pub struct ControllerStatus {
     pub mpc_x_ref0: SVector<f64, 12>,
     /// MPC prediction of the first horizon step of the last solve.
     pub mpc_x_pred0: SVector<f64, 12>,
+    /// Disturbance observer: unmodelled linear acceleration, world, m/s^2.
+    pub disturbance_linear: Vector3<f64>,
+    /// Disturbance observer: unmodelled angular acceleration, world, rad/s^2.
+    pub disturbance_angular: Vector3<f64>,
     /// Motor torques that exceeded the motor limit and were saturated to it, count.
     pub torque_saturations: u64,
 }
@@ -70,6 +74,8 @@ impl ControllerStatus {
             mpc_x0: SVector::zeros(),
             mpc_x_ref0: SVector::zeros(),
             mpc_x_pred0: SVector::zeros(),
+            disturbance_linear: Vector3::zeros(),
+            disturbance_angular: Vector3::zeros(),
             torque_saturations: 0,
         }
     }

@@ -50,15 +50,14 @@ pub fn write(
     write_cost(layout, cfg, input, &shift, q);
     let plane_rows = friction::rows(&input.plane.rotation(), cfg.mu);
     for k in 0..n {
-        let model = srb::discretise(
-            &srb::continuous(
-                model_yaw(input, k),
-                &input.foot_lever[k],
-                inv_inertia_body,
-                cfg.mass,
-            ),
-            cfg.dt,
+        let mut continuous = srb::continuous(
+            model_yaw(input, k),
+            &input.foot_lever[k],
+            inv_inertia_body,
+            cfg.mass,
         );
+        continuous.c += input.disturbance;
+        let model = srb::discretise(&continuous, cfg.dt);
         if k >= 1 {
             for (e, &(r, c)) in layout.a_entries.iter().enumerate() {
                 a_nz[layout.nz_dyn_a(k, e)] = -model.a[(r, c)];

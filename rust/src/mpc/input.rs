@@ -45,6 +45,10 @@ pub struct MpcInput {
     pub hazard: Option<GlobalCbfInput>,
     /// Slope of the local CBF; `None` makes the pitch/roll rows inactive.
     pub slope: Option<LocalCbfInput>,
+    /// Known disturbance added to the continuous affine term (gravity) of every step: a
+    /// generalised acceleration on [rpy, p, omega, v] (rad/s, m/s, rad/s^2, m/s^2), e.g. the
+    /// controller's estimate of unmodelled joint friction. Zero by default.
+    pub disturbance: SVector<f64, 12>,
 }
 
 impl MpcInput {
@@ -59,12 +63,14 @@ impl MpcInput {
             plane: Plane::default(),
             hazard: None,
             slope: None,
+            disturbance: SVector::zeros(),
         }
     }
 
     /// Checks lengths, finiteness and ranges; errors name the field, e.g. `mpc.x_ref[3][5]`.
     pub fn validate(&self, n: usize) -> Result<()> {
         check_vector("mpc.x0", None, self.x0.as_slice())?;
+        check_vector("mpc.disturbance", None, self.disturbance.as_slice())?;
         check_len("mpc.x_ref", self.x_ref.len(), n)?;
         for (k, x) in self.x_ref.iter().enumerate() {
             check_vector("mpc.x_ref", Some(k), x.as_slice())?;

@@ -109,6 +109,7 @@ fn config_from_dict(d: &Bound<'_, PyDict>) -> PyResult<ControllerConfig> {
     cfg.mpc.slack_quadratic = get(d, m, "slack_quadratic", cfg.mpc.slack_quadratic)?;
     cfg.mpc.tol = get(d, m, "tol", cfg.mpc.tol)?;
     cfg.mpc.max_iter = get(d, m, "max_iter", cfg.mpc.max_iter)?;
+    cfg.solve_every_ticks = get(d, m, "solve_every_ticks", cfg.solve_every_ticks)?;
     let s = Some("safety");
     let cbf = &mut cfg.mpc.cbf;
     cbf.global_enabled = get(d, s, "global_cbf", cbf.global_enabled)?;
@@ -305,6 +306,14 @@ impl PyController {
         d.set_item("last_solve_time_s", s.last_solve_time_s)?;
         d.set_item("last_mpc_status", status_name(&s.last_mpc_status))?;
         d.set_item("torque_saturations", s.torque_saturations)?;
+        d.set_item(
+            "disturbance_linear",
+            s.disturbance_linear.as_slice().to_vec(),
+        )?;
+        d.set_item(
+            "disturbance_angular",
+            s.disturbance_angular.as_slice().to_vec(),
+        )?;
         d.set_item("mpc_x0", s.mpc_x0.as_slice().to_vec())?;
         d.set_item("mpc_x_ref0", s.mpc_x_ref0.as_slice().to_vec())?;
         d.set_item("mpc_x_pred0", s.mpc_x_pred0.as_slice().to_vec())?;
