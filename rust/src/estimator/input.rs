@@ -1,0 +1,218 @@
+//! The estimator's input and its checks at the boundary (finite, plausible); errors name the field.
+
+use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
+
+use crate::error::{check_finite, Error, Result};
+
+/// One tick of proprioceptive sensing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EstimatorInput {
+    /// IMU orientation (w, x, y, z), body to world; normalised here if within tolerance of unit.
+    pub quaternion: [f64; 4],
+    /// Gyro rate, body frame, rad/s.
+    pub gyro: Vector3<f64>,
+    /// Accelerometer specific force, body frame, m/s^2 (+9.81 up at rest).
+    pub accel: Vector3<f64>,
+    /// Foot centres relative to the trunk origin, body frame, m (leg order FR, FL, RR, RL).
+    pub foot_pos_body: [Vector3<f64>; 4],
+    /// Foot velocities relative to the trunk, body frame, m/s.
+    pub foot_vel_body: [Vector3<f64>; 4],
+    /// Foot force readings, sensor units (see `ContactConfig::force_scale`).
+    pub foot_force: [f64; 4],
+    /// Time since the previous tick, s.
+    pub dt: f64,
+}
+
+/// Plausibility limits; an input beyond them is rejected with `Error::OutOfRange`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OutlierRules {
+    /// Accepted tick length, s.
+    pub dt_min: f64,
+    pub dt_max: f64,
+    /// Largest accepted |accel|, m/s^2 (Go1 IMU range is +-16 g ~ 157).
+    pub max_accel: f64,
+    /// Largest accepted |gyro|, rad/s (+-2000 deg/s ~ 35).
+    pub max_gyro: f64,
+    /// Accepted | |q| - 1 |; within it the quaternion is normalised.
+    pub quaternion_norm_tolerance: f64,
+    /// Largest accepted |foot_pos_body|, m (the Go1 foot is < 0.6 m from the trunk origin).
+    pub max_foot_distance: f64,
+    /// Largest accepted |foot_vel_body|, m/s.
+    pub max_foot_speed: f64,
+    /// Largest accepted |foot_force|, sensor units.
+    pub max_foot_force: f64,
+    /// Gate on a contact leg's odometry: if the normalised innovation squared of its velocity
+    /// measurement (3 dof) exceeds this, the foot is moving (lift-off, slip) and the leg is treated
+    /// as swinging for this tick. 16.3 is the chi-square 99.9 % quantile.
+    pub leg_velocity_gate: f64,
+}
+
+impl Default for OutlierRules {
+    fn default() -> Self {
+        Self {
+            dt_min: 1e-5,
+            dt_max: 0.1,
+            max_accel: 160.0,
+            max_gyro: 35.0,
+            quaternion_norm_tolerance: 0.1,
+            max_foot_distance: 0.8,
+            max_foot_speed: 50.0,
+            max_foot_force: 1e4,
+            leg_velocity_gate: 16.3,
+        }
+    }
+}
+
+impl OutlierRules {
+    /// Checks the limits themselves.
+    pub fn validate(&self) -> Result<()> {
+        for (field, v) in [
+            ("outliers.dt_min", self.dt_min),
+            ("outliers.dt_max", self.dt_max),
+            ("outliers.max_accel", self.max_accel),
+            ("outliers.max_gyro", self.max_gyro),
+            (
+                "outliers.quaternion_norm_tolerance",
+                self.quaternion_norm_tolerance,
+            ),
+            ("outliers.max_foot_distance", self.max_foot_distance),
+            ("outliers.max_foot_speed", self.max_foot_speed),
+            ("outliers.max_foot_force", self.max_foot_force),
+            ("outliers.leg_velocity_gate", self.leg_velocity_gate),
+        ] {
+            check_finite(field, v)?;
+            if v <= 0.0 {
+                return Err(Error::OutOfRange {
+                    field,
+                    value: v,
+                    min: 0.0,
+                    max: f64::INFINITY,
+                });
+            }
+        }
+        if self.dt_max < self.dt_min {
+            return Err(Error::InvalidConfig {
+                field: "outliers.dt_max",
+                reason: "must be >= outliers.dt_min",
+            });
+        }
+        if self.quaternion_norm_tolerance >= 1.0 {
+            return Err(Error::OutOfRange {
+                field: "outliers.quaternion_norm_tolerance",
+                value: self.quaternion_norm_tolerance,
+                min: 0.0,
+                max: 1.0,
+            });
+        }
+        Ok(())
+    }
+}
+
+const QUAT: [&str; 4] = [
+    "estimator.quaternion[0]",
+    "estimator.quaternion[1]",
+    "estimator.quaternion[2]",
+    "estimator.quaternion[3]",
+];
+const FOOT_POS: [&str; 4] = [
+    "estimator.foot_pos_body[0]",
+    "estimator.foot_pos_body[1]",
+    "estimator.foot_pos_body[2]",
+    "estimator.foot_pos_body[3]",
+];
+const FOOT_VEL: [&str; 4] = [
+    "estimator.foot_vel_body[0]",
+    "estimator.foot_vel_body[1]",
+    "estimator.foot_vel_body[2]",
+    "estimator.foot_vel_body[3]",
+];
+const FOOT_FORCE: [&str; 4] = [
+    "estimator.foot_force[0]",
+    "estimator.foot_force[1]",
+    "estimator.foot_force[2]",
+    "estimator.foot_force[3]",
+];
+
+fn check_vec(field: &'static str, v: &Vector3<f64>) -> Result<()> {
+    for &x in v.iter() {
+        check_finite(field, x)?;
+    }
+    Ok(())
+}
+
+fn check_norm(field: &'static str, value: f64, max: f64) -> Result<()> {
+    if value > max {
+        return Err(Error::OutOfRange {
+            field,
+            value,
+            min: 0.0,
+            max,
+        });
+    }
+    Ok(())
+}
+
+/// Checks `q` (w, x, y, z) and returns the body-to-world rotation matrix.
+pub fn rotation_from_quaternion(q: &[f64; 4], tolerance: f64) -> Result<Matrix3<f64>> {
+    for (field, &v) in QUAT.iter().zip(q) {
+        check_finite(field, v)?;
+    }
+    let quat = Quaternion::new(q[0], q[1], q[2], q[3]);
+    let norm = quat.norm();
+    if (norm - 1.0).abs() > tolerance {
+        return Err(Error::OutOfRange {
+            field: "estimator.quaternion",
+            value: norm,
+            min: 1.0 - tolerance,
+            max: 1.0 + tolerance,
+        });
+    }
+    Ok(UnitQuaternion::from_quaternion(quat)
+        .to_rotation_matrix()
+        .into_inner())
+}
+
+/// Checks foot positions relative to the trunk.
+pub fn check_foot_positions(feet: &[Vector3<f64>; 4], rules: &OutlierRules) -> Result<()> {
+    for (field, f) in FOOT_POS.iter().zip(feet) {
+        check_vec(field, f)?;
+        check_norm(field, f.norm(), rules.max_foot_distance)?;
+    }
+    Ok(())
+}
+
+/// Checks every field of `input` (finite first, then the plausibility limits) and returns the
+/// body-to-world rotation.
+pub fn validate(input: &EstimatorInput, rules: &OutlierRules) -> Result<Matrix3<f64>> {
+    let rotation = rotation_from_quaternion(&input.quaternion, rules.quaternion_norm_tolerance)?;
+    check_vec("estimator.gyro", &input.gyro)?;
+    check_vec("estimator.accel", &input.accel)?;
+    for (field, v) in FOOT_POS.iter().zip(&input.foot_pos_body) {
+        check_vec(field, v)?;
+    }
+    for (field, v) in FOOT_VEL.iter().zip(&input.foot_vel_body) {
+        check_vec(field, v)?;
+    }
+    for (field, &f) in FOOT_FORCE.iter().zip(&input.foot_force) {
+        check_finite(field, f)?;
+    }
+    check_finite("estimator.dt", input.dt)?;
+    for (field, &f) in FOOT_FORCE.iter().zip(&input.foot_force) {
+        check_norm(field, f.abs(), rules.max_foot_force)?;
+    }
+    if !(rules.dt_min..=rules.dt_max).contains(&input.dt) {
+        return Err(Error::OutOfRange {
+            field: "estimator.dt",
+            value: input.dt,
+            min: rules.dt_min,
+            max: rules.dt_max,
+        });
+    }
+    check_norm("estimator.gyro", input.gyro.norm(), rules.max_gyro)?;
+    check_norm("estimator.accel", input.accel.norm(), rules.max_accel)?;
+    check_foot_positions(&input.foot_pos_body, rules)?;
+    for (field, v) in FOOT_VEL.iter().zip(&input.foot_vel_body) {
+        check_norm(field, v.norm(), rules.max_foot_speed)?;
+    }
+    Ok(rotation)
+}

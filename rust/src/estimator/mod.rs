@@ -1,0 +1,363 @@
+//! State estimation (paper Sec. III-C): the 18-state linear Kalman filter coupled with contact and
+//! terrain estimation.
+//!
+//! One [`StateEstimator::step`] (DESIGN section 3, steps 2-4):
+//! 1. check the input at the boundary (a bad input is an error and leaves the state untouched);
+//! 2. contact: P(c) from the force and from the distance of the predicted foot position (prior base
+//!    position after dt plus R p_i^B) to the LAST plane: the previous tick's support plane in the
+//!    coupled mode, flat ground z = 0 in the decoupled mode;
+//! 3. Kalman predict with the IMU acceleration and update with the kinematics, leg odometry and the
+//!    foot heights, using P(c) and the same plane;
+//! 4. terrain map update with the filtered foot positions and P(c); then the support plane under
+//!    the body (PCA over the map, or the method's own plane).
+//!
+//! The stance weight that scales the process and measurement noise of a leg is its contact
+//! decision (1 in contact, 0 otherwise), the paper's "estimated contact", set to 0 for the tick
+//! when the leg's odometry fails the velocity gate (the foot moves: lift-off before the contact
+//! decision drops, or a slip). P(c) itself saturates
+//! near 0.8 for a loaded foot and is ~0.2 in pseudo-contact, so scaling the A1-style inflation
+//! (1 + (1 - P) k) by P(c) directly would discard the legs exactly when the fusion keeps them in
+//! contact. P(c) enters the foot-height targets, as in the paper's observation equation.
+//!
+//! The orientation is the IMU's (not estimated). Nothing allocates after [`StateEstimator::new`].
+
+pub mod input;
+pub mod measurement;
+pub mod noise;
+pub mod process;
+pub mod synthetic;
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::contact::{ContactConfig, ContactEstimator, ContactSource};
+use crate::error::{check_finite, Error, Result};
+use crate::plane::Plane;
+use crate::terrain::{
+    plane_fit, FusionConfig, LocalSlopeConfig, MapConfig, MapMethod, PlaneFitConfig,
+    PointUpdateConfig, TerrainConfig, TerrainEstimator, TerrainMap,
+};
+
+pub use input::{EstimatorInput, OutlierRules};
+pub use noise::KfNoise;
+use process::KalmanState;
+
+/// Standard gravity, m/s^2 (world z up).
+pub const GRAVITY: f64 = 9.81;
+
+/// Whether terrain information feeds back into contact and state estimation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EstimatorMode {
+    /// The paper's framework: the last support plane gives the foot-height targets and the
+    /// contact distance.
+    Coupled,
+    /// Baseline: flat ground z = 0 for the foot heights and the contact distance (the public
+    /// 18-state filters). The map and plane are still estimated and reported.
+    Decoupled,
+}
+
+/// Every parameter of the estimator.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EstimatorConfig {
+    pub mode: EstimatorMode,
+    pub map_method: MapMethod,
+    pub contact: ContactConfig,
+    pub map: MapConfig,
+    pub plane: PlaneFitConfig,
+    pub fusion: FusionConfig,
+    pub point_update: PointUpdateConfig,
+    pub local_slope: LocalSlopeConfig,
+    pub noise: KfNoise,
+    pub outliers: OutlierRules,
+    /// Foot sphere radius, m (Go1 URDF 0.02; MuJoCo menagerie 0.023).
+    pub foot_radius: f64,
+    /// Contact probability from which a foot position is a foothold for the map.
+    pub foothold_min_prob: f64,
+}
+
+impl Default for EstimatorConfig {
+    /// Coupled, fusion map at 0.05 m, Table II contact model.
+    fn default() -> Self {
+        Self::new(EstimatorMode::Coupled, MapMethod::Fusion)
+    }
+}
+
+impl EstimatorConfig {
+    /// Defaults for a mode and map method. The decoupled mode uses force-only contact (it has no
+    /// terrain information); the coupled mode the fused contact model. Override freely.
+    pub fn new(mode: EstimatorMode, map_method: MapMethod) -> Self {
+        let terrain = TerrainConfig::default();
+        Self {
+            mode,
+            map_method,
+            contact: ContactConfig {
+                source: match mode {
+                    EstimatorMode::Coupled => ContactSource::Fused,
+                    EstimatorMode::Decoupled => ContactSource::ForceOnly,
+                },
+                ..ContactConfig::default()
+            },
+            map: terrain.map,
+            plane: terrain.plane,
+            fusion: terrain.fusion,
+            point_update: terrain.point_update,
+            local_slope: terrain.local_slope,
+            noise: KfNoise::default(),
+            outliers: OutlierRules::default(),
+            foot_radius: terrain.foot_radius,
+            foothold_min_prob: terrain.foothold_min_prob,
+        }
+    }
+
+    /// The terrain part of the configuration.
+    pub fn terrain(&self) -> TerrainConfig {
+        TerrainConfig {
+            method: self.map_method,
+            map: self.map,
+            fusion: self.fusion,
+            point_update: self.point_update,
+            local_slope: self.local_slope,
+            plane: self.plane,
+            foot_radius: self.foot_radius,
+            foothold_min_prob: self.foothold_min_prob,
+        }
+    }
+
+    /// Checks every part; errors name the field.
+    pub fn validate(&self) -> Result<()> {
+        self.contact.validate()?;
+        self.terrain().validate()?;
+        self.noise.validate()?;
+        self.outliers.validate()
+    }
+}
+
+/// The estimate after a tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EstimatorOutput {
+    /// Trunk origin, world, m.
+    pub position: Vector3<f64>,
+    /// Trunk velocity, world, m/s.
+    pub velocity: Vector3<f64>,
+    /// Body-to-world rotation (from the IMU).
+    pub rotation: Matrix3<f64>,
+    /// Angular velocity, world frame, rad/s.
+    pub omega_world: Vector3<f64>,
+    /// Filtered foot centres, world, m.
+    pub foot_pos_world: [Vector3<f64>; 4],
+    /// Contact probability P(c) per leg.
+    pub contact_prob: [f64; 4],
+    /// Contact decision per leg.
+    pub contact: [bool; 4],
+    /// Support plane under the body (ground, not foot centres).
+    pub plane: Plane,
+    /// Map cells behind the plane (0 when not from the map).
+    pub plane_cells: usize,
+    /// Whether the plane is the PCA of map cells.
+    pub plane_from_map: bool,
+    /// Inputs rejected since construction (non-finite or beyond the outlier rules).
+    pub rejected_inputs: u64,
+}
+
+impl EstimatorOutput {
+    fn initial() -> Self {
+        Self {
+            position: Vector3::zeros(),
+            velocity: Vector3::zeros(),
+            rotation: Matrix3::identity(),
+            omega_world: Vector3::zeros(),
+            foot_pos_world: [Vector3::zeros(); 4],
+            contact_prob: [0.0; 4],
+            contact: [false; 4],
+            plane: Plane::flat(0.0),
+            plane_cells: 0,
+            plane_from_map: false,
+            rejected_inputs: 0,
+        }
+    }
+}
+
+/// Contact + Kalman filter + terrain, run tick by tick.
+#[derive(Debug, Clone)]
+pub struct StateEstimator {
+    cfg: EstimatorConfig,
+    kf: KalmanState,
+    contact: ContactEstimator,
+    terrain: TerrainEstimator,
+    out: EstimatorOutput,
+    initialised: bool,
+}
+
+impl StateEstimator {
+    /// Validates `cfg` and allocates the map; call [`reset`](Self::reset) before the first step.
+    pub fn new(cfg: EstimatorConfig) -> Result<Self> {
+        cfg.validate()?;
+        Ok(Self {
+            kf: KalmanState::new(&Vector3::zeros(), &[Vector3::zeros(); 4], &cfg.noise),
+            contact: ContactEstimator::new(&cfg.contact)?,
+            terrain: TerrainEstimator::new(&cfg.terrain())?,
+            out: EstimatorOutput::initial(),
+            initialised: false,
+            cfg,
+        })
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &EstimatorConfig {
+        &self.cfg
+    }
+
+    /// Restarts at trunk `position` (world, m) with orientation `quaternion` (w, x, y, z) and the
+    /// feet at `foot_pos_body` (body frame), at rest, with an empty map. The robot is assumed to
+    /// stand on its feet: they are the first footholds (confidence `foothold_min_prob`, so real
+    /// contacts soon outweigh them) and the first plane is the plane through them.
+    pub fn reset(
+        &mut self,
+        position: Vector3<f64>,
+        quaternion: [f64; 4],
+        foot_pos_body: &[Vector3<f64>; 4],
+    ) -> Result<()> {
+        for (field, v) in [
+            ("estimator.reset.position.x", position.x),
+            ("estimator.reset.position.y", position.y),
+            ("estimator.reset.position.z", position.z),
+        ] {
+            check_finite(field, v)?;
+        }
+        let rules = &self.cfg.outliers;
+        let rotation =
+            input::rotation_from_quaternion(&quaternion, rules.quaternion_norm_tolerance)?;
+        input::check_foot_positions(foot_pos_body, rules)?;
+        let feet = foot_pos_body.map(|f| position + rotation * f);
+        self.kf = KalmanState::new(&position, &feet, &self.cfg.noise);
+        self.contact.reset();
+        self.terrain.recentre(position.x, position.y);
+        self.terrain.clear_standing_on(&feet)?;
+        let rejected = self.out.rejected_inputs;
+        self.out = EstimatorOutput {
+            position,
+            rotation,
+            foot_pos_world: feet,
+            plane: plane_fit::feet_plane(&feet, &[true; 4], self.cfg.foot_radius),
+            rejected_inputs: rejected,
+            ..EstimatorOutput::initial()
+        };
+        self.initialised = true;
+        Ok(())
+    }
+
+    /// One tick (module doc). On error the estimate is unchanged and `rejected_inputs` counts it.
+    pub fn step(&mut self, input: &EstimatorInput) -> Result<&EstimatorOutput> {
+        if !self.initialised {
+            return Err(Error::InvalidConfig {
+                field: "estimator",
+                reason: "call reset() before the first step()",
+            });
+        }
+        let rotation = match input::validate(input, &self.cfg.outliers) {
+            Ok(r) => r,
+            Err(e) => {
+                self.out.rejected_inputs += 1;
+                return Err(e);
+            }
+        };
+        let dt = input.dt;
+        let accel_world = rotation * input.accel - Vector3::new(0.0, 0.0, GRAVITY);
+        let kf_plane = match self.cfg.mode {
+            EstimatorMode::Coupled => self.out.plane,
+            EstimatorMode::Decoupled => Plane::flat(0.0),
+        };
+
+        // Contact from force and the predicted feet's distance to the last plane.
+        let base_pred = self.kf.predicted_position(&accel_world, dt);
+        let mut distance = [0.0; 4];
+        for (d, pb) in distance.iter_mut().zip(&input.foot_pos_body) {
+            *d = kf_plane.signed_distance(&(base_pred + rotation * pb)) - self.cfg.foot_radius;
+        }
+        let mut contact = self.contact.clone();
+        let c = contact.update(&distance, &input.foot_force);
+        let contact_weight = c.contact.map(|b| if b { 1.0 } else { 0.0 });
+
+        // Kalman filter; contact legs whose odometry says the foot moves are treated as swinging.
+        let mut meas = measurement::MeasurementInput {
+            rotation: &rotation,
+            omega_body: &input.gyro,
+            foot_pos_body: &input.foot_pos_body,
+            foot_vel_body: &input.foot_vel_body,
+            prob: &c.prob,
+            stance: &contact_weight,
+            plane: &kf_plane,
+            foot_radius: self.cfg.foot_radius,
+        };
+        let v_pred = self.kf.velocity() + accel_world * dt;
+        let stance = measurement::gated_stance(
+            &self.kf,
+            &meas,
+            &v_pred,
+            dt,
+            &self.cfg.noise,
+            self.cfg.outliers.leg_velocity_gate,
+        );
+        meas.stance = &stance;
+        let mut kf = self.kf.clone();
+        kf.predict(&accel_world, dt, &stance, &self.cfg.noise);
+        measurement::update(&mut kf, &meas, &self.cfg.noise);
+        kf.guard(self.cfg.noise.variance_floor);
+        if !kf.is_finite() {
+            self.out.rejected_inputs += 1;
+            return Err(Error::NonFinite {
+                field: "estimator.state",
+                value: f64::NAN,
+            });
+        }
+        let position = kf.position();
+        let feet: [Vector3<f64>; 4] = std::array::from_fn(|leg| kf.foot(leg));
+
+        // Terrain: map update with the filtered feet, then the plane under the body.
+        self.terrain.recentre(position.x, position.y);
+        self.terrain.update(&feet, &c.prob)?;
+        let yaw = rotation[(1, 0)].atan2(rotation[(0, 0)]);
+        let plane = self
+            .terrain
+            .support_plane((position.x, position.y), yaw, &feet, &c.contact);
+
+        self.kf = kf;
+        self.contact = contact;
+        self.out = EstimatorOutput {
+            position,
+            velocity: self.kf.velocity(),
+            rotation,
+            omega_world: rotation * input.gyro,
+            foot_pos_world: feet,
+            contact_prob: c.prob,
+            contact: c.contact,
+            plane: plane.plane,
+            plane_cells: plane.cells,
+            plane_from_map: plane.from_map,
+            rejected_inputs: self.out.rejected_inputs,
+        };
+        Ok(&self.out)
+    }
+
+    /// The last estimate.
+    pub fn output(&self) -> &EstimatorOutput {
+        &self.out
+    }
+
+    /// The active terrain method's map (all unknown for local slope).
+    pub fn map(&self) -> &TerrainMap {
+        self.terrain.map()
+    }
+
+    /// The terrain estimator (footholds, method).
+    pub fn terrain(&self) -> &TerrainEstimator {
+        &self.terrain
+    }
+
+    /// The filter's state covariance (18 x 18, order p, v, feet).
+    pub fn covariance(&self) -> &process::StateCovariance {
+        &self.kf.p
+    }
+}
+
+#[cfg(test)]
+mod tests;

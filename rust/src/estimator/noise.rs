@@ -1,0 +1,88 @@
+//! Noise of the 18-state Kalman filter, with documented defaults.
+//!
+//! Process noise is given as variance rates (per second) and multiplied by dt, so the filter
+//! behaves the same at any tick rate. Measurement noise is a variance per sample. The defaults are
+//! of the order of the public 18-state filters (A1 / MIT lineage): position and velocity random
+//! walks for IMU errors, a stance foot that may slip ~1 cm/sqrt(s), a swing foot that is free
+//! (followed through the kinematics), leg kinematics good to ~1 cm, leg odometry to ~0.1 m/s and
+//! foot heights to ~1 cm. Swing legs' velocity and height rows are inflated by
+//! (1 + (1 - w) swing_inflation) with w the leg's stance weight, which ignores them in practice.
+
+use crate::error::{check_finite, Error, Result};
+
+/// Kalman filter noise (variances; SI units).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KfNoise {
+    /// Base position process noise, m^2/s.
+    pub q_position: f64,
+    /// Base velocity process noise (accelerometer error), m^2/s^3.
+    pub q_velocity: f64,
+    /// Stance foot process noise (slip), m^2/s.
+    pub q_foot_stance: f64,
+    /// Swing foot process noise, m^2/s.
+    pub q_foot_swing: f64,
+    /// Relative foot position measurement (kinematics), m^2.
+    pub r_foot_position: f64,
+    /// Leg-odometry velocity measurement, (m/s)^2.
+    pub r_velocity: f64,
+    /// Foot height measurement, m^2.
+    pub r_foot_height: f64,
+    /// Inflation factor of swing legs' velocity and height rows.
+    pub swing_inflation: f64,
+    /// Initial variances after reset: position m^2, velocity (m/s)^2, feet m^2.
+    pub p0_position: f64,
+    pub p0_velocity: f64,
+    pub p0_foot: f64,
+    /// Floor on the covariance diagonal (keeps the filter from locking up), same units as the state.
+    pub variance_floor: f64,
+}
+
+impl Default for KfNoise {
+    fn default() -> Self {
+        Self {
+            q_position: 1e-4,
+            q_velocity: 4e-2,
+            q_foot_stance: 1e-4,
+            q_foot_swing: 10.0,
+            r_foot_position: 1e-4,
+            r_velocity: 1e-2,
+            r_foot_height: 1e-4,
+            swing_inflation: 1e3,
+            p0_position: 1e-6,
+            p0_velocity: 1e-2,
+            p0_foot: 1e-4,
+            variance_floor: 1e-12,
+        }
+    }
+}
+
+impl KfNoise {
+    /// Checks that every value is finite and positive; errors name the field.
+    pub fn validate(&self) -> Result<()> {
+        for (field, v) in [
+            ("noise.q_position", self.q_position),
+            ("noise.q_velocity", self.q_velocity),
+            ("noise.q_foot_stance", self.q_foot_stance),
+            ("noise.q_foot_swing", self.q_foot_swing),
+            ("noise.r_foot_position", self.r_foot_position),
+            ("noise.r_velocity", self.r_velocity),
+            ("noise.r_foot_height", self.r_foot_height),
+            ("noise.swing_inflation", self.swing_inflation),
+            ("noise.p0_position", self.p0_position),
+            ("noise.p0_velocity", self.p0_velocity),
+            ("noise.p0_foot", self.p0_foot),
+            ("noise.variance_floor", self.variance_floor),
+        ] {
+            check_finite(field, v)?;
+            if !(v > 0.0 && v <= 1e9) {
+                return Err(Error::OutOfRange {
+                    field,
+                    value: v,
+                    min: 0.0,
+                    max: 1e9,
+                });
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,305 @@
+//! Hazard search along the commanded direction (paper Sec. IV-A, DESIGN section 5).
+//!
+//! P is the robot's ground point: its base xy and the support plane's height there (not the CoM
+//! height, which would bias the threshold by the body height). S is the known map cell centre,
+//! inside a corridor of half-width `half_width` around the ray from P along the unit command
+//! direction d, with the smallest horizontal distance l = |S_xy - P_xy| such that
+//! `l_min <= l <= l_max` and `|P_z - S_z| > h_thr`. Unknown cells and cells outside the window
+//! never qualify; no qualifying cell means no hazard (the map only knows where the feet have been).
+//! The corridor is scanned cell by cell (map resolution) over its bounding box, so the search is
+//! exact on the grid and allocation-free.
+//!
+//! Default half-width 0.15 m: about half the Go1's foot track width (feet at y = +-0.13 m), i.e.
+//! the strip the legs sweep when walking along d; wider would stop the robot for drops beside its
+//! path, narrower could miss an edge that only one foot track would cross.
+//!
+//! S' moves S towards the robot onto the support plane by the traversable-slope line of angle
+//! theta_thr (side view, drop below the plane; a step up is the mirror image):
+//!
+//! ```text
+//!   P ____________ S' ______  support plane (height z_p(x))
+//!                    \  theta_thr
+//!                      \       |  dz = |S_z - z_p(S_xy)|
+//!                        \     |
+//!                          \___S
+//!                    |<-s->|      s = dz / tan(theta_thr)
+//! ```
+//!
+//! S'_xy = S_xy - s u with u the horizontal unit vector from P to S, S'_z = z_p(S'_xy). The safe
+//! set of the global CBF is then d_xy . (S'_xy - P_xy) >= gamma.
+
+use nalgebra::{Vector2, Vector3};
+
+use super::grid::TerrainMap;
+use crate::error::{check_finite, Error, Result};
+use crate::plane::Plane;
+
+/// Parameters of the hazard search (paper Table I).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HazardConfig {
+    /// Height difference that makes a cell hazardous, m.
+    pub h_thr: f64,
+    /// Nearest horizontal distance searched, m.
+    pub l_min: f64,
+    /// Farthest horizontal distance searched, m.
+    pub l_max: f64,
+    /// Steepest traversable slope, rad.
+    pub theta_thr: f64,
+    /// Corridor half-width around the command ray, m.
+    pub half_width: f64,
+}
+
+impl Default for HazardConfig {
+    fn default() -> Self {
+        Self {
+            h_thr: 0.5,
+            l_min: 0.5,
+            l_max: 1.2,
+            theta_thr: 60f64.to_radians(),
+            half_width: 0.15,
+        }
+    }
+}
+
+impl HazardConfig {
+    /// Checks the values; errors name the field.
+    pub fn validate(&self) -> Result<()> {
+        for (field, v, min, max) in [
+            ("hazard.h_thr", self.h_thr, 0.0, 100.0),
+            ("hazard.l_min", self.l_min, 0.0, 100.0),
+            ("hazard.l_max", self.l_max, 0.0, 100.0),
+            (
+                "hazard.theta_thr",
+                self.theta_thr,
+                1e-3,
+                std::f64::consts::FRAC_PI_2 - 1e-3,
+            ),
+            ("hazard.half_width", self.half_width, 0.0, 10.0),
+        ] {
+            check_finite(field, v)?;
+            if !(min..=max).contains(&v) {
+                return Err(Error::OutOfRange {
+                    field,
+                    value: v,
+                    min,
+                    max,
+                });
+            }
+        }
+        if self.l_max < self.l_min {
+            return Err(Error::InvalidConfig {
+                field: "hazard.l_max",
+                reason: "must be >= hazard.l_min",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// A hazard found ahead of the robot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hazard {
+    /// The hazardous map point (cell centre, cell height), world, m.
+    pub s: Vector3<f64>,
+    /// S projected onto the support plane along the theta_thr slope line, world, m.
+    pub s_prime: Vector3<f64>,
+    /// Horizontal distance from P to S, m.
+    pub distance: f64,
+}
+
+/// Searches `map` for the hazard ahead of the robot at `base_xy` along `direction` (any non-zero
+/// xy vector; normalised here), with the support plane `plane`. Allocation-free.
+pub fn find_hazard(
+    map: &TerrainMap,
+    base_xy: Vector2<f64>,
+    direction: Vector2<f64>,
+    plane: &Plane,
+    cfg: &HazardConfig,
+) -> Result<Option<Hazard>> {
+    check_finite("hazard.base_xy.x", base_xy.x)?;
+    check_finite("hazard.base_xy.y", base_xy.y)?;
+    check_finite("hazard.direction.x", direction.x)?;
+    check_finite("hazard.direction.y", direction.y)?;
+    let norm = direction.norm();
+    if norm < 1e-9 {
+        return Err(Error::OutOfRange {
+            field: "hazard.direction",
+            value: norm,
+            min: 1e-9,
+            max: f64::INFINITY,
+        });
+    }
+    let d = direction / norm;
+    let pz = plane.height_at(base_xy.x, base_xy.y);
+    // Bounding box of the corridor segment [l_min, l_max] x [-w, w] (plus the far end's rounding).
+    let lateral = Vector2::new(-d.y, d.x);
+    let mut lo = Vector2::new(f64::INFINITY, f64::INFINITY);
+    let mut hi = -lo;
+    for a in [0.0, cfg.l_max] {
+        for w in [-cfg.half_width, cfg.half_width] {
+            let c = base_xy + d * a + lateral * w;
+            lo = lo.inf(&c);
+            hi = hi.sup(&c);
+        }
+    }
+    let Some(rect) = map.index_rect(lo.x, lo.y, hi.x, hi.y) else {
+        return Ok(None);
+    };
+    let mut best: Option<(f64, Vector3<f64>)> = None;
+    for idx in rect.iter() {
+        let Some(cell) = map.get(idx).filter(|c| c.known) else {
+            continue;
+        };
+        let (cx, cy) = map.centre_of(idx);
+        let rel = Vector2::new(cx, cy) - base_xy;
+        let along = rel.dot(&d);
+        if along < 0.0 || rel.dot(&lateral).abs() > cfg.half_width {
+            continue;
+        }
+        let l = rel.norm();
+        if l < cfg.l_min || l > cfg.l_max || (pz - cell.height).abs() <= cfg.h_thr {
+            continue;
+        }
+        if best.is_none_or(|(bl, _)| l < bl) {
+            best = Some((l, Vector3::new(cx, cy, cell.height)));
+        }
+    }
+    Ok(best.map(|(l, s)| {
+        let u = (s.xy() - base_xy) / l;
+        let setback = (s.z - plane.height_at(s.x, s.y)).abs() / cfg.theta_thr.tan();
+        let sp = s.xy() - u * setback;
+        Hazard {
+            s,
+            s_prime: Vector3::new(sp.x, sp.y, plane.height_at(sp.x, sp.y)),
+            distance: l,
+        }
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::terrain::grid::MapConfig;
+
+    /// Flat known ground at 0 for x < edge, a drop to `depth` beyond, along y in [-w, w].
+    fn cliff_map(res: f64, edge: f64, depth: f64, w: f64) -> TerrainMap {
+        let mut m = TerrainMap::new(&MapConfig {
+            resolution: res,
+            ..MapConfig::default()
+        })
+        .unwrap();
+        for idx in m.index_rect(-2.0, -w, 2.5, w).unwrap().iter() {
+            let (x, _) = m.centre_of(idx);
+            m.set(idx, if x < edge { 0.0 } else { -depth }, 1.0);
+        }
+        m
+    }
+
+    fn search(m: &TerrainMap, base: (f64, f64), dir: (f64, f64)) -> Option<Hazard> {
+        find_hazard(
+            m,
+            Vector2::new(base.0, base.1),
+            Vector2::new(dir.0, dir.1),
+            &Plane::flat(0.0),
+            &HazardConfig::default(),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn finds_a_cliff_at_the_right_distance_and_projects_s_prime() {
+        let m = cliff_map(0.05, 0.8, 0.7, 1.0);
+        let h = search(&m, (0.0, 0.0), (1.0, 0.0)).unwrap();
+        // First cell beyond the edge, on the ray (cell centres at y = +-0.025).
+        assert!((h.s.x - 0.825).abs() < 1e-9 && (h.s.y.abs() - 0.025).abs() < 1e-9);
+        assert!((h.distance - (0.825f64.powi(2) + 0.025f64.powi(2)).sqrt()).abs() < 1e-9);
+        assert!((h.s.z + 0.7).abs() < 1e-12);
+        let setback = 0.7 / 60f64.to_radians().tan();
+        assert!((h.s.xy().norm() - h.s_prime.xy().norm() - setback).abs() < 1e-9);
+        assert_eq!(h.s_prime.z, 0.0);
+        // Direction need not be unit length; the result is the same.
+        assert_eq!(search(&m, (0.0, 0.0), (3.0, 0.0)), Some(h));
+    }
+
+    #[test]
+    fn small_drops_are_ignored() {
+        let m = cliff_map(0.05, 0.8, 0.4, 1.0);
+        assert!(search(&m, (0.0, 0.0), (1.0, 0.0)).is_none());
+    }
+
+    #[test]
+    fn drops_outside_l_min_l_max_are_ignored() {
+        let far = cliff_map(0.05, 1.3, 1.0, 1.0);
+        assert!(search(&far, (0.0, 0.0), (1.0, 0.0)).is_none());
+        // Robot already 0.2 m from the edge: cells at l < 0.5 are too close, but the drop keeps
+        // going, so the first qualifying cell is at l >= l_min.
+        let near = cliff_map(0.05, 0.2, 1.0, 1.0);
+        let h = search(&near, (0.0, 0.0), (1.0, 0.0)).unwrap();
+        assert!(h.distance >= 0.5 && h.distance < 0.55);
+        // A narrow trench that is entirely closer than l_min is not a hazard.
+        let mut m = cliff_map(0.05, 10.0, 0.0, 1.0);
+        for idx in m.index_rect(0.2, -1.0, 0.4, 1.0).unwrap().iter() {
+            m.set(idx, -1.0, 1.0);
+        }
+        assert!(search(&m, (0.0, 0.0), (1.0, 0.0)).is_none());
+    }
+
+    #[test]
+    fn unknown_cells_and_map_edges_are_not_hazards() {
+        // Known ground only up to 0.6 m; beyond it unknown.
+        let mut m = TerrainMap::new(&MapConfig::default()).unwrap();
+        for idx in m.index_rect(-1.0, -0.5, 0.6, 0.5).unwrap().iter() {
+            m.set(idx, 0.0, 1.0);
+        }
+        assert!(search(&m, (0.0, 0.0), (1.0, 0.0)).is_none());
+        // Robot at the window edge, looking out of it.
+        let m = cliff_map(0.05, 0.8, 0.7, 1.0);
+        assert!(search(&m, (3.9, 0.0), (1.0, 0.0)).is_none());
+        assert!(search(&m, (50.0, 50.0), (1.0, 0.0)).is_none());
+    }
+
+    #[test]
+    fn off_corridor_cells_are_ignored() {
+        // A pit beside the path (y in [0.3, 0.6]) is outside the 0.15 m corridor.
+        let mut m = cliff_map(0.05, 10.0, 0.0, 1.0);
+        for idx in m.index_rect(0.6, 0.3, 1.0, 0.6).unwrap().iter() {
+            m.set(idx, -1.0, 1.0);
+        }
+        assert!(search(&m, (0.0, 0.0), (1.0, 0.0)).is_none());
+        // Walking towards it diagonally finds it.
+        assert!(search(&m, (0.0, 0.0), (1.0, 0.6)).is_some());
+        // Behind the robot is not ahead.
+        assert!(search(&m, (1.6, 0.45), (1.0, 0.0)).is_none());
+    }
+
+    #[test]
+    fn step_up_is_a_hazard_and_p_uses_the_plane_height() {
+        let m = cliff_map(0.05, 0.8, -0.6, 1.0); // wall 0.6 m high
+        let h = search(&m, (0.0, 0.0), (1.0, 0.0)).unwrap();
+        assert!((h.s.z - 0.6).abs() < 1e-12);
+        // Same map seen from a plane 0.2 m higher: the wall is only 0.4 m: not a hazard.
+        let h = find_hazard(
+            &m,
+            Vector2::new(0.0, 0.0),
+            Vector2::new(1.0, 0.0),
+            &Plane::flat(0.2),
+            &HazardConfig::default(),
+        )
+        .unwrap();
+        assert!(h.is_none());
+    }
+
+    #[test]
+    fn zero_direction_is_an_error_naming_the_field() {
+        let m = cliff_map(0.05, 0.8, 0.7, 1.0);
+        let e = find_hazard(
+            &m,
+            Vector2::zeros(),
+            Vector2::zeros(),
+            &Plane::flat(0.0),
+            &HazardConfig::default(),
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("hazard.direction"));
+    }
+}
