@@ -1,3 +1,158 @@
-"""Type stubs of the Rust extension module ``proprio_safe._core``."""
+"""Type stubs of the Rust extension module ``proprio_safe._core``.
+
+Conventions: SI units, radians; world frame z up; body frame x forward, y left; legs in the order
+FR, FL, RR, RL; quaternions (w, x, y, z), body to world. Feet are foot-sphere centres.
+"""
+
+from typing import Any, Optional, Union
+
+from numpy.typing import ArrayLike
 
 __version__: str
+
+class Estimator:
+    """Contact + 18-state Kalman filter + terrain map (paper Sec. III), one ``step`` per tick.
+
+    Args:
+        mode: ``"coupled"`` (the last support plane feeds the contact distance and the foot-height
+            measurements) or ``"decoupled"`` (flat ground z = 0; force-only contact by default).
+        map_method: ``"fusion"`` (the paper's support-triangle fusion), ``"point"`` (point updating
+            baseline) or ``"local-slope"`` (four-foot plane baseline; its map stays all unknown).
+        resolution: map cell side, m.
+        contact_source: ``"fused"`` or ``"force-only"``; default: fused when coupled, force-only
+            when decoupled.
+        **kwargs: overrides of the Rust defaults, all floats:
+            map: ``map_length`` (8.0, window side, m), ``recentre_distance`` (1.0 m),
+            ``foot_radius`` (0.02 m), ``foothold_min_prob`` (0.5);
+            fusion: ``confidence_cap`` (50), ``min_triangle_area`` (1e-3 m^2),
+            ``min_triangle_confidence`` (0.05);
+            point updating: ``inpaint_radius`` (0.06 m), ``mean_radius`` (0.2 m);
+            local slope: ``slope_alpha`` (0.1);
+            plane: ``footprint_length`` (0.45 m), ``footprint_width`` (0.30 m),
+            ``min_plane_cells`` (4);
+            contact (Table II; distance in cm, force in sensor units): ``k_pos`` (0.4),
+            ``k_force`` (0.6), ``sigma_pos`` (1.28 1/cm), ``p_mid`` (0.01 cm),
+            ``sigma_force`` (0.78), ``f_mid`` (5.0), ``force_scale`` (1.0),
+            ``on_threshold`` (0.5), ``off_threshold`` (0.12), ``force_only_threshold`` (0.5);
+            Kalman noise: ``q_position`` (1e-4 m^2/s), ``q_velocity`` (4e-2 m^2/s^3),
+            ``q_foot_stance`` (1e-4 m^2/s), ``q_foot_swing`` (10 m^2/s),
+            ``r_foot_position`` (1e-4 m^2), ``r_velocity`` (1e-2 m^2/s^2),
+            ``r_foot_height`` (1e-4 m^2), ``swing_inflation`` (1e3);
+            outlier rules: ``leg_velocity_gate`` (16.3), ``max_accel`` (160 m/s^2),
+            ``max_gyro`` (35 rad/s), ``max_foot_force`` (1e4), ``dt_max`` (0.1 s).
+
+    Raises:
+        ValueError: for an unknown keyword or an invalid value (the message names the field).
+    """
+
+    def __init__(
+        self,
+        mode: str = "coupled",
+        map_method: str = "fusion",
+        resolution: float = 0.05,
+        contact_source: Optional[str] = None,
+        **kwargs: float,
+    ) -> None: ...
+    def reset(self, position: ArrayLike, quaternion: ArrayLike, foot_pos_body: ArrayLike) -> None:
+        """Restart at trunk ``position`` (3,) world m, ``quaternion`` (4,), feet ``foot_pos_body``
+        (4, 3) in the body frame, at rest, empty map; the robot is assumed to stand on its feet."""
+    def step(
+        self,
+        quaternion: ArrayLike,
+        gyro: ArrayLike,
+        accel: ArrayLike,
+        foot_pos_body: ArrayLike,
+        foot_vel_body: ArrayLike,
+        foot_force: ArrayLike,
+        dt: float,
+    ) -> dict[str, Any]:
+        """One tick. Inputs: IMU quaternion (4,), gyro (3,) body rad/s, accelerometer specific
+        force (3,) body m/s^2, feet relative to the trunk (4, 3) body m and their velocities
+        (4, 3) body m/s, foot force readings (4,) sensor units, dt s.
+
+        Returns a dict: ``position`` (3,), ``velocity`` (3,), ``rotation`` (3, 3),
+        ``omega_world`` (3,), ``foot_pos_world`` (4, 3), ``contact_prob`` (4,), ``contact`` (4,)
+        bool, ``plane`` (normal (3,), d) with n . p + d = 0 and n_z > 0, ``plane_cells`` int,
+        ``plane_from_map`` bool, ``rejected_inputs`` int.
+
+        Raises:
+            ValueError: non-finite or implausible input, naming the field (e.g.
+                ``estimator.foot_force[2]``); the estimate is left unchanged.
+        """
+    def output(self) -> dict[str, Any]:
+        """The last estimate (the dict of ``step``)."""
+    def map_arrays(self) -> dict[str, Any]:
+        """The map: ``heights`` (H, W) m with NaN for unknown, ``confidence`` (H, W), ``known``
+        (H, W) bool, ``x0``, ``y0`` (world position of the lower-left corner, m), ``resolution``.
+        Row j is y, column i is x: cell [j, i] is centred at
+        (x0 + (i + 0.5) r, y0 + (j + 0.5) r)."""
+    def map_height_at(self, x: float, y: float) -> Optional[float]:
+        """Height of the known map cell containing (x, y), or None."""
+    def find_hazard(
+        self,
+        direction: ArrayLike,
+        h_thr: float = 0.5,
+        l_min: float = 0.5,
+        l_max: float = 1.2,
+        theta_thr: float = ...,
+        half_width: float = 0.15,
+    ) -> Optional[dict[str, Any]]:
+        """Hazard along ``direction`` (2,) from the current position on the current plane; see
+        :func:`find_hazard`."""
+
+class TerrainMap:
+    """Standalone terrain estimator: footholds + map method + support plane.
+
+    Args:
+        method: ``"fusion"``, ``"point"`` or ``"local-slope"``.
+        resolution: cell side, m.
+        **kwargs: the map / fusion / point updating / local slope / plane keywords of
+            :class:`Estimator`.
+    """
+
+    def __init__(
+        self, method: str = "fusion", resolution: float = 0.05, **kwargs: float
+    ) -> None: ...
+    def recentre(self, x: float, y: float) -> None:
+        """Scroll the window if (x, y) is farther than ``recentre_distance`` from its centre."""
+    def update(self, feet: ArrayLike, prob: ArrayLike) -> None:
+        """One update: foot centres (4, 3) world m and contact probabilities (4,) in [0, 1].
+        A foot with prob >= ``foothold_min_prob`` is a foothold; others keep their last one."""
+    def fit_plane(
+        self,
+        base_xy: ArrayLike,
+        yaw: float = 0.0,
+        feet: Optional[ArrayLike] = None,
+        contact: Optional[list[bool]] = None,
+    ) -> dict[str, Any]:
+        """Support plane under a body at ``base_xy`` (2,) with heading ``yaw``: PCA over the map
+        cells in the yawed footprint (eq. 2). ``feet`` (4, 3) / ``contact`` (4,) are the fallback
+        (default: the footholds). Returns ``normal`` (3,), ``d``, ``cells``, ``from_map``."""
+    def arrays(self) -> dict[str, Any]:
+        """The map as arrays (see :meth:`Estimator.map_arrays`)."""
+    def height_at(self, x: float, y: float) -> Optional[float]:
+        """Height of the known cell containing (x, y), or None."""
+    @property
+    def known_count(self) -> int:
+        """Number of known cells."""
+    @property
+    def resolution(self) -> float:
+        """Cell side, m."""
+
+def find_hazard(
+    terrain_map: Union[TerrainMap, Estimator],
+    position: ArrayLike,
+    direction: ArrayLike,
+    plane_normal: ArrayLike,
+    plane_d: float,
+    h_thr: float = 0.5,
+    l_min: float = 0.5,
+    l_max: float = 1.2,
+    theta_thr: float = ...,
+    half_width: float = 0.15,
+) -> Optional[dict[str, Any]]:
+    """Hazard search (paper Sec. IV-A): from P = (position xy, support-plane height there) along
+    ``direction`` (2,), the closest known cell S within ``half_width`` m of the ray with
+    ``l_min <= |S_xy - P_xy| <= l_max`` and ``|P_z - S_z| > h_thr``; S' is S moved towards the
+    robot onto the plane by ``|S_z - plane(S_xy)| / tan(theta_thr)`` (default 60 deg).
+    Returns ``{"s": (3,), "s_prime": (3,), "distance": l}`` or None when no known cell qualifies."""

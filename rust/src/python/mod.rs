@@ -5,6 +5,8 @@ use pyo3::prelude::*;
 
 use crate::Error;
 
+mod estimation;
+
 /// Converts a core error into a Python `ValueError` carrying the same message.
 pub(crate) fn to_py_err(e: Error) -> PyErr {
     PyValueError::new_err(e.to_string())
@@ -13,5 +15,6 @@ pub(crate) fn to_py_err(e: Error) -> PyErr {
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    estimation::register(m)?;
     Ok(())
 }
