@@ -216,3 +216,79 @@ pub fn validate(input: &EstimatorInput, rules: &OutlierRules) -> Result<Matrix3<
     }
     Ok(rotation)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn input() -> EstimatorInput {
+        EstimatorInput {
+            quaternion: [1.02, 0.0, 0.0, 0.0],
+            gyro: Vector3::zeros(),
+            accel: Vector3::new(0.0, 0.0, 9.81),
+            foot_pos_body: [Vector3::new(0.2, 0.1, -0.3); 4],
+            foot_vel_body: [Vector3::zeros(); 4],
+            foot_force: [10.0; 4],
+            dt: 0.002,
+        }
+    }
+
+    #[test]
+    fn a_near_unit_quaternion_is_normalised() {
+        let r = validate(&input(), &OutlierRules::default()).unwrap();
+        assert!((r - Matrix3::identity()).norm() < 1e-12);
+    }
+
+    #[test]
+    fn non_finite_values_are_reported_before_range_violations() {
+        let mut i = input();
+        i.gyro.x = 100.0; // out of range
+        i.foot_vel_body[3].z = f64::NAN;
+        let e = validate(&i, &OutlierRules::default()).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                Error::NonFinite {
+                    field: "estimator.foot_vel_body[3]",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        i.foot_vel_body[3].z = 0.0;
+        let e = validate(&i, &OutlierRules::default()).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                Error::OutOfRange {
+                    field: "estimator.gyro",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn implausible_values_name_their_field() {
+        let rules = OutlierRules::default();
+        let mut i = input();
+        i.foot_force[1] = 2e4;
+        assert!(validate(&i, &rules)
+            .unwrap_err()
+            .to_string()
+            .starts_with("estimator.foot_force[1]"));
+        let mut i = input();
+        i.foot_pos_body[0].x = 1.0;
+        assert!(validate(&i, &rules)
+            .unwrap_err()
+            .to_string()
+            .starts_with("estimator.foot_pos_body[0]"));
+        let mut i = input();
+        i.accel.z = 200.0;
+        assert!(validate(&i, &rules)
+            .unwrap_err()
+            .to_string()
+            .starts_with("estimator.accel"));
+    }
+}

@@ -261,3 +261,37 @@ impl SyntheticWalk {
         Vector3::new(self.rng.normal(), self.rng.normal(), self.rng.normal()) * sigma
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stance_feet_rest_on_the_ground_and_velocities_match_finite_differences() {
+        let a = 10f64.to_radians();
+        let walk = SyntheticWalk::new(WalkConfig {
+            ground: Plane::through_point(&Vector3::zeros(), &Vector3::new(-a.sin(), 0.0, a.cos()))
+                .unwrap(),
+            yaw: 0.4,
+            ..WalkConfig::default()
+        });
+        let r = walk.config().foot_radius;
+        let dt = 1e-6;
+        for k in [3u64, 100, 137, 260, 499] {
+            let t = k as f64 * walk.config().dt;
+            let truth = walk.truth_at(k);
+            for leg in 0..4 {
+                let (p, v, stance) = walk.foot(leg, t);
+                assert_eq!(stance, truth.in_stance[leg]);
+                let d = walk.config().ground.signed_distance(&p);
+                if stance {
+                    assert!((d - r).abs() < 1e-12 && v.norm() == 0.0);
+                } else {
+                    assert!(d > r - 1e-9);
+                    let fd = (walk.foot(leg, t + dt).0 - walk.foot(leg, t - dt).0) / (2.0 * dt);
+                    assert!((fd - v).norm() < 1e-5, "leg {leg} tick {k}");
+                }
+            }
+        }
+    }
+}
