@@ -13,6 +13,7 @@ use proprio_safe::estimator::synthetic::{SyntheticWalk, WalkConfig};
 use proprio_safe::estimator::{EstimatorConfig, EstimatorInput, EstimatorMode, StateEstimator};
 use proprio_safe::terrain::{
     find_hazard, plane_fit, HazardConfig, MapConfig, MapMethod, TerrainConfig, TerrainEstimator,
+    TerrainMap,
 };
 use proprio_safe::Plane;
 
@@ -173,6 +174,20 @@ fn bench_plane_and_hazard() -> (Stats, Stats) {
     )
 }
 
+/// Worst-case scroll of a tick: the window moves by the recentre distance (1 m) in x and y.
+fn bench_recentre() -> Stats {
+    let mut map = TerrainMap::new(&MapConfig::default()).expect("map");
+    let t = (0..2000)
+        .map(|k| {
+            let x = 1.05 * (k + 1) as f64;
+            time_us(|| {
+                black_box(map.recentre(black_box(x), x));
+            })
+        })
+        .collect();
+    stats("map recentre by 1 m in x and y, 0.05 m".into(), t)
+}
+
 fn main() {
     let mut rows = Vec::new();
     for method in [
@@ -191,6 +206,7 @@ fn main() {
     let (plane, hazard) = bench_plane_and_hazard();
     rows.push(plane);
     rows.push(hazard);
+    rows.push(bench_recentre());
 
     println!(
         "{:<40} {:>10} {:>10} {:>10} {:>10} {:>8}",
