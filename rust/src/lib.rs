@@ -4,6 +4,9 @@
 //! - [`error`]: the error enum every fallible call returns.
 //! - [`plane`]: the support plane shared by estimation and control.
 //! - [`robot`]: Go1 constants, leg order, leg kinematics (FK, Jacobian, IK) and composite inertia.
+//! - [`terrain`]: 2.5-D map, support-triangle fusion (Algorithm 1), baselines, PCA plane, hazard search.
+//! - [`contact`]: contact probability from foot force and foot-plane distance (eq. 3-6).
+//! - [`estimator`]: the 18-state Kalman filter coupled with contact and terrain estimation.
 //! - [`gait`]: gait schedules (stand, trot, walk, pace, bound), leg phases, contact prediction.
 //! - [`swing`]: Raibert footholds on the support plane and swing-foot trajectories.
 //! - [`mpc`]: the convex single-rigid-body CBF-MPC over ground reaction forces (clarabel).
@@ -11,13 +14,16 @@
 //!
 //! The PyO3 bindings live in `python/` behind the `python` feature.
 
+pub mod contact;
 pub mod controller;
 pub mod error;
+pub mod estimator;
 pub mod gait;
 pub mod mpc;
 pub mod plane;
 pub mod robot;
 pub mod swing;
+pub mod terrain;
 
 #[cfg(feature = "python")]
 mod python;

@@ -8,6 +8,7 @@ use crate::Error;
 mod controller;
 mod kinematics;
 mod mpc;
+mod estimation;
 
 /// Converts a core error into a Python `ValueError` carrying the same message.
 pub(crate) fn to_py_err(e: Error) -> PyErr {
@@ -20,5 +21,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     controller::register(m)?;
     kinematics::register(m)?;
     mpc::register(m)?;
+    estimation::register(m)?;
     Ok(())
 }
