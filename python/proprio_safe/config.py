@@ -48,11 +48,16 @@ class ContactConfig:
     Attributes:
         k_pos: weight of the distance term (-); ``k_pos + k_force = 1``.
         k_force: weight of the force term (-).
-        sigma_pos: slope of the distance sigmoid, 1/cm (distance measured in cm).
+        sigma_pos: slope of the distance sigmoid, 1/cm. The distance is the signed distance
+            of the bottom of the foot sphere to the support plane, in cm: with metres, Table II's
+            1.28 would make P_pos flat over any realistic foot height.
         p_mid: midpoint of the distance sigmoid, cm.
-        sigma_force: slope of the force sigmoid, 1/sensor unit.
-        f_mid: midpoint of the force sigmoid, sensor units (N with the default sensor scale).
-        threshold: P(c) at or above which a foot is declared in contact (-).
+        sigma_force: slope of the force sigmoid, 1/sensor unit (after ``force_scale``).
+        f_mid: midpoint of the force sigmoid, sensor units (N with the default scale).
+        force_scale: multiplies the raw foot-force reading before the sigmoid (-).
+        on_threshold: P(c) at or above which a contact begins (-); needs force.
+        off_threshold: P(c) below which a contact ends (-); a foot on the plane whose force
+            reading drops (pseudo-contact) stays in contact.
     """
 
     k_pos: float = 0.40
@@ -61,7 +66,9 @@ class ContactConfig:
     p_mid: float = 0.01
     sigma_force: float = 0.78
     f_mid: float = 5.0
-    threshold: float = 0.35
+    force_scale: float = 1.0
+    on_threshold: float = 0.5
+    off_threshold: float = 0.12
 
     def validate(self, prefix: str = "contact") -> None:
         _check_range(f"{prefix}.k_pos", self.k_pos, 0.0, 1.0)
@@ -74,7 +81,9 @@ class ContactConfig:
         _check_range(f"{prefix}.sigma_force", self.sigma_force, 0.0, 1e6, lo_open=True)
         _check_range(f"{prefix}.p_mid", self.p_mid, -100.0, 100.0)
         _check_range(f"{prefix}.f_mid", self.f_mid, -1e4, 1e4)
-        _check_range(f"{prefix}.threshold", self.threshold, 0.0, 1.0, lo_open=True)
+        _check_range(f"{prefix}.force_scale", self.force_scale, 0.0, 1e6, lo_open=True)
+        _check_range(f"{prefix}.on_threshold", self.on_threshold, 0.0, 1.0, lo_open=True)
+        _check_range(f"{prefix}.off_threshold", self.off_threshold, 0.0, self.on_threshold)
 
 
 @dataclass(frozen=True)
@@ -254,12 +263,14 @@ class EstimatorConfig:
             ``"local-slope"`` (local slope approximation baseline).
         resolution: map cell size, m.
         map_size: side of the square map window that follows the robot, m.
+        foot_radius: foot sphere radius, m (map heights are foot centre minus this).
     """
 
     mode: str = "coupled"
     map_method: str = "fusion"
     resolution: float = 0.05
     map_size: float = 8.0
+    foot_radius: float = 0.02
 
     def validate(self, prefix: str = "estimator") -> None:
         if self.mode not in ("coupled", "decoupled"):
@@ -271,6 +282,7 @@ class EstimatorConfig:
             )
         _check_range(f"{prefix}.resolution", self.resolution, 0.01, 0.5)
         _check_range(f"{prefix}.map_size", self.map_size, 2.0, 50.0)
+        _check_range(f"{prefix}.foot_radius", self.foot_radius, 0.0, 0.1)
 
 
 @dataclass(frozen=True)

@@ -4,10 +4,12 @@
 use nalgebra::Vector3;
 
 use crate::error::{check_finite, Error, Result};
+use crate::estimator::EstimatorConfig;
 use crate::gait::{GaitKind, GaitParams};
 use crate::mpc::MpcConfig;
 use crate::robot::{composite_inertia, HOME_POSE, NUM_LEGS};
 use crate::swing::RaibertParams;
+use crate::terrain::HazardConfig;
 
 use super::disturbance::DisturbanceConfig;
 use super::legs::SwingGains;
@@ -98,6 +100,13 @@ pub struct ControllerConfig {
     pub max_yaw_accel: f64,
     /// Disturbance observer feeding the MPC.
     pub disturbance: DisturbanceConfig,
+    /// State, contact and terrain estimation (paper Sec. III).
+    pub estimator: EstimatorConfig,
+    /// Hazard search in the estimated map (paper Sec. IV-A, Table I).
+    pub hazard: HazardConfig,
+    /// Smallest commanded speed for which the hazard search runs, m/s (the global CBF needs a
+    /// commanded direction).
+    pub hazard_min_speed: f64,
 }
 
 impl Default for ControllerConfig {
@@ -124,6 +133,9 @@ impl Default for ControllerConfig {
             max_accel: 1.0,
             max_yaw_accel: 2.0,
             disturbance: DisturbanceConfig::default(),
+            estimator: EstimatorConfig::default(),
+            hazard: HazardConfig::default(),
+            hazard_min_speed: 0.05,
         }
     }
 }
@@ -185,6 +197,9 @@ impl ControllerConfig {
                 max: self.ticks_per_mpc_step() as f64,
             });
         }
+        self.estimator.validate()?;
+        self.hazard.validate()?;
+        positive("controller.hazard_min_speed", self.hazard_min_speed, 2.0)?;
         positive("controller.max_accel", self.max_accel, 20.0)?;
         positive("controller.max_yaw_accel", self.max_yaw_accel, 50.0)?;
         Ok(())

@@ -14,13 +14,15 @@ mod status;
 use nalgebra::{Matrix3, Rotation3, SVector, Vector2, Vector3};
 
 use crate::error::{Error, Result};
+use crate::estimator::{EstimatorInput, StateEstimator};
 use crate::gait::{GaitKind, GaitScheduler};
-use crate::mpc::{LocalCbfInput, Mpc};
+use crate::mpc::{GlobalCbfInput, LocalCbfInput, Mpc};
 use crate::plane::Plane;
 use crate::robot::{
     foot_jacobian, foot_position, leg_gravity_compensation, Leg, NUM_LEGS, TORQUE_LIMITS,
 };
 use crate::swing::{BaseMotion, FootholdPlanner, SwingTrajectory};
+use crate::terrain::find_hazard;
 
 pub use config::{ControllerConfig, GaitTable, StateSource};
 pub use io::{MotorOutput, SensorInput, SuppliedBaseState, UserCommand};
@@ -48,6 +50,7 @@ pub struct Controller {
     gait: GaitScheduler,
     requested_gait: GaitKind,
     mpc: Mpc,
+    estimator: StateEstimator,
     planner: FootholdPlanner,
     observer: DisturbanceObserver,
     inv_inertia_body: Matrix3<f64>,
@@ -71,6 +74,7 @@ impl Controller {
     pub fn new(cfg: ControllerConfig) -> Result<Self> {
         cfg.validate()?;
         let mpc = Mpc::new(cfg.mpc.clone())?;
+        let estimator = StateEstimator::new(cfg.estimator)?;
         let planner = FootholdPlanner::new(cfg.raibert)?;
         let n = cfg.mpc.horizon;
         let leg0 = LegKinematics {
@@ -92,6 +96,7 @@ impl Controller {
             gait: GaitScheduler::new(),
             requested_gait: GaitKind::Stand,
             mpc,
+            estimator,
             planner,
             observer,
             inv_inertia_body,
@@ -122,10 +127,26 @@ impl Controller {
         &self.output
     }
 
-    /// Resets gait (standing), reference, MPC schedule and counters at the given pose.
-    pub fn reset(&mut self, position: Vector3<f64>, yaw: f64) -> Result<()> {
+    /// Resets gait (standing), reference, MPC schedule, counters and the estimator at the given
+    /// pose: trunk `position` (world, m), IMU `quaternion` (w, x, y, z) and joint angles `q`
+    /// (the robot is assumed to stand on its four feet).
+    pub fn reset(
+        &mut self,
+        position: Vector3<f64>,
+        quaternion: [f64; 4],
+        q: &[f64; 12],
+    ) -> Result<()> {
         crate::error::check_all_finite("reset.position", position.as_slice())?;
-        crate::error::check_finite("reset.yaw", yaw)?;
+        let sensors = SensorInput {
+            quaternion,
+            q: *q,
+            ..SensorInput::default()
+        };
+        sensors.validate()?;
+        self.update_leg_kinematics(&sensors);
+        let feet = self.legs.map(|l| l.p_body);
+        self.estimator.reset(position, quaternion, &feet)?;
+        let yaw = rpy_of(sensors.orientation().to_rotation_matrix().matrix()).z;
         self.gait = GaitScheduler::new();
         self.requested_gait = GaitKind::Stand;
         self.reference =
@@ -139,6 +160,11 @@ impl Controller {
         self.last_solve_tick = None;
         self.status = ControllerStatus::new(self.cfg.state_source);
         Ok(())
+    }
+
+    /// The estimator (its map, plane and state), for inspection.
+    pub fn estimator(&self) -> &StateEstimator {
+        &self.estimator
     }
 
     /// One control tick. `supplied` is the base state when the state source is
@@ -213,7 +239,8 @@ impl Controller {
             Some(t) => self.tick - t >= self.ticks_per_mpc,
         };
         if due || switched {
-            self.solve_mpc(cmd, &base, &footholds)?;
+            let hazard = self.hazard_input(&base, &v_des)?;
+            self.solve_mpc(cmd, &base, &footholds, hazard)?;
             self.last_solve_tick = Some(self.tick);
         }
 
@@ -270,11 +297,29 @@ impl Controller {
         }
     }
 
+    /// Runs the estimator (always: its map feeds the hazard search and its estimates are
+    /// reported) and returns the base state of the configured source.
     fn base_state(
-        &self,
+        &mut self,
         sensors: &SensorInput,
         supplied: Option<&SuppliedBaseState>,
     ) -> Result<BaseState> {
+        let input = EstimatorInput {
+            quaternion: sensors.quaternion,
+            gyro: Vector3::from(sensors.gyroscope),
+            accel: Vector3::from(sensors.accelerometer),
+            foot_pos_body: self.legs.map(|l| l.p_body),
+            foot_vel_body: self.legs.map(|l| l.v_body),
+            foot_force: sensors.foot_force,
+            dt: self.cfg.dt,
+        };
+        let est = *self.estimator.step(&input)?;
+        self.status.estimate_position = est.position;
+        self.status.estimate_velocity = est.velocity;
+        self.status.estimate_plane = est.plane;
+        self.status.contact_prob = est.contact_prob;
+        self.status.contact_estimate = est.contact;
+        self.status.plane_cells = est.plane_cells;
         match self.cfg.state_source {
             StateSource::Truth => {
                 let b = supplied.ok_or(Error::InvalidConfig {
@@ -297,14 +342,44 @@ impl Controller {
                     plane: b.plane,
                 })
             }
-            StateSource::Estimate => {
-                let _ = sensors;
-                Err(Error::InvalidConfig {
-                    field: "state_source",
-                    reason: "the estimator is not available in this build",
-                })
-            }
+            StateSource::Estimate => Ok(BaseState {
+                position: est.position,
+                velocity: est.velocity,
+                rotation: est.rotation,
+                omega: est.omega_world,
+                rpy: rpy_of(&est.rotation),
+                plane: est.plane,
+            }),
         }
+    }
+
+    /// Hazard along the commanded direction in the estimated map (paper Sec. IV-A), as the
+    /// global CBF input; `None` when the CBF is off, the command is too slow, or nothing is found.
+    fn hazard_input(
+        &mut self,
+        base: &BaseState,
+        v_des: &Vector2<f64>,
+    ) -> Result<Option<GlobalCbfInput>> {
+        if !self.cfg.mpc.cbf.global_enabled || v_des.norm() < self.cfg.hazard_min_speed {
+            self.status.hazard = None;
+            return Ok(None);
+        }
+        let direction = v_des.normalize();
+        let found = find_hazard(
+            self.estimator.map(),
+            base.position.xy(),
+            direction,
+            &base.plane,
+            &self.cfg.hazard,
+        )?;
+        self.status.hazard = found;
+        if found.is_some() {
+            self.status.hazard_solves += 1;
+        }
+        Ok(found.map(|h| GlobalCbfInput {
+            direction_xy: direction,
+            boundary_point_xy: h.s_prime.xy(),
+        }))
     }
 
     fn solve_mpc(
@@ -312,6 +387,7 @@ impl Controller {
         cmd: &UserCommand,
         base: &BaseState,
         footholds: &[Vector3<f64>; NUM_LEGS],
+        hazard: Option<GlobalCbfInput>,
     ) -> Result<()> {
         let n = self.cfg.mpc.horizon;
         let dt = self.cfg.mpc.dt;
@@ -375,7 +451,7 @@ impl Controller {
             .disturbance
             .fixed_rows_mut::<3>(9)
             .copy_from(&self.observer.linear);
-        input.hazard = None;
+        input.hazard = hazard;
         input.slope = slope;
         self.status.mpc_x0 = input.x0;
         self.status.mpc_x_ref0 = input.x_ref[0];

@@ -5,6 +5,7 @@ use nalgebra::{SVector, Vector3};
 use crate::mpc::MpcStatus;
 use crate::plane::Plane;
 use crate::robot::NUM_LEGS;
+use crate::terrain::Hazard;
 
 use super::config::StateSource;
 
@@ -49,6 +50,22 @@ pub struct ControllerStatus {
     pub disturbance_linear: Vector3<f64>,
     /// Disturbance observer: unmodelled angular acceleration, world, rad/s^2.
     pub disturbance_angular: Vector3<f64>,
+    /// Estimator: trunk position, world, m (reported whatever the state source).
+    pub estimate_position: Vector3<f64>,
+    /// Estimator: trunk velocity, world, m/s.
+    pub estimate_velocity: Vector3<f64>,
+    /// Estimator: support plane.
+    pub estimate_plane: Plane,
+    /// Estimator: contact probability per leg.
+    pub contact_prob: [f64; NUM_LEGS],
+    /// Estimator: contact decision per leg.
+    pub contact_estimate: [bool; NUM_LEGS],
+    /// Estimator: map cells used by the support-plane fit.
+    pub plane_cells: usize,
+    /// Hazard found by the last search (None: none found or search off).
+    pub hazard: Option<Hazard>,
+    /// MPC solves with an active hazard (global CBF rows on).
+    pub hazard_solves: u64,
     /// Motor torques that exceeded the motor limit and were saturated to it, count.
     pub torque_saturations: u64,
 }
@@ -76,6 +93,14 @@ impl ControllerStatus {
             mpc_x_pred0: SVector::zeros(),
             disturbance_linear: Vector3::zeros(),
             disturbance_angular: Vector3::zeros(),
+            estimate_position: Vector3::zeros(),
+            estimate_velocity: Vector3::zeros(),
+            estimate_plane: Plane::default(),
+            contact_prob: [0.0; NUM_LEGS],
+            contact_estimate: [true; NUM_LEGS],
+            plane_cells: 0,
+            hazard: None,
+            hazard_solves: 0,
             torque_saturations: 0,
         }
     }

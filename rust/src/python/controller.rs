@@ -7,11 +7,14 @@ use pyo3::prelude::*;
 use pyo3::types::{PyAny, PyDict};
 
 use super::to_py_err;
+use crate::contact::ContactSource;
 use crate::controller::{
     Controller, ControllerConfig, SensorInput, StateSource, SuppliedBaseState, UserCommand,
 };
+use crate::estimator::EstimatorMode;
 use crate::gait::{GaitKind, GaitParams};
 use crate::mpc::MpcStatus;
+use crate::terrain::MapMethod;
 use crate::Plane;
 
 type Array1<'py> = PyArrayLike1<'py, f64, AllowTypeChange>;
@@ -153,6 +156,52 @@ fn config_from_dict(d: &Bound<'_, PyDict>) -> PyResult<ControllerConfig> {
     cfg.swing.kp = get(d, w, "kp", cfg.swing.kp)?;
     cfg.swing.kd = get(d, w, "kd", cfg.swing.kd)?;
     cfg.swing.joint_kd = get(d, w, "joint_kd", cfg.swing.joint_kd)?;
+    let e = Some("estimator");
+    cfg.estimator.mode = match get(d, e, "mode", "coupled".to_string())?.as_str() {
+        "coupled" => EstimatorMode::Coupled,
+        "decoupled" => EstimatorMode::Decoupled,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "estimator.mode: {other:?} is not one of 'coupled', 'decoupled'"
+            )))
+        }
+    };
+    cfg.estimator.map_method = match get(d, e, "map_method", "fusion".to_string())?.as_str() {
+        "fusion" => MapMethod::Fusion,
+        "point" => MapMethod::PointUpdate,
+        "local-slope" => MapMethod::LocalSlope,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "estimator.map_method: {other:?} is not one of 'fusion', 'point', 'local-slope'"
+            )))
+        }
+    };
+    // The decoupled baseline has no terrain information: force-only contact (as the anchors).
+    if cfg.estimator.mode == EstimatorMode::Decoupled {
+        cfg.estimator.contact.source = ContactSource::ForceOnly;
+    }
+    cfg.estimator.map.resolution = get(d, e, "resolution", cfg.estimator.map.resolution)?;
+    let size = get(d, e, "map_size", cfg.estimator.map.length_x)?;
+    cfg.estimator.map.length_x = size;
+    cfg.estimator.map.length_y = size;
+    cfg.estimator.foot_radius = get(d, e, "foot_radius", cfg.estimator.foot_radius)?;
+    let c = Some("contact");
+    let ct = &mut cfg.estimator.contact;
+    ct.k_pos = get(d, c, "k_pos", ct.k_pos)?;
+    ct.k_force = get(d, c, "k_force", ct.k_force)?;
+    ct.sigma_pos = get(d, c, "sigma_pos", ct.sigma_pos)?;
+    ct.p_mid = get(d, c, "p_mid", ct.p_mid)?;
+    ct.sigma_force = get(d, c, "sigma_force", ct.sigma_force)?;
+    ct.f_mid = get(d, c, "f_mid", ct.f_mid)?;
+    ct.force_scale = get(d, c, "force_scale", ct.force_scale)?;
+    ct.on_threshold = get(d, c, "on_threshold", ct.on_threshold)?;
+    ct.off_threshold = get(d, c, "off_threshold", ct.off_threshold)?;
+    let hz = &mut cfg.hazard;
+    hz.h_thr = get(d, s, "h_thr", hz.h_thr)?;
+    hz.l_min = get(d, s, "l_min", hz.l_min)?;
+    hz.l_max = get(d, s, "l_max", hz.l_max)?;
+    hz.theta_thr = get(d, s, "theta_thr", hz.theta_thr)?;
+    hz.half_width = get(d, s, "corridor_half_width", hz.half_width)?;
     cfg.validate().map_err(to_py_err)?;
     Ok(cfg)
 }
@@ -197,14 +246,11 @@ impl PyController {
         position: Array1<'_>,
     ) -> PyResult<()> {
         let quat = fixed::<4>("quaternion", &quaternion)?;
-        let _ = fixed::<12>("q", &q)?;
+        let q = fixed::<12>("q", &q)?;
         let p = fixed::<3>("position", &position)?;
-        let s = SensorInput {
-            quaternion: quat,
-            ..SensorInput::default()
-        };
-        let rpy = crate::controller::rpy_of(s.orientation().to_rotation_matrix().matrix());
-        self.inner.reset(Vector3::from(p), rpy.z).map_err(to_py_err)
+        self.inner
+            .reset(Vector3::from(p), quat, &q)
+            .map_err(to_py_err)
     }
 
     /// One tick; returns (tau, q, dq, kp, kd), each a (12,) array.
@@ -306,6 +352,27 @@ impl PyController {
         d.set_item("last_solve_time_s", s.last_solve_time_s)?;
         d.set_item("last_mpc_status", status_name(&s.last_mpc_status))?;
         d.set_item("torque_saturations", s.torque_saturations)?;
+        d.set_item("estimate_position", s.estimate_position.as_slice().to_vec())?;
+        d.set_item("estimate_velocity", s.estimate_velocity.as_slice().to_vec())?;
+        d.set_item(
+            "estimate_plane_normal",
+            s.estimate_plane.normal.as_slice().to_vec(),
+        )?;
+        d.set_item("estimate_plane_d", s.estimate_plane.d)?;
+        d.set_item("contact_prob", s.contact_prob.to_vec())?;
+        d.set_item("contact_estimate", s.contact_estimate.to_vec())?;
+        d.set_item("plane_cells", s.plane_cells)?;
+        d.set_item("hazard_solves", s.hazard_solves)?;
+        match s.hazard {
+            None => d.set_item("hazard", py.None())?,
+            Some(h) => {
+                let hd = PyDict::new(py);
+                hd.set_item("s", h.s.as_slice().to_vec())?;
+                hd.set_item("s_prime", h.s_prime.as_slice().to_vec())?;
+                hd.set_item("distance", h.distance)?;
+                d.set_item("hazard", hd)?;
+            }
+        }
         d.set_item(
             "disturbance_linear",
             s.disturbance_linear.as_slice().to_vec(),

@@ -6,9 +6,9 @@ use pyo3::prelude::*;
 use crate::Error;
 
 mod controller;
+mod estimation;
 mod kinematics;
 mod mpc;
-mod estimation;
 
 /// Converts a core error into a Python `ValueError` carrying the same message.
 pub(crate) fn to_py_err(e: Error) -> PyErr {
