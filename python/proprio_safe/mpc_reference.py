@@ -1,0 +1,405 @@
+"""Independent NumPy/SciPy reference of the CBF-MPC quadratic program (paper Sec. IV, eq. MPC).
+
+It builds the same QP as the Rust core (``proprio_safe._core.Mpc``) from the same inputs, written
+separately from the Rust code, and solves it through :mod:`qpsolvers` with the ``clarabel`` or
+``osqp`` backend. It exists to check the Rust matrices and forces and to compare speed; it is not
+meant for control.
+
+Problem (cost ``sum_k ||x_k - x_ref_k||^2_Q + ||u_k||^2_R + slack penalties``)::
+
+    minimise 1/2 z'Pz + q'z   subject to   A_eq z = b_eq,   G z <= h
+
+Variable order ``z = [x_1..x_N, u_0..u_{N-1}, slacks]`` with state ``x = [rpy, p_com, omega,
+v_com]`` (rad, m, rad/s and m/s, world frame except the Euler angles; in the QP, yaw and position
+are taken relative to those of ``x0``, which the model is invariant to), forces ``u`` in the world
+frame (N, legs FR, FL, RR, RL) and one slack per CBF row per step ``[global, pitch_lower,
+pitch_upper, roll_lower, roll_upper]``. Equality rows: the dynamics of each step, then
+``delta u = 0`` for every force component (delta = 1 in swing, 0 in stance). Inequality rows:
+friction pyramid and normal bounds in the plane frame (6 per leg per step), the global CBF row
+of each step, the four local CBF rows of each step, and ``-s <= 0``. Inactive CBF rows are zero
+rows with bound 1. The pyramid and lower-bound rows of a swing foot get bound 1 (its force is
+pinned to zero by the equality rows).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Optional, Tuple
+
+import numpy as np
+import qpsolvers
+import scipy.sparse as sp
+
+GRAVITY = 9.81
+"""Gravitational acceleration of the model, m/s^2."""
+
+LEVER_SIGNS = np.array([[1.0, -1.0], [1.0, 1.0], [-1.0, -1.0], [-1.0, 1.0]])
+"""Hip-corner signs (x, y) of the legs FR, FL, RR, RL."""
+
+
+@dataclass(frozen=True)
+class MpcParams:
+    """Parameters of the QP; field names and units as in the ``_core.Mpc`` constructor."""
+
+    horizon: int = 10
+    dt: float = 0.034
+    q_weights: Tuple[float, ...] = (50, 50, 50, 50, 50, 200, 1, 1, 10, 10, 20, 10)
+    r_weight: float = 1e-5
+    mass: float = 12.743
+    inertia: np.ndarray = field(
+        default_factory=lambda: np.array(
+            [[0.1268, -0.0004, -0.0143], [-0.0004, 0.3940, -0.0001], [-0.0143, -0.0001, 0.4229]]
+        )
+    )
+    mu: float = 0.5
+    f_min: float = 0.0
+    f_max: float = 150.0
+    gamma: float = 0.15
+    alpha_global: float = 1.5
+    alpha_local: float = 0.5
+    delta_pitch: float = float(np.deg2rad(10.0))
+    delta_roll: float = float(np.deg2rad(10.0))
+    global_cbf: bool = True
+    local_cbf: bool = True
+    slack_linear: float = 1e5
+    slack_quadratic: float = 1e6
+
+    @classmethod
+    def from_config(cls, config: Mapping[str, Any]) -> MpcParams:
+        """From the ``config`` dict of a ``_core.Mpc`` (extra keys such as ``tol`` are ignored)."""
+        names = cls.__dataclass_fields__.keys()
+        kw = {k: config[k] for k in names if k in config}
+        kw["q_weights"] = tuple(float(v) for v in kw.get("q_weights", cls.q_weights))
+        if "inertia" in kw:
+            kw["inertia"] = np.asarray(kw["inertia"], dtype=float)
+        return cls(**kw)
+
+
+@dataclass(frozen=True)
+class MpcProblem:
+    """Inputs of one solve (shapes for horizon N).
+
+    x0 (12,); x_ref (N, 12): references of x_1..x_N; foot_lever (N, 4, 3): foot - COM in the
+    world, m; contact (N, 4) bool; plane_normal (3,) and plane_d: plane n.p + d = 0 (any scale);
+    hazard: None or (d_xy unit (2,), S'_xy (2,)); slope: None or (pitch, roll) in rad.
+    """
+
+    x0: np.ndarray
+    x_ref: np.ndarray
+    foot_lever: np.ndarray
+    contact: np.ndarray
+    plane_normal: np.ndarray
+    plane_d: float
+    hazard: Optional[Tuple[np.ndarray, np.ndarray]] = None
+    slope: Optional[Tuple[float, float]] = None
+
+    def solve_kwargs(self) -> dict:
+        """Keyword arguments for ``_core.Mpc.solve``."""
+        return {
+            "x0": self.x0,
+            "x_ref": self.x_ref,
+            "foot_lever": self.foot_lever,
+            "contact": self.contact,
+            "plane_normal": self.plane_normal,
+            "plane_d": self.plane_d,
+            "hazard": self.hazard,
+            "slope": self.slope,
+        }
+
+
+@dataclass(frozen=True)
+class ReferenceQp:
+    """The QP in qpsolvers form plus the stacked clarabel form (A = [A_eq; G], b = [b_eq; h])."""
+
+    P: sp.csc_matrix
+    q: np.ndarray
+    A_eq: sp.csc_matrix
+    b_eq: np.ndarray
+    G: sp.csc_matrix
+    h: np.ndarray
+
+    @property
+    def A(self) -> sp.csc_matrix:  # noqa: N802 (the QP's conventional name)
+        return sp.vstack([self.A_eq, self.G], format="csc")
+
+    @property
+    def b(self) -> np.ndarray:
+        return np.concatenate([self.b_eq, self.h])
+
+
+@dataclass(frozen=True)
+class ReferenceSolution:
+    """forces (4, 3) world N = u_0; predicted (N, 12) = x_1..x_N; slacks (N, 5); z all variables."""
+
+    forces: np.ndarray
+    predicted: np.ndarray
+    slacks: np.ndarray
+    z: np.ndarray
+
+
+def plane_rotation(normal: np.ndarray) -> np.ndarray:
+    """Columns = plane-frame axes in the world: x = world x projected on the plane, z = normal."""
+    n = np.asarray(normal, dtype=float)
+    n = n / np.linalg.norm(n) * np.sign(n[2])
+    x = np.array([1.0, 0.0, 0.0]) - n * n[0]
+    if np.linalg.norm(x) < 1e-9:
+        x = np.array([0.0, 1.0, 0.0]) - n * n[1]
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(n, x), n])
+
+
+def _rz(yaw: float) -> np.ndarray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _skew(r: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+
+
+def discrete_model(
+    params: MpcParams, yaw: float, levers: np.ndarray
+) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(A_d, B_d, C_d) of the yaw-only single rigid body, discretised by a matrix exponential."""
+    from scipy.linalg import expm
+
+    rz = _rz(yaw)
+    inv_i = rz @ np.linalg.inv(params.inertia) @ rz.T
+    Ac = np.zeros((12, 12))
+    Ac[0:3, 6:9] = rz.T
+    Ac[3:6, 9:12] = np.eye(3)
+    Bc = np.zeros((12, 12))
+    for leg in range(4):
+        Bc[6:9, 3 * leg : 3 * leg + 3] = inv_i @ _skew(levers[leg])
+        Bc[9:12, 3 * leg : 3 * leg + 3] = np.eye(3) / params.mass
+    cc = np.zeros(12)
+    cc[11] = -GRAVITY
+    # Augmented exponential: exact ZOH for the input and the constant gravity term.
+    M = np.zeros((25, 25))
+    M[:12, :12] = Ac
+    M[:12, 12:24] = Bc
+    M[:12, 24] = cc
+    E = expm(M * params.dt)
+    return E[:12, :12], E[:12, 12:24], E[:12, 24]
+
+
+def build_qp(params: MpcParams, problem: MpcProblem) -> ReferenceQp:
+    """Assembles the QP of ``problem``; see the module docstring for the layout."""
+    N = params.horizon
+    x0 = np.asarray(problem.x0, dtype=float)
+    x_ref = np.asarray(problem.x_ref, dtype=float).reshape(N, 12)
+    levers = np.asarray(problem.foot_lever, dtype=float).reshape(N, 4, 3)
+    contact = np.asarray(problem.contact, dtype=bool).reshape(N, 4)
+    nx, nu, ns = 12 * N, 12 * N, 5 * N
+    nz = nx + nu + ns
+
+    def ix(k: int) -> slice:  # x_k, k = 1..N
+        return slice(12 * (k - 1), 12 * k)
+
+    def iu(k: int) -> slice:  # u_k, k = 0..N-1
+        return slice(nx + 12 * k, nx + 12 * (k + 1))
+
+    def islack(k: int, s: int) -> int:  # k = 1..N
+        return nx + nu + 5 * (k - 1) + s
+
+    # QP states are relative to x0's yaw and position.
+    origin = np.zeros(12)
+    origin[2] = x0[2]
+    origin[3:6] = x0[3:6]
+    Qd = np.asarray(params.q_weights, dtype=float)
+    diag = np.concatenate(
+        [
+            np.tile(2 * Qd, N),
+            np.full(nu, 2 * params.r_weight),
+            np.full(ns, 2 * params.slack_quadratic),
+        ]
+    )
+    P = sp.diags(diag, format="csc")
+    q = np.zeros(nz)
+    q[:nx] = (-2 * Qd * (x_ref - origin)).ravel()
+    q[nx + nu :] = params.slack_linear
+
+    def yaw_at(k: int) -> float:
+        return float(x0[2] if k == 0 else x_ref[k - 1, 2])
+
+    # Equalities: dynamics, then swing rows.
+    Aeq = np.zeros((24 * N, nz))
+    beq = np.zeros(24 * N)
+    for k in range(N):
+        Ad, Bd, Cd = discrete_model(params, yaw_at(k), levers[k])
+        rows = slice(12 * k, 12 * (k + 1))
+        Aeq[rows, ix(k + 1)] = np.eye(12)
+        Aeq[rows, iu(k)] = -Bd
+        if k == 0:
+            beq[rows] = Ad @ (x0 - origin) + Cd
+        else:
+            Aeq[rows, ix(k)] = -Ad
+            beq[rows] = Cd
+        for leg in range(4):
+            if not contact[k, leg]:
+                for j in range(3):
+                    r = 12 * N + 12 * k + 3 * leg + j
+                    Aeq[r, nx + 12 * k + 3 * leg + j] = 1.0
+
+    # Inequalities.
+    n_ineq = 24 * N + N + 4 * N + ns
+    G = np.zeros((n_ineq, nz))
+    h = np.zeros(n_ineq)
+    R = plane_rotation(problem.plane_normal)
+    t1, t2, nrm = R[:, 0], R[:, 1], R[:, 2]
+    mu = params.mu
+    cone = np.array([t1 - mu * nrm, -t1 - mu * nrm, t2 - mu * nrm, -t2 - mu * nrm, nrm, -nrm])
+    for k in range(N):
+        for leg in range(4):
+            r0 = 24 * k + 6 * leg
+            cols = slice(nx + 12 * k + 3 * leg, nx + 12 * k + 3 * leg + 3)
+            G[r0 : r0 + 6, cols] = cone
+            if contact[k, leg]:
+                h[r0 : r0 + 6] = [0, 0, 0, 0, params.f_max, -params.f_min]
+            else:
+                h[r0 : r0 + 6] = [1, 1, 1, 1, params.f_max, 1]
+    glob0, loc0, sl0 = 24 * N, 25 * N, 29 * N
+    for k in range(1, N + 1):
+        xs = ix(k).start
+        rg = glob0 + k - 1
+        G[rg, islack(k, 0)] = -1.0
+        if problem.hazard is not None and params.global_cbf:
+            d = np.asarray(problem.hazard[0], dtype=float)
+            s_prime = np.asarray(problem.hazard[1], dtype=float)
+            a = params.alpha_global
+            # d.v_k + a d.p_k <= a (d.S' - gamma)
+            G[rg, xs + 9 : xs + 11] = d
+            G[rg, xs + 3 : xs + 5] = a * d
+            h[rg] = a * (d @ (s_prime - origin[3:5]) - params.gamma)
+        else:
+            h[rg] = 1.0
+        c, s = np.cos(yaw_at(k)), np.sin(yaw_at(k))
+        rates = {"pitch": np.array([-s, c]), "roll": np.array([c, s])}
+        for r in range(4):
+            rl = loc0 + 4 * (k - 1) + r
+            G[rl, islack(k, 1 + r)] = -1.0
+            if problem.slope is None or not params.local_cbf:
+                h[rl] = 1.0
+                continue
+            axis = "pitch" if r < 2 else "roll"
+            centre = problem.slope[0] if axis == "pitch" else problem.slope[1]
+            delta = params.delta_pitch if axis == "pitch" else params.delta_roll
+            upper = r % 2 == 1
+            sign = 1.0 if upper else -1.0
+            limit = centre + delta if upper else centre - delta
+            al = params.alpha_local
+            G[rl, xs + 6 : xs + 8] = sign * rates[axis]
+            G[rl, xs + (1 if axis == "pitch" else 0)] = sign * al
+            h[rl] = sign * al * limit
+        for s_ in range(5):
+            G[sl0 + 5 * (k - 1) + s_, islack(k, s_)] = -1.0
+    return ReferenceQp(P=P, q=q, A_eq=sp.csc_matrix(Aeq), b_eq=beq, G=sp.csc_matrix(G), h=h)
+
+
+SOLVER_SETTINGS = {
+    "clarabel": {"tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9, "tol_feas": 1e-9, "max_iter": 200},
+    "osqp": {
+        "eps_abs": 1e-9,
+        "eps_rel": 1e-9,
+        "max_iter": 200000,
+        "polishing": True,
+        "verbose": False,
+    },
+}
+"""Backend settings of :func:`solve_reference` (tight: the reference must be accurate)."""
+
+
+def solve_qp(
+    qp: ReferenceQp,
+    params: MpcParams,
+    x0: np.ndarray,
+    solver: str = "clarabel",
+    **settings: Any,
+) -> Optional[ReferenceSolution]:
+    """Solves ``qp`` (built for initial state ``x0``) with qpsolvers; None if it failed."""
+    opts = dict(SOLVER_SETTINGS[solver])
+    opts.update(settings)
+    z = qpsolvers.solve_qp(qp.P, qp.q, qp.G, qp.h, qp.A_eq, qp.b_eq, solver=solver, **opts)
+    if z is None or not np.all(np.isfinite(z)):
+        return None
+    N = params.horizon
+    nx = 12 * N
+    origin = np.zeros(12)
+    origin[2] = x0[2]
+    origin[3:6] = x0[3:6]
+    return ReferenceSolution(
+        forces=z[nx : nx + 12].reshape(4, 3),
+        predicted=z[:nx].reshape(N, 12) + origin,
+        slacks=z[2 * nx :].reshape(N, 5),
+        z=z,
+    )
+
+
+def solve_reference(
+    params: MpcParams, problem: MpcProblem, solver: str = "clarabel", **settings: Any
+) -> Optional[ReferenceSolution]:
+    """Builds and solves the QP of ``problem`` with backend ``solver`` ("clarabel" or "osqp")."""
+    x0 = np.asarray(problem.x0, dtype=float)
+    return solve_qp(build_qp(params, problem), params, x0, solver, **settings)
+
+
+def random_problem(rng: np.random.Generator, params: MpcParams) -> MpcProblem:
+    """A varied instance: Go1-sized body trotting or standing on a plane tilted up to 25 deg,
+    commanded up to 1 m/s and 1 rad/s, with a hazard 0.3-1.2 m ahead and the slope rows active."""
+    N, dt = params.horizon, params.dt
+    tilt = rng.uniform(0.0, np.deg2rad(25.0))
+    az = rng.uniform(-np.pi, np.pi)
+    normal = np.array([np.sin(tilt) * np.cos(az), np.sin(tilt) * np.sin(az), np.cos(tilt)])
+    plane_d = rng.uniform(-0.2, 0.2)
+
+    def ground(x: float, y: float) -> float:
+        return -(normal[0] * x + normal[1] * y + plane_d) / normal[2]
+
+    yaw = rng.uniform(-np.pi, np.pi)
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    nb = np.array([cy * normal[0] + sy * normal[1], -sy * normal[0] + cy * normal[1]])
+    slope_pitch = float(np.arctan2(nb[0], normal[2]))
+    slope_roll = float(np.arcsin(np.clip(-nb[1], -1, 1)))
+    p = rng.uniform(-1, 1, 2)
+    height = rng.uniform(0.26, 0.31)
+    cmd_body = np.array([rng.uniform(-1, 1), rng.uniform(-0.3, 0.3)])
+    yaw_rate = rng.uniform(-1, 1)
+    cmd = _rz(yaw)[:2, :2] @ cmd_body
+    x0 = np.zeros(12)
+    x0[0:3] = [slope_roll + rng.uniform(-0.05, 0.05), slope_pitch + rng.uniform(-0.05, 0.05), yaw]
+    x0[3:6] = [p[0], p[1], ground(*p) + height]
+    x0[6:9] = rng.uniform(-0.3, 0.3, 3)
+    x0[9:12] = np.append(cmd, 0.0) + rng.uniform(-0.2, 0.2, 3)
+    x_ref = np.zeros((N, 12))
+    levers = np.zeros((N, 4, 3))
+    trotting = rng.uniform() < 0.8
+    phase = int(rng.integers(0, 10))
+    contact = np.ones((N, 4), dtype=bool)
+    for k in range(N):
+        t = dt * (k + 1)
+        pk = p + cmd * t
+        x_ref[k, 0:3] = [slope_roll, slope_pitch, yaw + yaw_rate * t]
+        x_ref[k, 3:6] = [pk[0], pk[1], ground(*pk) + 0.29]
+        x_ref[k, 8] = yaw_rate
+        x_ref[k, 9:11] = cmd
+        rz = _rz(yaw + yaw_rate * dt * k)
+        for leg in range(4):
+            b = np.array([0.19, 0.13]) * LEVER_SIGNS[leg] + rng.uniform(
+                [-0.05, -0.03], [0.05, 0.03]
+            )
+            levers[k, leg] = np.append(rz[:2, :2] @ b, -height)
+        if trotting:
+            first = ((k + phase) // 5) % 2 == 0
+            contact[k] = [first, not first, not first, first]
+    d = cmd / np.linalg.norm(cmd) if np.linalg.norm(cmd) > 1e-3 else np.array([1.0, 0.0])
+    hazard = (d, p + d * rng.uniform(0.3, 1.2))
+    return MpcProblem(
+        x0=x0,
+        x_ref=x_ref,
+        foot_lever=levers,
+        contact=contact,
+        plane_normal=normal,
+        plane_d=plane_d,
+        hazard=hazard,
+        slope=(slope_pitch, slope_roll),
+    )

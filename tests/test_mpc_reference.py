@@ -1,0 +1,254 @@
+"""The Rust MPC (``_core.Mpc``) against the independent NumPy/SciPy reference QP solved through
+qpsolvers (clarabel and osqp backends), plus the binding's input checks."""
+
+from __future__ import annotations
+
+import dataclasses
+import warnings
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from proprio_safe import _core
+from proprio_safe.mpc_reference import (
+    MpcParams,
+    MpcProblem,
+    build_qp,
+    plane_rotation,
+    random_problem,
+    solve_reference,
+)
+
+# The cost is very flat along internal forces (R = 1e-5 against Q up to 200), so forces agree
+# to 1e-3 only when both solvers converge tightly; the comparison runs the Rust MPC at tol 1e-10.
+TIGHT = {"tol": 1e-10, "max_iter": 200}
+REF_TIGHT = {"tol_gap_abs": 1e-11, "tol_gap_rel": 1e-11, "tol_feas": 1e-11}
+N = 10
+DT = 0.034
+HEIGHT = 0.3
+LEVERS = np.array(
+    [[sx * 0.19, sy * 0.13, -HEIGHT] for sx, sy in [(1, -1), (1, 1), (-1, -1), (-1, 1)]]
+)
+
+
+def rel_diff(a: np.ndarray, b: np.ndarray) -> float:
+    """Relative difference of two force sets, normalised by max(|b|, 1 N)."""
+    return float(np.linalg.norm(a - b) / max(np.linalg.norm(b), 1.0))
+
+
+def wrench(forces: np.ndarray, levers: np.ndarray) -> np.ndarray:
+    """Net force and torque about the COM of the four foot forces."""
+    return np.concatenate([forces.sum(0), np.cross(levers, forces).sum(0)])
+
+
+def solve_rust(mpc: _core.Mpc, problem: MpcProblem) -> dict:
+    out = mpc.solve(**problem.solve_kwargs())
+    assert np.all(np.isfinite(out["forces"]))
+    return out
+
+
+def solved(out: dict) -> bool:
+    return out["status"] in ("Solved", "AlmostSolved")
+
+
+def standing_problem(**changes) -> MpcProblem:
+    x0 = np.zeros(12)
+    x0[5] = HEIGHT
+    base = MpcProblem(
+        x0=x0,
+        x_ref=np.tile(x0, (N, 1)),
+        foot_lever=np.tile(LEVERS, (N, 1, 1)),
+        contact=np.ones((N, 4), dtype=bool),
+        plane_normal=np.array([0.0, 0.0, 1.0]),
+        plane_d=0.0,
+    )
+    return dataclasses.replace(base, **changes)
+
+
+def walking_reference(speed: np.ndarray) -> np.ndarray:
+    x_ref = np.zeros((N, 12))
+    x_ref[:, 5] = HEIGHT
+    for k in range(N):
+        x_ref[k, 3:5] = speed * DT * (k + 1)
+        x_ref[k, 9:11] = speed
+    return x_ref
+
+
+def trot_contacts() -> np.ndarray:
+    c = np.zeros((N, 4), dtype=bool)
+    for k in range(N):
+        first = (k // 5) % 2 == 0
+        c[k] = [first, not first, not first, first]
+    return c
+
+
+def hand_built_problems() -> dict[str, MpcProblem]:
+    a = np.deg2rad(20.0)
+    slope_normal = np.array([-np.sin(a), 0.0, np.cos(a)])
+    x0_fast = standing_problem().x0.copy()
+    x0_fast[[3, 9]] = [1.0, 2.0]
+    return {
+        "standing_flat": standing_problem(),
+        "trot_on_20deg_slope": standing_problem(
+            x_ref=walking_reference(np.array([0.5, 0.1])),
+            contact=trot_contacts(),
+            plane_normal=slope_normal,
+            slope=(-a, 0.0),
+        ),
+        "hazard_ahead": standing_problem(
+            x_ref=walking_reference(np.array([1.5, 0.0])),
+            hazard=(np.array([1.0, 0.0]), np.array([0.4, 0.0])),
+        ),
+        "pitch_bound_active": standing_problem(
+            x_ref=np.tile(np.r_[0.0, 0.6, 0.0, 0.0, 0.0, HEIGHT, np.zeros(6)], (N, 1)),
+            slope=(0.05, 0.0),
+        ),
+        "past_the_boundary_relaxed": standing_problem(
+            x0=x0_fast,
+            x_ref=walking_reference(np.array([1.0, 0.0])) + np.r_[np.zeros(3), 1.0, np.zeros(8)],
+            hazard=(np.array([1.0, 0.0]), np.array([0.5, 0.0])),
+        ),
+        "three_legs": standing_problem(
+            contact=np.tile([True, True, False, True], (N, 1)),
+            x_ref=walking_reference(np.array([0.0, 0.3])),
+        ),
+    }
+
+
+@pytest.fixture(scope="module")
+def tight_mpc() -> _core.Mpc:
+    return _core.Mpc(**TIGHT)
+
+
+def test_qp_data_equals_reference_matrices(tight_mpc: _core.Mpc) -> None:
+    params = MpcParams.from_config(tight_mpc.config)
+    problem = random_problem(np.random.default_rng(11), params)
+    solve_rust(tight_mpc, problem)
+    data = tight_mpc.qp_data()
+    ref = build_qp(params, problem)
+
+    def dense(parts: dict) -> np.ndarray:
+        m = sp.csc_matrix((parts["data"], parts["indices"], parts["indptr"]), shape=parts["shape"])
+        return m.toarray()
+
+    P = dense(data["P"])
+    assert np.allclose(P, np.triu(P)), "P must be upper triangular"
+    assert np.abs(P + P.T - np.diag(np.diag(P)) - ref.P.toarray()).max() < 1e-12
+    assert data["zero_cone"] == ref.A_eq.shape[0]
+    assert data["nonneg_cone"] == ref.G.shape[0]
+    assert np.abs(dense(data["A"]) - ref.A.toarray()).max() < 1e-12
+    assert np.abs(data["b"] - ref.b).max() < 1e-12
+    assert np.abs(data["q"] - ref.q).max() < 1e-9
+
+
+def test_forces_match_clarabel_reference_on_seeded_random_instances(tight_mpc) -> None:
+    params = MpcParams.from_config(tight_mpc.config)
+    rng = np.random.default_rng(2024)
+    diffs = []
+    for _ in range(30):
+        problem = random_problem(rng, params)
+        out = solve_rust(tight_mpc, problem)
+        ref = solve_reference(params, problem, "clarabel", **REF_TIGHT)
+        if ref is None or not solved(out):
+            continue
+        diffs.append(rel_diff(out["forces"], ref.forces))
+        assert np.abs(out["predicted"] - ref.predicted).max() < 1e-4
+    assert len(diffs) >= 28, "both solvers must solve nearly every instance"
+    print(f"max relative force difference (clarabel, {len(diffs)} instances): {max(diffs):.2e}")
+    assert max(diffs) < 1e-3
+
+
+def test_forces_match_osqp_reference_where_it_converges(tight_mpc) -> None:
+    """OSQP (ADMM) reports "solved" at eps 1e-9 while its polish step can fail; its forces were
+    then measured up to 1.4e-3 away from the tight interior-point solution (which the Rust
+    forces match to 1e-6), so the bound here is looser than for the clarabel reference."""
+    params = MpcParams.from_config(tight_mpc.config)
+    rng = np.random.default_rng(7)
+    diffs = []
+    for _ in range(6):
+        problem = random_problem(rng, params)
+        out = solve_rust(tight_mpc, problem)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            ref = solve_reference(params, problem, "osqp")
+        if ref is None or not solved(out):
+            continue
+        diffs.append(rel_diff(out["forces"], ref.forces))
+    assert len(diffs) >= 4
+    print(f"max relative force difference (osqp, {len(diffs)} instances): {max(diffs):.2e}")
+    assert float(np.median(diffs)) < 1e-4
+    assert max(diffs) < 5e-3
+
+
+@pytest.mark.parametrize("name", sorted(hand_built_problems()))
+def test_hand_built_instance_matches_reference(tight_mpc, name: str) -> None:
+    problem = hand_built_problems()[name]
+    params = MpcParams.from_config(tight_mpc.config)
+    out = solve_rust(tight_mpc, problem)
+    ref = solve_reference(params, problem, "clarabel", **REF_TIGHT)
+    assert solved(out) and ref is not None
+    assert rel_diff(out["forces"], ref.forces) < 1e-3
+    assert out["relaxed"] == (name == "past_the_boundary_relaxed")
+
+
+def test_default_tolerance_matches_reference_net_wrench() -> None:
+    """At the default tol 1e-7 the wrench on the body agrees tightly; individual forces differ
+    more along the (nearly free) internal-force directions."""
+    mpc = _core.Mpc()
+    params = MpcParams.from_config(mpc.config)
+    rng = np.random.default_rng(99)
+    force_diffs, wrench_diffs = [], []
+    for _ in range(30):
+        problem = random_problem(rng, params)
+        out = solve_rust(mpc, problem)
+        ref = solve_reference(params, problem, "clarabel", **REF_TIGHT)
+        assert solved(out) and ref is not None
+        force_diffs.append(rel_diff(out["forces"], ref.forces))
+        lev = problem.foot_lever[0]
+        w_ref = wrench(ref.forces, lev)
+        wrench_diffs.append(
+            np.linalg.norm(wrench(out["forces"], lev) - w_ref) / np.linalg.norm(w_ref)
+        )
+    print(f"default tol: max force diff {max(force_diffs):.2e}, wrench {max(wrench_diffs):.2e}")
+    assert max(wrench_diffs) < 2e-3
+    assert max(force_diffs) < 1e-2
+
+
+def test_forces_respect_plane_frame_pyramid_on_tilted_planes(tight_mpc) -> None:
+    params = MpcParams.from_config(tight_mpc.config)
+    rng = np.random.default_rng(5)
+    for _ in range(10):
+        problem = random_problem(rng, params)
+        out = solve_rust(tight_mpc, problem)
+        fp = out["forces"] @ plane_rotation(problem.plane_normal)  # rows: R^T f
+        tol = 1e-6 * params.f_max
+        assert np.all(np.abs(fp[:, :2]) <= params.mu * fp[:, 2:3] + tol)
+        assert np.all(fp[:, 2] <= params.f_max + tol)
+        swing = ~problem.contact[0]
+        assert np.all(np.abs(out["forces"][swing]) < 1e-7)
+
+
+def test_bad_inputs_raise_errors_naming_the_field() -> None:
+    mpc = _core.Mpc()
+    kwargs = standing_problem().solve_kwargs()
+    bad = dict(kwargs, x_ref=kwargs["x_ref"].copy())
+    bad["x_ref"][3, 5] = np.nan
+    with pytest.raises(ValueError, match=r"mpc\.x_ref\[3\]\[5\]"):
+        mpc.solve(**bad)
+    with pytest.raises(ValueError, match=r"foot_lever: got shape \[9, 4, 3\]"):
+        mpc.solve(**dict(kwargs, foot_lever=kwargs["foot_lever"][:9]))
+    with pytest.raises(ValueError, match=r"mpc\.hazard\.direction_xy"):
+        mpc.solve(**dict(kwargs, hazard=([1.0, 1.0], [0.0, 0.0])))
+    with pytest.raises(ValueError, match=r"plane\.normal"):
+        mpc.solve(**dict(kwargs, plane_normal=[1.0, 0.0, 0.0]))
+    with pytest.raises(ValueError, match=r"mpc\.f_min"):
+        _core.Mpc(f_min=200.0)
+
+
+def test_config_reports_constructor_values() -> None:
+    mpc = _core.Mpc(horizon=6, mu=0.7, global_cbf=False)
+    c = mpc.config
+    assert (c["horizon"], c["mu"], c["global_cbf"]) == (6, 0.7, False)
+    assert c["inertia"].shape == (3, 3) and c["q_weights"].shape == (12,)
+    assert MpcParams.from_config(c).horizon == 6
