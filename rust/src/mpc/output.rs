@@ -100,7 +100,8 @@ pub struct CscParts {
 
 /// The QP of the last `solve()` (or the nominal set-up instance before the first):
 /// minimise 1/2 z'Pz + q'z subject to A z + s = b, s in {0}^zero_cone x R+^nonneg_cone.
-/// The variable and row order is documented in `mpc::layout`.
+/// The variable and row order is documented in `mpc::layout`; yaw and position of the QP's
+/// states are relative to those of x0 (`mpc::assemble::origin_shift`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct QpData {
     /// Upper-triangular cost matrix.
