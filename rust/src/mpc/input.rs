@@ -33,7 +33,8 @@ pub struct LocalCbfInput {
 pub struct MpcInput {
     /// Current state [rpy, p_com, omega, v_com] (rad, m, rad/s world, m/s world).
     pub x0: SVector<f64, 12>,
-    /// References of the predicted states x_1..x_N (N entries).
+    /// References of the predicted states x_1..x_N (N entries). Yaw is not wrapped: give the
+    /// reference yaw continuous with x0's yaw (the cost penalises the plain difference).
     pub x_ref: Vec<SVector<f64, 12>>,
     /// Lever arms foot_i - p_com in the world at steps 0..N-1, m, leg order FR, FL, RR, RL.
     pub foot_lever: Vec<[Vector3<f64>; 4]>,
