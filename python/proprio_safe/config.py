@@ -189,7 +189,8 @@ class MpcConfig:
         if not isinstance(self.max_iter, int) or self.max_iter < 1:
             raise ConfigError(f"{prefix}.max_iter: {self.max_iter!r} is not a positive integer")
         per_step = round(self.dt / 0.002)
-        if not isinstance(self.solve_every_ticks, int) or not 1 <= self.solve_every_ticks <= per_step:
+        every = self.solve_every_ticks
+        if not isinstance(every, int) or not 1 <= every <= per_step:
             raise ConfigError(
                 f"{prefix}.solve_every_ticks: {self.solve_every_ticks!r} is not an integer "
                 f"in [1, {per_step}]"

@@ -166,6 +166,12 @@ class Controller:
         """Wall times of the MPC solves since reset, ms."""
         return list(self._solve_ms)
 
+    def map_arrays(self) -> dict[str, Any]:
+        """The estimator's terrain map window: ``heights`` (ny, nx) m with NaN where unknown,
+        ``confidence``, ``known``, lower-left corner ``x0``, ``y0`` (m) and ``resolution`` (m);
+        cell (r, c) has its centre at (x0 + (c + 0.5) res, y0 + (r + 0.5) res)."""
+        return dict(self._core.map_arrays())
+
     def status(self) -> dict[str, Any]:
         """Diagnostics of the last tick: state source, base estimate, plane, MPC counters."""
         return dict(self._core.status())

@@ -239,6 +239,13 @@ pub fn foot_jacobian(leg: Leg, q: &Vector3<f64>) -> Matrix3<f64> {
     )
 }
 
+/// Angular velocity of the calf (and the foot sphere fixed to it) relative to the trunk, in the
+/// trunk frame, rad/s: the hip turns about x, thigh and knee about the hip-rotated y axis.
+pub fn calf_angular_velocity(q: &Vector3<f64>, dq: &Vector3<f64>) -> Vector3<f64> {
+    let (s0, c0) = q[0].sin_cos();
+    Vector3::x() * dq[0] + Vector3::new(0.0, c0, s0) * (dq[1] + dq[2])
+}
+
 /// Foot velocity of `leg` relative to the trunk, in the trunk frame: J(q) dq, m/s.
 pub fn foot_velocity(leg: Leg, q: &Vector3<f64>, dq: &Vector3<f64>) -> Vector3<f64> {
     foot_jacobian(leg, q) * dq
@@ -996,6 +1003,24 @@ mod tests {
                     hold[j]
                 );
             }
+        }
+    }
+    #[test]
+    fn calf_angular_velocity_matches_the_rotation_rate_of_the_calf_frame() {
+        let mut rng = Rng(11);
+        for leg in Leg::ALL {
+            let q = rng.joint_angles(leg);
+            let dq = Vector3::new(0.7, -1.3, 2.1);
+            let h = 1e-7;
+            let r0 = LegChain::new(leg, &q).r_calf;
+            let r1 = LegChain::new(leg, &(q + dq * h)).r_calf;
+            // (R1 - R0) R0^T / h ~ skew(omega)
+            let w = (r1 - r0) * r0.transpose() / h;
+            let omega = Vector3::new(w[(2, 1)], w[(0, 2)], w[(1, 0)]);
+            assert!(
+                (omega - calf_angular_velocity(&q, &dq)).norm() < 1e-5,
+                "{leg:?}"
+            );
         }
     }
 }

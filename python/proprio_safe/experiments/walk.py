@@ -18,10 +18,14 @@ from ..config import ControllerConfig
 from ..controller import BaseState, Command, Controller
 from ..sim import Go1Sim
 from ..sim.scene import Scene, load_scene
+from .metrics import WalkScorer
 from .route import Route
 
 #: Time after start before velocities are scored, s.
 SETTLE_S = 2.0
+#: Ticks between two scorer updates (100 Hz) and between two map snapshots (1 s).
+SCORE_EVERY = 5
+MAP_EVERY = 500
 
 
 @dataclass
@@ -143,6 +147,7 @@ def run_walk(
     fell_at: Optional[float] = None
     wall0 = time.perf_counter()
     report_every = max(1, n_ticks // 100)
+    scorer = WalkScorer(scene_obj)
     for tick in range(n_ticks):
         t = tick * sim.control_dt
         cmd = route.command_at(t)
@@ -156,13 +161,17 @@ def run_walk(
             v_b = r.T @ truth.base_lin_vel_world
             vel_body.append(np.array([v_b[0], v_b[1], truth.base_ang_vel_body[2]]))
             heights.append(truth.base_height_above_terrain)
+        if tick % SCORE_EVERY == 0:
+            scorer.update(truth, controller.status())
+        if tick % MAP_EVERY == MAP_EVERY - 1:
+            scorer.maps.add(controller.map_arrays())
         if recorder is not None and tick % recorder.every == 0:
             r = quat_to_rotation(truth.base_quat)
             recorder.t.append(t)
             recorder.base_pos.append(np.array(truth.base_pos))
             recorder.base_rpy.append(rpy_of(truth.base_quat))
             recorder.base_vel_body.append(r.T @ truth.base_lin_vel_world)
-            recorder.est_pos.append(np.array(controller.status()["base_position"]))
+            recorder.est_pos.append(np.array(controller.status()["estimate_position"]))
             recorder.command.append((cmd.vx, cmd.vy, cmd.yaw_rate))
             recorder.terrain_z.append(truth.terrain_height_under_base)
         if frame_callback is not None and tick % frame_every == 0:
@@ -174,6 +183,7 @@ def run_walk(
             fell_at = t
             break
     wall = time.perf_counter() - wall0
+    scorer.maps.add(controller.map_arrays())
     sim_time = sim.time
     solve_ms = np.asarray(controller.solve_times_ms(), dtype=float)
     status = controller.status()
@@ -204,7 +214,11 @@ def run_walk(
         "realtime_factor": sim_time / wall if wall > 0 else math.nan,
         "max_abs_torque_nm": max_tau,
         "state_source": cfg.state_source,
+        "estimator": {"mode": cfg.estimator.mode, "map_method": cfg.estimator.map_method},
+        "torque_saturations": int(status["torque_saturations"]),
         "seed": seed,
+        "estimation": scorer.estimation(),
+        "safety": scorer.safety(status),
     }
     return result
 

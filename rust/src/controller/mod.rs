@@ -19,7 +19,8 @@ use crate::gait::{GaitKind, GaitScheduler};
 use crate::mpc::{GlobalCbfInput, LocalCbfInput, Mpc};
 use crate::plane::Plane;
 use crate::robot::{
-    foot_jacobian, foot_position, leg_gravity_compensation, Leg, NUM_LEGS, TORQUE_LIMITS,
+    calf_angular_velocity, foot_jacobian, foot_position, leg_gravity_compensation, Leg, NUM_LEGS,
+    TORQUE_LIMITS,
 };
 use crate::swing::{BaseMotion, FootholdPlanner, SwingTrajectory};
 use crate::terrain::find_hazard;
@@ -309,7 +310,7 @@ impl Controller {
             gyro: Vector3::from(sensors.gyroscope),
             accel: Vector3::from(sensors.accelerometer),
             foot_pos_body: self.legs.map(|l| l.p_body),
-            foot_vel_body: self.legs.map(|l| l.v_body),
+            foot_vel_body: self.rolling_corrected_foot_velocities(sensors),
             foot_force: sensors.foot_force,
             dt: self.cfg.dt,
         };
@@ -351,6 +352,24 @@ impl Controller {
                 plane: est.plane,
             }),
         }
+    }
+
+    /// Foot-centre velocities relative to the trunk (body frame) with the rolling of the foot
+    /// sphere removed. A stance foot rolls with its calf: its centre moves by Omega x (r n) in
+    /// the world (Omega the calf's angular velocity, n the ground normal), which is what a
+    /// stationary-foot leg odometry would otherwise read as trunk motion (5-10 % of the walking
+    /// speed for a 2 cm foot).
+    fn rolling_corrected_foot_velocities(&self, sensors: &SensorInput) -> [Vector3<f64>; NUM_LEGS] {
+        let rot = *sensors.orientation().to_rotation_matrix().matrix();
+        let omega_world = rot * Vector3::from(sensors.gyroscope);
+        let rn = self.estimator.output().plane.normal * self.cfg.estimator.foot_radius;
+        let mut out = [Vector3::zeros(); NUM_LEGS];
+        for (i, o) in out.iter_mut().enumerate() {
+            let calf =
+                omega_world + rot * calf_angular_velocity(&sensors.leg_q(i), &sensors.leg_dq(i));
+            *o = self.legs[i].v_body - rot.transpose() * calf.cross(&rn);
+        }
+        out
     }
 
     /// Hazard along the commanded direction in the estimated map (paper Sec. IV-A), as the

@@ -321,6 +321,11 @@ impl PyController {
         pyo3::types::PyTuple::new(py, arrays)
     }
 
+    /// The estimator's terrain map as arrays (see `Estimator.map_arrays` in `_core.pyi`).
+    fn map_arrays<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        super::estimation::map_dict(py, self.inner.estimator().map())
+    }
+
     /// MPC counters: solves, last_solve_time_s, last_iterations, qp_relaxed_count.
     fn mpc_stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let s = self.inner.status();

@@ -138,7 +138,7 @@ fn plane_tuple<'py>(py: Python<'py>, p: &Plane) -> (Bound<'py, PyArray1<f64>>, f
     (PyArray1::from_slice(py, p.normal.as_slice()), p.d)
 }
 
-fn map_dict<'py>(py: Python<'py>, map: &TerrainMap) -> PyResult<Bound<'py, PyDict>> {
+pub(crate) fn map_dict<'py>(py: Python<'py>, map: &TerrainMap) -> PyResult<Bound<'py, PyDict>> {
     let (nx, ny) = map.shape();
     let mut h = vec![0.0; nx * ny];
     let mut c = vec![0.0; nx * ny];

@@ -1,0 +1,172 @@
+"""Scoring a walk against the simulator's ground truth: estimation and safety metrics.
+
+The controller never sees these numbers; they only grade what it estimated and did.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Optional
+
+import numpy as np
+
+from ..sim.scene import Scene
+
+#: Lateral half-width of the band around the true path whose map cells are scored, m.
+PATH_BAND_M = 0.15
+
+
+def _rotation(q: np.ndarray) -> np.ndarray:
+    w, x, y, z = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+class MapArchive:
+    """Keeps the last known height of every map cell seen in periodic snapshots of the scrolling
+    map window, so that a long walk can be scored over its whole path."""
+
+    def __init__(self) -> None:
+        self.resolution: Optional[float] = None
+        self.cells: dict[tuple[int, int], float] = {}
+
+    def add(self, arrays: dict[str, Any]) -> None:
+        """Adds one ``map_arrays()`` snapshot (heights (ny, nx) with NaN unknown, x0, y0, res)."""
+        res = float(arrays["resolution"])
+        self.resolution = res
+        heights = np.asarray(arrays["heights"])
+        known = np.asarray(arrays["known"], dtype=bool)
+        ix0 = int(round(float(arrays["x0"]) / res))
+        iy0 = int(round(float(arrays["y0"]) / res))
+        rows, cols = np.nonzero(known)
+        for r, c in zip(rows.tolist(), cols.tolist()):
+            self.cells[(ix0 + c, iy0 + r)] = float(heights[r, c])
+
+    def score(self, scene: Scene, path_xy: np.ndarray) -> dict[str, float]:
+        """RMSE against ``scene.height_at`` and coverage over cells within PATH_BAND_M of the
+        path (cell centres)."""
+        if self.resolution is None or len(path_xy) == 0:
+            return {"map_rmse_m": math.nan, "map_coverage": 0.0, "map_cells_scored": 0}
+        res = self.resolution
+        band = set()
+        reach = int(math.ceil(PATH_BAND_M / res))
+        for x, y in path_xy[:: max(1, len(path_xy) // 2000)]:
+            ix, iy = int(math.floor(x / res)), int(math.floor(y / res))
+            for dx in range(-reach, reach + 1):
+                for dy in range(-reach, reach + 1):
+                    cx, cy = (ix + dx + 0.5) * res, (iy + dy + 0.5) * res
+                    if (cx - x) ** 2 + (cy - y) ** 2 <= PATH_BAND_M**2:
+                        band.add((ix + dx, iy + dy))
+        if not band:
+            return {"map_rmse_m": math.nan, "map_coverage": 0.0, "map_cells_scored": 0}
+        known = [(k, self.cells[k]) for k in band if k in self.cells]
+        if not known:
+            return {"map_rmse_m": math.nan, "map_coverage": 0.0, "map_cells_scored": 0}
+        idx = np.array([k for k, _ in known], dtype=float)
+        est = np.array([h for _, h in known])
+        true = np.asarray(scene.height_at((idx[:, 0] + 0.5) * res, (idx[:, 1] + 0.5) * res))
+        ok = np.isfinite(true)
+        err = est[ok] - true[ok]
+        return {
+            "map_rmse_m": float(np.sqrt(np.mean(err**2))) if err.size else math.nan,
+            "map_coverage": len(known) / len(band),
+            "map_cells_scored": int(err.size),
+        }
+
+
+class WalkScorer:
+    """Accumulates per-tick estimation and safety errors of one walk."""
+
+    def __init__(self, scene: Scene) -> None:
+        self.scene = scene
+        self.pos_err: list[np.ndarray] = []
+        self.vel_err: list[np.ndarray] = []
+        self.plane_err_deg: list[float] = []
+        self.contact_hits = 0
+        self.contact_total = 0
+        self.path: list[np.ndarray] = []
+        self.margins: list[float] = []
+        self.attitude_err_deg: list[float] = []
+        self.hazard_ticks = 0
+        self.ticks = 0
+        self.maps = MapArchive()
+
+    def update(self, truth: Any, status: dict[str, Any]) -> None:
+        """One tick: ``truth`` from ``Go1Sim.truth()``, ``status`` from ``Controller.status()``."""
+        self.ticks += 1
+        p = np.asarray(truth.base_pos)
+        self.path.append(p[:2].copy())
+        self.pos_err.append(np.abs(np.asarray(status["estimate_position"]) - p))
+        self.vel_err.append(
+            np.abs(np.asarray(status["estimate_velocity"]) - np.asarray(truth.base_lin_vel_world))
+        )
+        n_true = np.asarray(self.scene.normal_at(p[0], p[1]), dtype=float)
+        n_est = np.asarray(status["estimate_plane_normal"], dtype=float)
+        cosang = float(np.clip(n_true @ n_est / np.linalg.norm(n_est), -1.0, 1.0))
+        self.plane_err_deg.append(math.degrees(math.acos(cosang)))
+        est_c = np.asarray(status["contact_estimate"], dtype=bool)
+        self.contact_hits += int(np.sum(est_c == np.asarray(truth.foot_contact, dtype=bool)))
+        self.contact_total += 4
+        if status.get("hazard") is not None:
+            self.hazard_ticks += 1
+        if self.scene.cliff_edges:
+            self.margins.append(self._edge_margin(p[:2]))
+        # Body attitude vs the true slope seen with the body's heading.
+        r = _rotation(np.asarray(truth.base_quat))
+        body_z = r[:, 2]
+        self.attitude_err_deg.append(
+            math.degrees(math.acos(float(np.clip(body_z @ n_true, -1.0, 1.0))))
+        )
+
+    def _edge_margin(self, xy: np.ndarray) -> float:
+        """Signed horizontal distance to the nearest declared cliff edge: positive on the
+        spawn's side, negative once past it."""
+        sx, sy = self.scene.spawn[0], self.scene.spawn[1]
+        best = math.inf
+        for (x0, y0), (x1, y1) in self.scene.cliff_edges:
+            a, b = np.array([x0, y0]), np.array([x1, y1])
+            ab = b - a
+            t = float(np.clip((xy - a) @ ab / (ab @ ab), 0.0, 1.0))
+            dist = float(np.linalg.norm(xy - (a + t * ab)))
+            side_here = ab[0] * (xy[1] - a[1]) - ab[1] * (xy[0] - a[0])
+            side_spawn = ab[0] * (sy - a[1]) - ab[1] * (sx - a[0])
+            same_side = np.sign(side_here) == np.sign(side_spawn)
+            signed = dist if same_side else -dist
+            if abs(signed) < abs(best):
+                best = signed
+        return best
+
+    def estimation(self) -> dict[str, Any]:
+        """The ``estimation`` block of the walk JSON."""
+        pe = np.asarray(self.pos_err)
+        ve = np.asarray(self.vel_err)
+        out: dict[str, Any] = {
+            "base_position_mae_m": pe.mean(axis=0).tolist() if pe.size else [math.nan] * 3,
+            "base_velocity_mae_mps": ve.mean(axis=0).tolist() if ve.size else [math.nan] * 3,
+            "plane_angle_error_deg_mean": float(np.mean(self.plane_err_deg))
+            if self.plane_err_deg
+            else math.nan,
+            "contact_accuracy": self.contact_hits / self.contact_total
+            if self.contact_total
+            else math.nan,
+        }
+        out.update(self.maps.score(self.scene, np.asarray(self.path)))
+        return out
+
+    def safety(self, status: dict[str, Any]) -> dict[str, Any]:
+        """The ``safety`` block of the walk JSON."""
+        solves = max(1, int(status["mpc_solves"]))
+        return {
+            "hazard_detected": self.hazard_ticks > 0,
+            "min_margin_to_edge_m": float(min(self.margins)) if self.margins else None,
+            "cbf_active_fraction": int(status["hazard_solves"]) / solves,
+            "max_pitch_roll_error_deg": float(max(self.attitude_err_deg))
+            if self.attitude_err_deg
+            else math.nan,
+            "qp_relaxed_count": int(status["qp_relaxed_count"]),
+        }
