@@ -204,15 +204,16 @@ class GaitConfig:
     Attributes:
         trot_period: trot cycle, s. trot_duty: stance fraction of the trot (-).
         walk_period: crawl (4-beat walk) cycle, s. walk_duty: its stance fraction (-).
-        pace_period / pace_duty, bound_period / bound_duty: likewise.
+        pace_period / pace_duty, bound_period / bound_duty: likewise (pace 0.24 s / 0.6:
+            at 0.34 s / 0.5 the one-side support rolls the body over before the MPC catches it).
     """
 
     trot_period: float = 0.34
     trot_duty: float = 0.5
     walk_period: float = 0.6
     walk_duty: float = 0.75
-    pace_period: float = 0.34
-    pace_duty: float = 0.5
+    pace_period: float = 0.24
+    pace_duty: float = 0.6
     bound_period: float = 0.3
     bound_duty: float = 0.5
 

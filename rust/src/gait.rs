@@ -70,16 +70,18 @@ impl GaitParams {
     /// Documented defaults per gait (offsets in SDK order FR, FL, RR, RL):
     /// - Trot: period 0.34 s, duty 0.5, offsets (0, 0.5, 0.5, 0) — the values validated in the
     ///   project's MuJoCo feasibility study (stance 0.17 s, swing 0.17 s).
-    /// - Walk: period 0.8 s, duty 0.75, offsets (0, 0.5, 0.75, 0.25): swings RL, FL, RR, FR,
-    ///   0.2 s each (lateral-sequence crawl; not validated in closed loop yet).
-    /// - Pace: period 0.34 s, duty 0.5, offsets (0, 0.5, 0, 0.5) (not validated yet).
+    /// - Walk: period 0.6 s, duty 0.75, offsets (0, 0.5, 0.75, 0.25): swings RL, FL, RR, FR,
+    ///   0.15 s each (lateral-sequence crawl).
+    /// - Pace: period 0.24 s, duty 0.6, offsets (0, 0.5, 0, 0.5): lateral pairs with short
+    ///   four-foot overlaps (at 0.34 s / 0.5 the single-side support rolls the body over in
+    ///   MuJoCo before the MPC can catch it).
     /// - Bound: period 0.34 s, duty 0.5, offsets (0, 0, 0.5, 0.5) (not validated yet).
     /// - Stand: parameters are ignored; the trot values are returned.
     pub fn default_for(kind: GaitKind) -> GaitParams {
         let (period_s, duty, offsets) = match kind {
             GaitKind::Stand | GaitKind::Trot => (0.34, 0.5, [0.0, 0.5, 0.5, 0.0]),
-            GaitKind::Walk => (0.8, 0.75, [0.0, 0.5, 0.75, 0.25]),
-            GaitKind::Pace => (0.34, 0.5, [0.0, 0.5, 0.0, 0.5]),
+            GaitKind::Walk => (0.6, 0.75, [0.0, 0.5, 0.75, 0.25]),
+            GaitKind::Pace => (0.24, 0.6, [0.0, 0.5, 0.0, 0.5]),
             GaitKind::Bound => (0.34, 0.5, [0.0, 0.0, 0.5, 0.5]),
         };
         GaitParams {

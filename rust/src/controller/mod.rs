@@ -205,23 +205,20 @@ impl Controller {
         for leg in Leg::ALL {
             let i = leg.index();
             let phase = self.gait.leg_phase(leg);
+            let foot_world = base.position + base.rotation * self.legs[i].p_body;
             let t_td = if phase.stance {
                 phase.time_left_s + phase.swing_duration_s
             } else {
                 phase.time_left_s
             };
-            footholds[i] = self
-                .planner
-                .plan(
-                    leg,
-                    &base_motion,
-                    &v_des,
-                    t_td,
-                    phase.stance_duration_s,
-                    &base.plane,
-                )?
-                .position;
-            let foot_world = base.position + base.rotation * self.legs[i].p_body;
+            // A leg with no scheduled lift-off (standing) keeps its foot where it is.
+            footholds[i] = if t_td.is_finite() {
+                self.planner
+                    .plan(leg, &base_motion, &v_des, t_td, phase.stance_duration_s, &base.plane)?
+                    .position
+            } else {
+                foot_world
+            };
             if !phase.stance && (was_stance[i] || self.swing[i].is_none()) {
                 self.swing[i] = Some(SwingTrajectory::new(
                     foot_world,
