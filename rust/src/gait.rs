@@ -684,8 +684,8 @@ mod tests {
         // `advance` is called), so it shows one sample fewer; measure from log[1] on.
         for i in 0..4 {
             let (stance, swing) = segments(&log[1..4000], i);
-            assert!(swing.iter().all(|&n| n == 100), "swing 0.2 s: {swing:?}");
-            assert!(stance.iter().all(|&n| n == 300), "stance 0.6 s: {stance:?}");
+            assert!(swing.iter().all(|&n| n == 75), "swing 0.15 s: {swing:?}");
+            assert!(stance.iter().all(|&n| n == 225), "stance 0.45 s: {stance:?}");
         }
         // Swing order RL, FL, RR, FR: record which leg starts each swing.
         let mut order = Vec::new();
