@@ -685,7 +685,10 @@ mod tests {
         for i in 0..4 {
             let (stance, swing) = segments(&log[1..4000], i);
             assert!(swing.iter().all(|&n| n == 75), "swing 0.15 s: {swing:?}");
-            assert!(stance.iter().all(|&n| n == 225), "stance 0.45 s: {stance:?}");
+            assert!(
+                stance.iter().all(|&n| n == 225),
+                "stance 0.45 s: {stance:?}"
+            );
         }
         // Swing order RL, FL, RR, FR: record which leg starts each swing.
         let mut order = Vec::new();

@@ -3,6 +3,10 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use crate::robot::{foot_jacobian, foot_position, Leg, NUM_LEGS};
+
+use super::io::SensorInput;
+
 /// Swing-leg gains.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SwingGains {
@@ -44,6 +48,20 @@ pub struct LegKinematics {
     pub v_body: Vector3<f64>,
     /// Foot Jacobian, body frame.
     pub jacobian: Matrix3<f64>,
+}
+
+/// Foot positions, velocities and Jacobians of all legs from the joint readings.
+pub fn leg_kinematics(sensors: &SensorInput) -> [LegKinematics; NUM_LEGS] {
+    Leg::ALL.map(|leg| {
+        let i = leg.index();
+        let q = sensors.leg_q(i);
+        let j = foot_jacobian(leg, &q);
+        LegKinematics {
+            p_body: foot_position(leg, &q),
+            v_body: j * sensors.leg_dq(i),
+            jacobian: j,
+        }
+    })
 }
 
 /// The base state the swing controller needs, world frame.

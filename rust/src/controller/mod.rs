@@ -8,20 +8,18 @@ pub mod config;
 pub mod disturbance;
 pub mod io;
 pub mod legs;
+pub mod proprioception;
 pub mod reference;
 mod status;
 
 use nalgebra::{Matrix3, Rotation3, SVector, Vector2, Vector3};
 
 use crate::error::{Error, Result};
-use crate::estimator::{EstimatorInput, StateEstimator};
+use crate::estimator::StateEstimator;
 use crate::gait::{GaitKind, GaitScheduler};
 use crate::mpc::{GlobalCbfInput, LocalCbfInput, Mpc};
 use crate::plane::Plane;
-use crate::robot::{
-    calf_angular_velocity, foot_jacobian, foot_position, leg_gravity_compensation, Leg, NUM_LEGS,
-    TORQUE_LIMITS,
-};
+use crate::robot::{leg_gravity_compensation, Leg, NUM_LEGS, TORQUE_LIMITS};
 use crate::swing::{BaseMotion, FootholdPlanner, SwingTrajectory};
 use crate::terrain::find_hazard;
 
@@ -31,7 +29,8 @@ pub use legs::SwingGains;
 pub use status::ControllerStatus;
 
 use disturbance::{DisturbanceObserver, ModelTick};
-use legs::{stance_torque, swing_command, BaseKinematics, LegKinematics};
+use legs::{leg_kinematics, stance_torque, swing_command, BaseKinematics, LegKinematics};
+use proprioception::Proprioception;
 use reference::{CommandRamp, ReferenceTracker};
 
 /// The base state used by one tick, world frame.
@@ -51,7 +50,7 @@ pub struct Controller {
     gait: GaitScheduler,
     requested_gait: GaitKind,
     mpc: Mpc,
-    estimator: StateEstimator,
+    proprio: Proprioception,
     planner: FootholdPlanner,
     observer: DisturbanceObserver,
     inv_inertia_body: Matrix3<f64>,
@@ -75,7 +74,7 @@ impl Controller {
     pub fn new(cfg: ControllerConfig) -> Result<Self> {
         cfg.validate()?;
         let mpc = Mpc::new(cfg.mpc.clone())?;
-        let estimator = StateEstimator::new(cfg.estimator)?;
+        let proprio = Proprioception::new(cfg.estimator, cfg.dt)?;
         let planner = FootholdPlanner::new(cfg.raibert)?;
         let n = cfg.mpc.horizon;
         let leg0 = LegKinematics {
@@ -97,7 +96,7 @@ impl Controller {
             gait: GaitScheduler::new(),
             requested_gait: GaitKind::Stand,
             mpc,
-            estimator,
+            proprio,
             planner,
             observer,
             inv_inertia_body,
@@ -143,10 +142,7 @@ impl Controller {
             q: *q,
             ..SensorInput::default()
         };
-        sensors.validate()?;
-        self.update_leg_kinematics(&sensors);
-        let feet = self.legs.map(|l| l.p_body);
-        self.estimator.reset(position, quaternion, &feet)?;
+        self.proprio.reset(position, &sensors)?;
         let yaw = rpy_of(sensors.orientation().to_rotation_matrix().matrix()).z;
         self.gait = GaitScheduler::new();
         self.requested_gait = GaitKind::Stand;
@@ -165,7 +161,7 @@ impl Controller {
 
     /// The estimator (its map, plane and state), for inspection.
     pub fn estimator(&self) -> &StateEstimator {
-        &self.estimator
+        self.proprio.estimator()
     }
 
     /// One control tick. `supplied` is the base state when the state source is
@@ -214,7 +210,14 @@ impl Controller {
             // A leg with no scheduled lift-off (standing) keeps its foot where it is.
             footholds[i] = if t_td.is_finite() {
                 self.planner
-                    .plan(leg, &base_motion, &v_des, t_td, phase.stance_duration_s, &base.plane)?
+                    .plan(
+                        leg,
+                        &base_motion,
+                        &v_des,
+                        t_td,
+                        phase.stance_duration_s,
+                        &base.plane,
+                    )?
                     .position
             } else {
                 foot_world
@@ -283,16 +286,7 @@ impl Controller {
     }
 
     fn update_leg_kinematics(&mut self, sensors: &SensorInput) {
-        for leg in Leg::ALL {
-            let i = leg.index();
-            let q = sensors.leg_q(i);
-            let j = foot_jacobian(leg, &q);
-            self.legs[i] = LegKinematics {
-                p_body: foot_position(leg, &q),
-                v_body: j * sensors.leg_dq(i),
-                jacobian: j,
-            };
-        }
+        self.legs = leg_kinematics(sensors);
     }
 
     /// Runs the estimator (always: its map feeds the hazard search and its estimates are
@@ -302,16 +296,7 @@ impl Controller {
         sensors: &SensorInput,
         supplied: Option<&SuppliedBaseState>,
     ) -> Result<BaseState> {
-        let input = EstimatorInput {
-            quaternion: sensors.quaternion,
-            gyro: Vector3::from(sensors.gyroscope),
-            accel: Vector3::from(sensors.accelerometer),
-            foot_pos_body: self.legs.map(|l| l.p_body),
-            foot_vel_body: self.rolling_corrected_foot_velocities(sensors),
-            foot_force: sensors.foot_force,
-            dt: self.cfg.dt,
-        };
-        let est = *self.estimator.step(&input)?;
+        let est = *self.proprio.step(sensors, &self.legs)?;
         self.status.estimate_position = est.position;
         self.status.estimate_velocity = est.velocity;
         self.status.estimate_plane = est.plane;
@@ -351,24 +336,6 @@ impl Controller {
         }
     }
 
-    /// Foot-centre velocities relative to the trunk (body frame) with the rolling of the foot
-    /// sphere removed. A stance foot rolls with its calf: its centre moves by Omega x (r n) in
-    /// the world (Omega the calf's angular velocity, n the ground normal), which is what a
-    /// stationary-foot leg odometry would otherwise read as trunk motion (5-10 % of the walking
-    /// speed for a 2 cm foot).
-    fn rolling_corrected_foot_velocities(&self, sensors: &SensorInput) -> [Vector3<f64>; NUM_LEGS] {
-        let rot = *sensors.orientation().to_rotation_matrix().matrix();
-        let omega_world = rot * Vector3::from(sensors.gyroscope);
-        let rn = self.estimator.output().plane.normal * self.cfg.estimator.foot_radius;
-        let mut out = [Vector3::zeros(); NUM_LEGS];
-        for (i, o) in out.iter_mut().enumerate() {
-            let calf =
-                omega_world + rot * calf_angular_velocity(&sensors.leg_q(i), &sensors.leg_dq(i));
-            *o = self.legs[i].v_body - rot.transpose() * calf.cross(&rn);
-        }
-        out
-    }
-
     /// Hazard along the commanded direction in the estimated map (paper Sec. IV-A), as the
     /// global CBF input; `None` when the CBF is off, the command is too slow, or nothing is found.
     fn hazard_input(
@@ -382,7 +349,7 @@ impl Controller {
         }
         let direction = v_des.normalize();
         let found = find_hazard(
-            self.estimator.map(),
+            self.proprio.estimator().map(),
             base.position.xy(),
             direction,
             &base.plane,

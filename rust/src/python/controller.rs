@@ -8,6 +8,8 @@ use pyo3::types::{PyAny, PyDict};
 
 use super::to_py_err;
 use crate::contact::ContactSource;
+use crate::controller::legs::leg_kinematics;
+use crate::controller::proprioception::Proprioception;
 use crate::controller::{
     Controller, ControllerConfig, SensorInput, StateSource, SuppliedBaseState, UserCommand,
 };
@@ -393,7 +395,91 @@ impl PyController {
     }
 }
 
+/// The controller's estimation pipeline alone, for offline replay (see `_core.pyi`).
+#[pyclass(name = "Proprioception", module = "proprio_safe._core")]
+pub struct PyProprioception {
+    inner: Proprioception,
+}
+
+#[pymethods]
+impl PyProprioception {
+    #[new]
+    #[pyo3(signature = (config=None))]
+    fn new(config: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let cfg = match config {
+            None => ControllerConfig::default(),
+            Some(d) => config_from_dict(d)?,
+        };
+        Ok(Self {
+            inner: Proprioception::new(cfg.estimator, cfg.dt).map_err(to_py_err)?,
+        })
+    }
+
+    /// Restarts at `position` (world, m), standing on four feet.
+    fn reset(
+        &mut self,
+        quaternion: Array1<'_>,
+        q: Array1<'_>,
+        position: Array1<'_>,
+    ) -> PyResult<()> {
+        let sensors = SensorInput {
+            quaternion: fixed::<4>("quaternion", &quaternion)?,
+            q: fixed::<12>("q", &q)?,
+            ..SensorInput::default()
+        };
+        let p = Vector3::from(fixed::<3>("position", &position)?);
+        self.inner.reset(p, &sensors).map_err(to_py_err)
+    }
+
+    /// One tick from LowState fields; returns the estimate as a dict.
+    #[allow(clippy::too_many_arguments)]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        quaternion: Array1<'py>,
+        gyroscope: Array1<'py>,
+        accelerometer: Array1<'py>,
+        q: Array1<'py>,
+        dq: Array1<'py>,
+        foot_force: Array1<'py>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let sensors = SensorInput {
+            quaternion: fixed::<4>("low_state.quaternion", &quaternion)?,
+            gyroscope: fixed::<3>("low_state.gyroscope", &gyroscope)?,
+            accelerometer: fixed::<3>("low_state.accelerometer", &accelerometer)?,
+            q: fixed::<12>("low_state.q", &q)?,
+            dq: fixed::<12>("low_state.dq", &dq)?,
+            foot_force: fixed::<4>("low_state.foot_force", &foot_force)?,
+        };
+        sensors.validate().map_err(to_py_err)?;
+        let legs = leg_kinematics(&sensors);
+        let o = *self.inner.step(&sensors, &legs).map_err(to_py_err)?;
+        let d = PyDict::new(py);
+        d.set_item("position", o.position.as_slice().to_vec())?;
+        d.set_item("velocity", o.velocity.as_slice().to_vec())?;
+        let feet: Vec<Vec<f64>> = o
+            .foot_pos_world
+            .iter()
+            .map(|f| f.as_slice().to_vec())
+            .collect();
+        d.set_item("foot_pos_world", feet)?;
+        d.set_item("contact_prob", o.contact_prob.to_vec())?;
+        d.set_item("contact", o.contact.to_vec())?;
+        d.set_item("plane_normal", o.plane.normal.as_slice().to_vec())?;
+        d.set_item("plane_d", o.plane.d)?;
+        d.set_item("plane_cells", o.plane_cells)?;
+        d.set_item("plane_from_map", o.plane_from_map)?;
+        Ok(d)
+    }
+
+    /// The terrain map window as arrays (see `Estimator.map_arrays`).
+    fn map_arrays<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        super::estimation::map_dict(py, self.inner.estimator().map())
+    }
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyController>()?;
+    m.add_class::<PyProprioception>()?;
     Ok(())
 }
