@@ -28,8 +28,10 @@ def main() -> None:
     parser.add_argument("--json", default="target/bench/walk.json")
     args = parser.parse_args()
     rows = []
-    header = f"{'scene':14s} {'state':9s} {'sim s':>6s} {'RTF':>6s} {'MPC med ms':>11s} {'MPC p99 ms':>11s}"
-    print(header)
+    print(
+        f"{'scene':14s} {'state':9s} {'sim s':>6s} {'RTF':>6s} "
+        f"{'MPC med ms':>11s} {'MPC p99 ms':>11s}"
+    )
     for scene, cmd, source in CASES:
         r = run_walk(
             scene, command=cmd, seconds=args.seconds, config=ControllerConfig(state_source=source)
