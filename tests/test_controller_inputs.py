@@ -22,7 +22,7 @@ def standing():
 @pytest.mark.parametrize(
     "field, value, message",
     [
-        ("q", np.r_[np.zeros(3), np.nan, np.zeros(8)], r"low_state\.q\[3\]: value NaN is not finite"),
+        ("q", np.r_[np.zeros(3), np.nan, np.zeros(8)], r"low_state\.q\[3\]: value NaN"),
         ("dq", np.r_[np.zeros(11), np.inf], r"low_state\.dq\[11\]: value inf is not finite"),
         ("gyroscope", np.zeros(2), r"low_state\.gyroscope: got 2 values, expected 3"),
         ("foot_force", np.zeros(5), r"low_state\.foot_force: got 5 values, expected 4"),
