@@ -267,3 +267,76 @@ class Mpc:
         triangular) and "A" are dicts {"data", "indices", "indptr", "shape"} of CSC parts;
         "q" and "b" arrays. Yaw and position of the QP's states are relative to x0.
         """
+
+
+CommandTuple = Tuple[float, float, float, float, str, float, float]
+BaseTuple = Tuple[ArrayLike, ArrayLike, ArrayLike, ArrayLike, ArrayLike, float]
+
+
+class Controller:
+    """The Go1 locomotion controller: one 0.002 s tick per :meth:`step`.
+
+    ``config`` is the nested dict of :meth:`proprio_safe.config.ControllerConfig.to_dict`
+    (absent keys keep the defaults). Raises ValueError naming the key for a bad value.
+    """
+
+    def __init__(self, config: Optional[dict[str, Any]] = None) -> None: ...
+    def reset(self, quaternion: ArrayLike, q: ArrayLike, position: ArrayLike) -> None:
+        """Restarts gait, reference, MPC and estimator at trunk ``position`` (world, m), with the
+        IMU ``quaternion`` (w, x, y, z) and the 12 joint angles ``q`` (rad) of a robot standing
+        on its four feet."""
+    def step(
+        self,
+        quaternion: ArrayLike,
+        gyroscope: ArrayLike,
+        accelerometer: ArrayLike,
+        q: ArrayLike,
+        dq: ArrayLike,
+        foot_force: ArrayLike,
+        command: CommandTuple,
+        base: Optional[BaseTuple] = None,
+    ) -> Tuple[
+        NDArray[np.float64],
+        NDArray[np.float64],
+        NDArray[np.float64],
+        NDArray[np.float64],
+        NDArray[np.float64],
+    ]:
+        """One tick from the LowState fields (SI units, motor order FR, FL, RR, RL x hip, thigh,
+        calf) and ``command`` = (vx m/s, vy m/s, yaw rate rad/s, body height m, gait name,
+        pitch offset rad, roll offset rad). ``base`` = (position, quaternion, velocity (world),
+        omega (body), plane normal, plane d) is required when the state source is "truth".
+        Returns (tau N m, q rad, dq rad/s, kp, kd), each (12,), finite and within the torque
+        limits. Raises ValueError naming the field for a non-finite or mis-shaped input."""
+    def mpc_stats(self) -> dict[str, Any]:
+        """``solves``, ``last_solve_time_s``, ``last_iterations``, ``qp_relaxed_count``."""
+    def status(self) -> dict[str, Any]:
+        """Diagnostics of the last tick: state source, base state used, contacts, forces (world,
+        N), MPC counters and the last initial state / reference / prediction, disturbance
+        estimates, estimator outputs (position, velocity, plane, contact probabilities and
+        decisions, plane cells), the hazard found (``s``, ``s_prime``, ``distance``) or None,
+        ``hazard_solves`` and ``torque_saturations``."""
+    def map_arrays(self) -> dict[str, Any]:
+        """The estimator's terrain map window (see :meth:`Estimator.map_arrays`)."""
+
+
+class Proprioception:
+    """The controller's estimation pipeline alone (contact fusion, coupled Kalman filter,
+    terrain map, support plane), for replaying recorded LowState streams."""
+
+    def __init__(self, config: Optional[dict[str, Any]] = None) -> None: ...
+    def reset(self, quaternion: ArrayLike, q: ArrayLike, position: ArrayLike) -> None:
+        """Restarts at trunk ``position`` (world, m), standing on four feet."""
+    def step(
+        self,
+        quaternion: ArrayLike,
+        gyroscope: ArrayLike,
+        accelerometer: ArrayLike,
+        q: ArrayLike,
+        dq: ArrayLike,
+        foot_force: ArrayLike,
+    ) -> dict[str, Any]:
+        """One tick; returns position, velocity (world), foot_pos_world (4, 3), contact_prob,
+        contact, plane_normal, plane_d, plane_cells, plane_from_map."""
+    def map_arrays(self) -> dict[str, Any]:
+        """The terrain map window (see :meth:`Estimator.map_arrays`)."""
