@@ -7,17 +7,253 @@ written as JSON (``--json FILE``) and summarised on stdout.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import math
 import os
 import sys
 from pathlib import Path
 from typing import Any, Sequence
 
+#: The demo: a trot at 0.4 m/s across the paper's slope course (about 8.6 m long).
+DEMO_SCENE = "paper_slopes"
+DEMO_COMMAND = (0.4, 0.0, 0.0)
+#: Long enough to cross the whole course and stop on the flat ground beyond it, s.
+DEMO_SECONDS = 25.0
+
+
+class UsageError(ValueError):
+    """A command-line argument was malformed or inconsistent; the message names it."""
+
+    def __init__(self, arg: str, message: str) -> None:
+        super().__init__(f"{arg}: {message}")
+
+
+def _json_safe(value: Any) -> Any:
+    """``value`` with non-finite floats replaced by None, so the JSON stays strict."""
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
 
 def _write_json(path: str | None, data: dict[str, Any]) -> None:
     if path:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
-        Path(path).write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
+        text = json.dumps(_json_safe(data), indent=2, sort_keys=True, allow_nan=False)
+        Path(path).write_text(text + "\n")
+
+
+def _command_triple(text: str) -> tuple[float, float, float]:
+    """argparse type of ``--command VX,VY,WZ`` (m/s, m/s, rad/s)."""
+    parts = text.split(",")
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        values = ()
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not VX,VY,WZ (three finite numbers: m/s, m/s, rad/s)"
+        )
+    return values[0], values[1], values[2]
+
+
+def _positive_seconds(text: str) -> float:
+    """argparse type of ``--seconds`` (s, finite, > 0)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a duration > 0 in s")
+    return value
+
+
+class _ProgressBar:
+    """A carriage-return text progress bar (``progress`` callback of ``run_walk``)."""
+
+    def __init__(self, label: str, seconds: float, stream: Any = None, width: int = 30) -> None:
+        self._label, self._seconds, self._width = label, seconds, width
+        self._stream = stream if stream is not None else sys.stderr
+
+    def __call__(self, fraction: float) -> None:
+        n = int(round(self._width * fraction))
+        self._stream.write(
+            f"\r{self._label} [{'#' * n}{'.' * (self._width - n)}] {100 * fraction:3.0f}% "
+            f"({fraction * self._seconds:.1f}/{self._seconds:.1f} s simulated)"
+        )
+        self._stream.flush()
+
+    def finish(self) -> None:
+        self(1.0)
+        self._stream.write("\n")
+        self._stream.flush()
+
+
+def _load_walk_inputs(args: argparse.Namespace) -> tuple[Any, Any, Any, float]:
+    """Scene, controller config, route and duration of ``walk``/``demo``, each checked with
+    errors naming the argument."""
+    from .config import ControllerConfig, load_config
+    from .controller import Command
+    from .experiments.route import Route, load_route
+    from .sim.scene import SceneError, load_scene
+
+    try:
+        scene = load_scene(args.scene)
+    except SceneError as e:
+        raise UsageError("--scene", str(e)) from None
+    try:
+        config = load_config(args.config) if args.config else ControllerConfig()
+        if args.state is not None:
+            config = config.replace(state_source=args.state)
+    except ValueError as e:
+        raise UsageError("--config", str(e)) from None
+    if args.model is not None and not Path(args.model).is_file():
+        raise UsageError("--model", f"{args.model!r}: no such MJCF file")
+    if args.route is not None:
+        given = [a for a, v in (("--command", args.command), ("--gait", args.gait),
+                                ("--body-height", args.body_height)) if v is not None]
+        if given:
+            raise UsageError(
+                "--route", f"cannot be combined with {', '.join(given)} (segments set them)"
+            )
+        try:
+            route = load_route(args.route)
+        except ValueError as e:
+            raise UsageError("--route", str(e)) from None
+        seconds = args.seconds if args.seconds is not None else route.duration
+        return scene, config, route, seconds
+    vx, vy, wz = args.command if args.command is not None else (0.0, 0.0, 0.0)
+    fields: dict[str, Any] = {"vx": vx, "vy": vy, "yaw_rate": wz}
+    if args.gait is not None:
+        fields["gait"] = args.gait
+    if args.body_height is not None:
+        fields["body_height"] = args.body_height
+    try:
+        command = Command(**fields).validate()
+    except ValueError as e:
+        arg = "--body-height" if "body_height" in str(e) else "--command"
+        raise UsageError(arg, str(e)) from None
+    seconds = args.seconds if args.seconds is not None else 10.0
+    return scene, config, Route.constant(command, seconds), seconds
+
+
+def _summary(result: dict[str, Any]) -> str:
+    from .experiments.walk import SETTLE_S
+
+    c, v, ms = result["command"], result["mean_velocity"], result["mpc_solve_ms"]
+    pos = ", ".join(f"{p:.2f}" for p in result["final_position"])
+    outcome = f"FELL at {result['fell_at_s']:.2f} s" if result["fell"] else "did not fall"
+    return "\n".join(
+        [
+            f"walk on {result['scene']}: {outcome}; {result['sim_time_s']:.2f} s simulated "
+            f"(real-time factor {result['realtime_factor']:.1f}), state source "
+            f"{result['state_source']}",
+            f"  command       vx {c['vx']:.3f} m/s  vy {c['vy']:.3f} m/s  wz {c['yaw_rate']:.3f} "
+            f"rad/s  ({c['gait']}, body height {c['body_height']:.2f} m)",
+            f"  mean (truth)  vx {v['vx']:.3f} m/s  vy {v['vy']:.3f} m/s  wz {v['wz']:.3f} rad/s  "
+            f"(after a {SETTLE_S:g} s settle)",
+            f"  base height {result['base_height_mean_m']:.3f} m above terrain; final position "
+            f"({pos}) m; max |tau| {result['max_abs_torque_nm']:.1f} N m",
+            f"  MPC solve ms median {ms['median']:.2f} p99 {ms['p99']:.2f} max {ms['max']:.2f}; "
+            f"QP relaxed {result['qp_relaxed_count']}",
+        ]
+    )
+
+
+def _run_walk_outputs(
+    args: argparse.Namespace,
+    *,
+    json_path: str | None,
+    video_path: str | None,
+    plot_path: str | None,
+    progress: _ProgressBar | None = None,
+) -> dict[str, Any]:
+    """Runs the walk described by ``args`` and writes the requested JSON, video and plot."""
+    from .experiments.walk import WalkRecorder, run_walk
+
+    for arg, path, suffix in (("--video", video_path, ".mp4"), ("--plot", plot_path, ".png")):
+        if path and Path(path).suffix.lower() != suffix:
+            raise UsageError(arg, f"{path!r}: expected a {suffix} file name")
+    scene, config, route, seconds = _load_walk_inputs(args)
+    recorder = WalkRecorder() if plot_path else None
+    video = None
+    if video_path:
+        from .viz.video import VideoRecorder
+
+        video = VideoRecorder(None, video_path)
+    try:
+        result = run_walk(
+            scene,
+            route=route,
+            seconds=seconds,
+            config=config,
+            model_path=args.model,
+            seed=args.seed,
+            frame_callback=video,
+            frame_every=video.frame_every if video is not None else 17,
+            progress=progress,
+            recorder=recorder,
+        )
+    finally:
+        if video is not None:
+            video.close()
+    if progress is not None:
+        progress.finish()
+    result = dict(result)
+    result["config"] = config.to_dict()
+    if args.route is not None:
+        result["route"] = [
+            {"duration": seg.duration, **dataclasses.asdict(seg.command)}
+            for seg in route.segments
+        ]
+    _write_json(json_path, result)
+    if plot_path and recorder is not None:
+        from .viz.plots import plot_walk
+
+        plot_walk(recorder.arrays(), result, plot_path, scene=scene)
+    return result
+
+
+def _cmd_walk(args: argparse.Namespace) -> int:
+    result = _run_walk_outputs(
+        args, json_path=args.json, video_path=args.video, plot_path=args.plot
+    )
+    print(_summary(result))
+    for path in (args.json, args.video, args.plot):
+        if path:
+            print(f"wrote {path}")
+    return 1 if result["fell"] else 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    walk_args = argparse.Namespace(
+        scene=DEMO_SCENE, command=DEMO_COMMAND, gait=None, body_height=None, route=None,
+        config=None, model=None, seed=0, state=args.state, seconds=args.seconds,
+    )
+    paths = {
+        "json": out / "demo.json",
+        "plot": out / "demo.png",
+        "video": None if args.no_video else out / "demo.mp4",
+    }
+    bar = _ProgressBar(f"demo on {DEMO_SCENE}", args.seconds)
+    result = _run_walk_outputs(
+        walk_args,
+        json_path=str(paths["json"]),
+        video_path=str(paths["video"]) if paths["video"] else None,
+        plot_path=str(paths["plot"]),
+        progress=bar,
+    )
+    print(_summary(result))
+    print(f"demo files in {out}:")
+    for path in paths.values():
+        if path is not None:
+            print(f"  {path}")
+    return 1 if result["fell"] else 0
 
 
 def _cmd_scene_list(args: argparse.Namespace) -> int:
@@ -77,6 +313,40 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", default=None, help="another Go1 MJCF with the standard names")
     p.add_argument("--json", default=None, help="write the result as JSON to this file")
     p.set_defaults(func=_cmd_stand)
+
+    from .controller import GAITS
+
+    p = sub.add_parser("walk", help="walk the Go1 in MuJoCo with the controller")
+    p.add_argument("--scene", default="flat", help="built-in scene name or TOML scene file")
+    p.add_argument("--command", type=_command_triple, default=None, metavar="VX,VY,WZ",
+                   help="constant command: m/s, m/s, rad/s (default 0,0,0: trot in place)")
+    p.add_argument("--seconds", type=_positive_seconds, default=None,
+                   help="simulated time, s (default 10, or the route's duration)")
+    p.add_argument("--gait", choices=GAITS, default=None, help="gait (default trot)")
+    p.add_argument("--body-height", type=float, default=None,
+                   help="trunk height above the support plane, m (default 0.28)")
+    p.add_argument("--state", choices=("truth", "estimate"), default=None,
+                   help="base state source (default: the configuration's, 'estimate')")
+    p.add_argument("--route", default=None, help="timed command route TOML (instead of --command)")
+    p.add_argument("--config", default=None, help="controller configuration TOML")
+    p.add_argument("--model", default=None, help="another Go1 MJCF with the standard names")
+    p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
+    p.add_argument("--json", default=None, help="write the result (and config) as JSON here")
+    p.add_argument("--video", default=None, help="write an MP4 video (tracking camera) here")
+    p.add_argument("--plot", default=None, help="write a PNG figure of the walk here")
+    p.set_defaults(func=_cmd_walk)
+
+    p = sub.add_parser("demo", help=f"walk across {DEMO_SCENE}; write video, plot and JSON")
+    p.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
+    p.add_argument("--seconds", type=_positive_seconds, default=DEMO_SECONDS,
+                   help=f"simulated time, s (default {DEMO_SECONDS:g})")
+    p.add_argument("--state", choices=("truth", "estimate"), default=None,
+                   help="base state source (default: the configuration's, 'estimate')")
+    p.add_argument("--no-video", action="store_true", help="skip the MP4 (faster)")
+    p.set_defaults(func=_cmd_demo)
+    from .go1.cli import _add_go1_commands
+
+    _add_go1_commands(sub)
     return parser
 
 
@@ -84,7 +354,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the process exit code."""
     os.environ.setdefault("MUJOCO_GL", "egl")
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:  # --help, --version and argparse's usage errors (code 2)
+        return e.code if isinstance(e.code, int) else (0 if e.code is None else 2)
     func = getattr(args, "func", None)
     if func is None:
         parser.print_help()

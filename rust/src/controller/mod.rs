@@ -492,11 +492,14 @@ impl Controller {
             for j in 0..3 {
                 let m = 3 * i + j;
                 let limit = TORQUE_LIMITS[j];
-                let t = tau[j] + hold[j];
-                if t.abs() > limit {
+                // Keep the whole motor-law torque at the measured state within the limit, not
+                // only the feed-forward part: tau_ff + kd (dq_des - dq).
+                let damping = kd * (dq_des[j] - sensors.dq[m]);
+                let total = tau[j] + hold[j] + damping;
+                if total.abs() > limit {
                     self.status.torque_saturations += 1;
                 }
-                tau_out[j] = t.clamp(-limit, limit);
+                tau_out[j] = (total.clamp(-limit, limit) - damping).clamp(-limit, limit);
                 self.output.tau[m] = tau_out[j];
                 self.output.q[m] = sensors.q[m];
                 self.output.dq[m] = dq_des[j];

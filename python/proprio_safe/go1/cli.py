@@ -1,0 +1,145 @@
+"""The ``proprio-safe go1`` command group: ``emulate`` (a MuJoCo Go1 on a UDP port) and ``run``
+(the onboard runner against a robot or an emulator)."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import logging
+import signal
+import time
+from pathlib import Path
+from typing import Any, Iterator
+
+#: Exit reasons of a run that are a normal end (exit code 0).
+NORMAL_EXITS = ("time limit", "remote stop (B)", "interrupted (Ctrl-C)")
+
+
+def _setup_logging() -> None:
+    if not logging.getLogger().handlers:
+        logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s")
+
+
+def _raise_interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt
+
+
+@contextlib.contextmanager
+def _sigterm_as_ctrl_c() -> Iterator[None]:
+    """SIGTERM (a service manager stopping us) takes the Ctrl-C path: damping, then exit."""
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _positive_seconds(text: str) -> float:
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a duration > 0 s")
+    return value
+
+
+def _write_json(path: str | None, data: dict[str, Any]) -> None:
+    if path:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        Path(path).write_text(json.dumps(data, indent=2, sort_keys=True, default=str) + "\n")
+
+
+def _cmd_emulate(args: argparse.Namespace) -> int:
+    from .emulator import Go1Emulator
+
+    _setup_logging()
+    emu = Go1Emulator(
+        args.scene, port=args.port, host=args.host, seed=args.seed, pose=args.pose,
+        realtime=not args.lockstep, log=args.log,
+    )
+    print(f"Go1 emulator on udp://{emu.address[0]}:{emu.address[1]} scene {args.scene} "
+          f"({'lock-step' if args.lockstep else 'real time'}); Ctrl-C stops", flush=True)
+    end = None if args.seconds is None else time.monotonic() + args.seconds
+    with _sigterm_as_ctrl_c():
+        emu.start()
+        try:
+            while emu.running and (end is None or time.monotonic() < end):
+                time.sleep(0.05)
+        except KeyboardInterrupt:
+            pass
+        finally:
+            emu.stop()
+    truth = emu.truth()
+    c = emu.counters
+    summary = {
+        "sim_time_s": emu.sim_time,
+        "sim_ticks": emu.sim_ticks,
+        "commands_received": emu.commands_received,
+        "commands_rejected": emu.commands_rejected,
+        "states_sent": emu.states_sent,
+        "datagrams": {"received": c.received, "accepted": c.accepted, "crc_errors": c.crc_errors,
+                      "bad_length": c.bad_length, "bad_head": c.bad_head,
+                      "bad_value": c.bad_value},
+        "final_base_pos": [float(v) for v in truth.base_pos],
+        "fell": emu.fell(),
+        "error": None if emu.error is None else repr(emu.error),
+    }
+    if not args.lockstep:
+        summary["timing"] = emu.timing().as_dict()
+    print(json.dumps(summary, indent=2))
+    return 1 if emu.error is not None else 0
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from ..experiments.route import load_route
+    from .connection import Go1Connection
+    from .runner import OnboardRunner
+    from .runner_config import RunnerConfig, load_runner_config
+
+    _setup_logging()
+    config = load_runner_config(args.config) if args.config else RunnerConfig()
+    route = load_route(args.route) if args.route else None
+    with Go1Connection(args.robot_ip, args.robot_port, args.local_port) as conn:
+        runner = OnboardRunner(
+            conn, config, route=route, remote=not args.no_remote, dry_run=args.dry_run,
+            log=args.log,
+            metadata={"robot_ip": args.robot_ip, "robot_port": args.robot_port,
+                      "local_port": args.local_port},
+        )
+        with _sigterm_as_ctrl_c():
+            result = runner.run(seconds=args.seconds)
+    print(result.report(), flush=True)
+    _write_json(args.json, result.as_dict())
+    return 0 if result.exit_reason in NORMAL_EXITS else 1
+
+
+def _add_go1_commands(sub: Any) -> None:
+    """Adds ``go1 emulate`` and ``go1 run`` to the top-level sub-parsers ``sub``."""
+    go1 = sub.add_parser("go1", help="Go1 low-level link: emulator and onboard runner")
+    go1_sub = go1.add_subparsers(dest="go1_command", metavar="ACTION")
+
+    p = go1_sub.add_parser("emulate", help="serve a MuJoCo Go1 on a UDP port (robot side)")
+    p.add_argument("--scene", default="flat", help="built-in scene name or TOML scene file")
+    p.add_argument("--port", type=int, default=8007, help="UDP port to serve (default 8007)")
+    p.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
+    p.add_argument("--seconds", type=_positive_seconds, default=None,
+                   help="stop after this many seconds (default: until Ctrl-C)")
+    p.add_argument("--log", default=None, help="write an emulator log (docs/go1_logs.md)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--pose", choices=("lying", "stand"), default="lying")
+    p.add_argument("--lockstep", action="store_true",
+                   help="one simulation tick per received command instead of real time")
+    p.set_defaults(func=_cmd_emulate)
+
+    p = go1_sub.add_parser("run", help="run the onboard controller loop against a Go1")
+    p.add_argument("--robot-ip", required=True, help="the robot (192.168.123.10 on a Go1)")
+    p.add_argument("--robot-port", type=int, default=8007)
+    p.add_argument("--local-port", type=int, default=8080)
+    p.add_argument("--dry-run", action="store_true", help="compute and log, send only damping")
+    p.add_argument("--log", default=None, help="write a runner log (docs/go1_logs.md)")
+    p.add_argument("--route", default=None, help="route TOML file (default: the remote)")
+    p.add_argument("--seconds", type=_positive_seconds, default=None,
+                   help="stop after this many seconds (default: until B or Ctrl-C)")
+    p.add_argument("--config", default=None, help="controller + [runner] configuration TOML")
+    p.add_argument("--no-remote", action="store_true", help="ignore the wireless remote")
+    p.add_argument("--json", default=None, help="write the run result as JSON to this file")
+    p.set_defaults(func=_cmd_run)
