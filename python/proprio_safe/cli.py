@@ -344,9 +344,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="base state source (default: the configuration's, 'estimate')")
     p.add_argument("--no-video", action="store_true", help="skip the MP4 (faster)")
     p.set_defaults(func=_cmd_demo)
+    from .experiments.cli import add_experiment_commands
     from .go1.cli import _add_go1_commands
 
     _add_go1_commands(sub)
+    add_experiment_commands(sub)
     return parser
 
 
