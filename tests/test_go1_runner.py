@@ -5,6 +5,7 @@ failures, Ctrl-C and unsafe commands end in damping; --dry-run sends only dampin
 
 from __future__ import annotations
 
+import json
 import socket
 import threading
 import time
@@ -22,6 +23,7 @@ from proprio_safe.go1.emulator import Go1Emulator
 from proprio_safe.go1.guard import SAFETY_WATCHDOG
 from proprio_safe.go1.log import read_log
 from proprio_safe.go1.remote import WirelessRemote
+from proprio_safe.go1.replay import replay_log, write_replay
 from proprio_safe.go1.runner import SENT_DAMPING, OnboardRunner, RunnerState
 from proprio_safe.go1.runner_config import RunnerConfig
 from proprio_safe.go1.standup import STAND_Q
@@ -95,6 +97,13 @@ def test_runner_stands_up_from_lying_then_trots_forward_on_the_emulator(tmp_path
     assert footer["exit_reason"] == "time limit" and footer["records"] == result.log_records
     assert run["meta"]["metadata"]["config"]["controller"]["state_source"] == "estimate"
     assert run["meta"]["metadata"]["robot_address"] == ["127.0.0.1", port]
+    # The log replays to the same estimates (est_position is logged as float32).
+    replayed = replay_log(run_log)
+    assert replayed["summary"]["ticks"] == walking.size
+    assert replayed["summary"]["max_abs_position_difference_to_online_m"] < 1e-5
+    files = write_replay(replayed, tmp_path / "replay")
+    assert files["png"].stat().st_size > 0
+    assert json.loads(files["json"].read_text())["ticks"] == walking.size
 
 
 def test_dry_run_computes_commands_but_sends_only_damping(tmp_path):

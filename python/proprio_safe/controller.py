@@ -83,6 +83,17 @@ class BaseState:
     plane_d: float
 
 
+def standing_position(state: LowState, foot_radius: float = 0.02) -> np.ndarray:
+    """Trunk position (0, 0, h) of a robot standing on flat ground z = 0 with the orientation
+    and joint angles of ``state``: h is the mean foot height below the trunk plus the foot
+    radius (m)."""
+    w, x, y, z = np.asarray(state.quaternion, float) / np.linalg.norm(state.quaternion)
+    r_row_z = np.array([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)])
+    q = np.asarray(state.q, float)
+    feet_z = [r_row_z @ _core.foot_position(leg, q[3 * leg : 3 * leg + 3]) for leg in range(4)]
+    return np.array([0.0, 0.0, foot_radius - float(np.mean(feet_z))])
+
+
 class Controller:
     """The Go1 locomotion controller (Rust core).
 
@@ -108,11 +119,12 @@ class Controller:
 
         Args:
             state: the current LowState (orientation and joint angles are used).
-            position: initial trunk position in the world, m (default: origin at the standing
-                height above z = 0). The estimator starts here.
+            position: initial trunk position in the world, m (default: above the origin at the
+                height the joint angles stand it, feet on z = 0; see :func:`standing_position`).
+                The estimator starts here.
         """
         state.validate()
-        pos = np.zeros(3) if position is None else np.asarray(position, dtype=float)
+        pos = standing_position(state) if position is None else np.asarray(position, float)
         self._core.reset(np.asarray(state.quaternion, float), np.asarray(state.q, float), pos)
         self._solve_ms.clear()
         self._last_solves = 0

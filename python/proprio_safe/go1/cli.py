@@ -112,6 +112,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0 if result.exit_reason in NORMAL_EXITS else 1
 
 
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from .replay import main_replay
+
+    main_replay(args.log, args.out)
+    return 0
+
+
 def _add_go1_commands(sub: Any) -> None:
     """Adds ``go1 emulate`` and ``go1 run`` to the top-level sub-parsers ``sub``."""
     go1 = sub.add_parser("go1", help="Go1 low-level link: emulator and onboard runner")
@@ -143,3 +150,8 @@ def _add_go1_commands(sub: Any) -> None:
     p.add_argument("--no-remote", action="store_true", help="ignore the wireless remote")
     p.add_argument("--json", default=None, help="write the run result as JSON to this file")
     p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("replay", help="re-run the estimation offline over a runner log")
+    p.add_argument("log", help="a runner log (proprio-safe go1 run --log)")
+    p.add_argument("--out", default=None, help="output folder (default: LOG_replay)")
+    p.set_defaults(func=_cmd_replay)
