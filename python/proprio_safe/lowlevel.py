@@ -149,20 +149,26 @@ class MotorCommand:
 
         Raises :class:`LowLevelError` naming the field, the value and what was expected.
         """
-        for name in ("tau", "q", "dq", "kp", "kd"):
-            value = _as_array(f"MotorCommand.{name}", getattr(self, name), (NUM_MOTORS,))
-            setattr(self, name, value)
-        for name in ("kp", "kd"):
-            arr = getattr(self, name)
-            if np.any(arr < 0):
-                raise LowLevelError(
-                    f"MotorCommand.{name}: value {arr[arr < 0][0]} is negative (expected >= 0)"
-                )
+        names = ("tau", "q", "dq", "kp", "kd")
+        arrays = [np.asarray(getattr(self, n), dtype=np.float64) for n in names]
+        # Fast path (every simulation tick): one stacked check; the slow path names the field.
+        stacked = np.stack(arrays) if all(a.shape == (NUM_MOTORS,) for a in arrays) else None
+        if stacked is None or not np.isfinite(stacked).all() or (stacked[3:] < 0).any():
+            for name in names:
+                _as_array(f"MotorCommand.{name}", getattr(self, name), (NUM_MOTORS,))
+            for name in ("kp", "kd"):
+                arr = np.asarray(getattr(self, name), dtype=np.float64)
+                if np.any(arr < 0):
+                    raise LowLevelError(
+                        f"MotorCommand.{name}: value {arr[arr < 0][0]} is negative (expected >= 0)"
+                    )
+        for name, arr in zip(names, arrays):
+            setattr(self, name, arr)
         mode = np.asarray(self.mode)
         if mode.shape != (NUM_MOTORS,):
             raise LowLevelError(f"MotorCommand.mode: got shape {mode.shape}, expected (12,)")
-        bad = ~np.isin(mode, (MODE_SERVO, MODE_DAMPING))
-        if np.any(bad):
+        bad = (mode != MODE_SERVO) & (mode != MODE_DAMPING)
+        if bad.any():
             raise LowLevelError(
                 f"MotorCommand.mode: value {mode[bad][0]!r} is not 0x0A (servo) or 0x00 (damping)"
             )

@@ -154,18 +154,30 @@ def run_walk(
         base = scene_base_state(scene_obj, truth) if use_truth else None
         motor = controller.step(state, cmd, base)
         state = sim.step(motor)
+        max_tau = max(max_tau, float(np.max(np.abs(sim.applied_torque))))
+        if tick % MAP_EVERY == MAP_EVERY - 1:
+            scorer.maps.add(controller.map_arrays())
+        if frame_callback is not None and tick % frame_every == 0:
+            frame_callback(sim, controller)
+        if progress is not None and tick % report_every == 0:
+            progress(tick / n_ticks)
+        sampled = tick % SCORE_EVERY == 0
+        recording = recorder is not None and tick % recorder.every == 0
+        if not (use_truth or sampled or recording):
+            # Truth is only scored at SCORE_EVERY ticks (100 Hz); the fall check runs every tick.
+            if sim.fell():
+                fell, fell_at = True, t
+                break
+            continue
         truth = sim.truth()
-        max_tau = max(max_tau, float(np.max(np.abs(truth.applied_torque))))
-        if t >= SETTLE_S:
+        if sampled and t >= SETTLE_S:
             r = quat_to_rotation(truth.base_quat)
             v_b = r.T @ truth.base_lin_vel_world
             vel_body.append(np.array([v_b[0], v_b[1], truth.base_ang_vel_body[2]]))
             heights.append(truth.base_height_above_terrain)
-        if tick % SCORE_EVERY == 0:
+        if sampled:
             scorer.update(truth, controller.status())
-        if tick % MAP_EVERY == MAP_EVERY - 1:
-            scorer.maps.add(controller.map_arrays())
-        if recorder is not None and tick % recorder.every == 0:
+        if recording:
             r = quat_to_rotation(truth.base_quat)
             recorder.t.append(t)
             recorder.base_pos.append(np.array(truth.base_pos))
@@ -174,15 +186,12 @@ def run_walk(
             recorder.est_pos.append(np.array(controller.status()["estimate_position"]))
             recorder.command.append((cmd.vx, cmd.vy, cmd.yaw_rate))
             recorder.terrain_z.append(truth.terrain_height_under_base)
-        if frame_callback is not None and tick % frame_every == 0:
-            frame_callback(sim, controller)
-        if progress is not None and tick % report_every == 0:
-            progress(tick / n_ticks)
         if sim.fell():
             fell = True
             fell_at = t
             break
     wall = time.perf_counter() - wall0
+    truth = sim.truth()
     scorer.maps.add(controller.map_arrays())
     sim_time = sim.time
     solve_ms = np.asarray(controller.solve_times_ms(), dtype=float)
