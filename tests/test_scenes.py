@@ -14,6 +14,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from proprio_safe.experiments.safety import CLIFF_WAYPOINTS, START_YAW
 from proprio_safe.sim.scene import Scene, SceneError, list_scenes, load_scene, scene_from_dict
 
 REQUIRED_SCENES = {
@@ -249,17 +250,19 @@ def test_unstructured_terrain_is_reproducible_from_its_seed():
 
 
 def test_cliff_declares_front_and_left_edges_with_drops_over_half_a_metre():
+    # The safety experiment approaches the front edge from the start point on the plateau and
+    # then turns left towards the left edge.
     scene = load_scene("cliff")
-    sx, sy, yaw = scene.spawn
+    sx, sy = CLIFF_WAYPOINTS[-1].x, CLIFF_WAYPOINTS[-1].y
     top = scene.height_at(sx, sy)
-    assert 0.6 <= top <= 0.8
+    assert 0.6 <= top <= 0.9
     assert len(scene.cliff_edges) >= 2
-    heading = np.array([math.cos(yaw), math.sin(yaw)])
+    heading = np.array([math.cos(START_YAW), math.sin(START_YAW)])
     left = np.array([-heading[1], heading[0]])
     for k, direction in enumerate((heading, left)):
         (x0, y0), (x1, y1) = scene.cliff_edges[k]
         mid = np.array([(x0 + x1) / 2, (y0 + y1) / 2]) - [sx, sy]
-        assert mid @ direction > 2.0  # edge 0 ahead of the spawn, edge 1 to its left
+        assert mid @ direction > 1.0  # edge 0 ahead of the start point, edge 1 to its left
         along = np.array([x1 - x0, y1 - y0])
         assert abs(along @ direction) < 1e-9  # the edge runs across that direction
     for (x0, y0), (x1, y1) in scene.cliff_edges:
@@ -272,11 +275,37 @@ def test_cliff_declares_front_and_left_edges_with_drops_over_half_a_metre():
         assert np.all(np.abs(a - b) > 0.5)
 
 
-def test_cliff_plateau_offers_at_least_3m_by_3m_of_flat_explored_area_at_the_spawn():
+def test_cliff_lower_ground_beyond_both_edges_is_flat_and_the_route_climbs_a_walkable_ramp():
     scene = load_scene("cliff")
     sx, sy, _ = scene.spawn
-    X, Y = np.meshgrid(np.linspace(sx - 1.5, sx + 1.5, 61), np.linspace(sy - 1.5, sy + 1.5, 61))
-    np.testing.assert_array_equal(scene.height_at(X, Y), scene.height_at(sx, sy))
+    assert scene.height_at(sx, sy) == 0.0  # the robot starts on the lower ground
+    # 1 m of flat lower ground beyond each declared edge, along its whole length.
+    sx0, sy0 = CLIFF_WAYPOINTS[-1].x, CLIFF_WAYPOINTS[-1].y
+    for (x0, y0), (x1, y1) in scene.cliff_edges[:2]:
+        t = np.linspace(0.0, 1.0, 60)
+        px, py = x0 + t * (x1 - x0), y0 + t * (y1 - y0)
+        nx, ny = -(y1 - y0), x1 - x0
+        norm = math.hypot(nx, ny)
+        nx, ny = nx / norm, ny / norm
+        if nx * (sx0 - x0) + ny * (sy0 - y0) > 0:  # point the normal away from the plateau
+            nx, ny = -nx, -ny
+        for d in np.linspace(0.02, 1.0, 20):
+            np.testing.assert_array_equal(scene.height_at(px + d * nx, py + d * ny), 0.0)
+    # The collection route's legs: no step higher than 1 cm between points 1 cm apart, no slope
+    # steeper than 15 deg, and the last legs on the plateau top.
+    x, y = sx, sy
+    for wp in CLIFF_WAYPOINTS:
+        n = max(2, int(math.hypot(wp.x - x, wp.y - y) / 0.01))
+        px, py = np.linspace(x, wp.x, n), np.linspace(y, wp.y, n)
+        z = scene.height_at(px, py)
+        assert np.all(np.isfinite(z))
+        assert np.max(np.abs(np.diff(z))) < 0.01, (wp, np.max(np.abs(np.diff(z))))
+        assert np.min(scene.normal_at(px, py)[..., 2]) >= math.cos(math.radians(15.0)) - 1e-9
+        x, y = wp.x, wp.y
+    assert scene.height_at(x, y) == scene.height_at(CLIFF_WAYPOINTS[-2].x, CLIFF_WAYPOINTS[-2].y)
+    # 1.2 m x 2 m of flat plateau around the start point for approaches within +-30 deg.
+    X, Y = np.meshgrid(np.linspace(sx0 - 0.4, sx0 + 0.8, 25), np.linspace(sy0 - 1.0, sy0 + 1.0, 41))
+    np.testing.assert_array_equal(scene.height_at(X, Y), scene.height_at(sx0, sy0))
 
 
 # ---- custom scenes and the TOML format --------------------------------------------------------

@@ -229,7 +229,25 @@ def _cmd_walk(args: argparse.Namespace) -> int:
     return 1 if result["fell"] else 0
 
 
+def _cmd_safety_demo(args: argparse.Namespace) -> int:
+    from .experiments.safety import run_safety_demo
+
+    out = Path(args.out if args.out != "out/demo" else "out/safety_demo")
+    files = run_safety_demo(out, seed=0, video=not args.no_video)
+    data = json.loads(Path(files["json"]).read_text())
+    for name in ("with_cbf", "without_cbf"):
+        run = data[name]
+        print(f"{name:12s} fell={run['fell']!s:5s} safety={json.dumps(run['safety'])}")
+    print(f"safety demo files in {out}:")
+    for path in files.values():
+        if path is not None:
+            print(f"  {path}")
+    return 1 if data["with_cbf"]["fell"] else 0
+
+
 def _cmd_demo(args: argparse.Namespace) -> int:
+    if args.safety:
+        return _cmd_safety_demo(args)
     out = Path(args.out)
     walk_args = argparse.Namespace(
         scene=DEMO_SCENE, command=DEMO_COMMAND, gait=None, body_height=None, route=None,
@@ -343,6 +361,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--state", choices=("truth", "estimate"), default=None,
                    help="base state source (default: the configuration's, 'estimate')")
     p.add_argument("--no-video", action="store_true", help="skip the MP4 (faster)")
+    p.add_argument("--safety", action="store_true",
+                   help="the paper's safety experiment on cliff, with and without CBFs "
+                   "(default folder out/safety_demo)")
     p.set_defaults(func=_cmd_demo)
     from .experiments.cli import add_experiment_commands
     from .go1.cli import _add_go1_commands

@@ -115,7 +115,9 @@ class WalkScorer:
         if status.get("hazard") is not None:
             self.hazard_ticks += 1
         if self.scene.cliff_edges:
-            self.margins.append(self._edge_margin(p[:2]))
+            margin = self._edge_margin(p[:2])
+            if margin is not None:
+                self.margins.append(margin)
         # Body attitude vs the true slope seen with the body's heading.
         r = _rotation(np.asarray(truth.base_quat))
         body_z = r[:, 2]
@@ -123,21 +125,37 @@ class WalkScorer:
             math.degrees(math.acos(float(np.clip(body_z @ n_true, -1.0, 1.0))))
         )
 
-    def _edge_margin(self, xy: np.ndarray) -> float:
-        """Signed horizontal distance to the nearest declared cliff edge: positive on the
-        spawn's side, negative once past it."""
-        sx, sy = self.scene.spawn[0], self.scene.spawn[1]
-        best = math.inf
+    def _edge_sides(self) -> list[tuple[np.ndarray, np.ndarray, float]]:
+        """Per declared edge: its end points and the sign (+1/-1) of the cross product that
+        points to its high side (the plateau), from the scene's true heights."""
+        sides = []
         for (x0, y0), (x1, y1) in self.scene.cliff_edges:
-            a, b = np.array([x0, y0]), np.array([x1, y1])
+            a, b = np.array([x0, y0], float), np.array([x1, y1], float)
+            ab = b - a
+            mid = 0.5 * (a + b)
+            left = mid + 0.3 * np.array([-ab[1], ab[0]]) / np.linalg.norm(ab)
+            right = 2 * mid - left
+            high_left = float(self.scene.height_at(*left)) > float(self.scene.height_at(*right))
+            sides.append((a, b, 1.0 if high_left else -1.0))
+        return sides
+
+    def _edge_margin(self, xy: np.ndarray) -> Optional[float]:
+        """Signed horizontal distance of the base to the nearest declared cliff edge: positive
+        on the edge's high side, negative once past it. None until the base has stood on the
+        high side of some edge (a run may start on the low ground and climb up first)."""
+        if not hasattr(self, "_sides"):
+            self._sides = self._edge_sides()
+            self._on_top = [False] * len(self._sides)
+        best: Optional[float] = None
+        for k, (a, b, high) in enumerate(self._sides):
             ab = b - a
             t = float(np.clip((xy - a) @ ab / (ab @ ab), 0.0, 1.0))
             dist = float(np.linalg.norm(xy - (a + t * ab)))
-            side_here = ab[0] * (xy[1] - a[1]) - ab[1] * (xy[0] - a[0])
-            side_spawn = ab[0] * (sy - a[1]) - ab[1] * (sx - a[0])
-            same_side = np.sign(side_here) == np.sign(side_spawn)
-            signed = dist if same_side else -dist
-            if abs(signed) < abs(best):
+            cross = ab[0] * (xy[1] - a[1]) - ab[1] * (xy[0] - a[0])
+            signed = dist if np.sign(cross) == high else -dist
+            if signed > 0 and 0.0 < t < 1.0:
+                self._on_top[k] = True
+            if self._on_top[k] and (best is None or abs(signed) < abs(best)):
                 best = signed
         return best
 

@@ -1,0 +1,147 @@
+"""Safety experiments in MuJoCo (paper Sec. V-D): global CBFs at the cliff, local CBFs on a slope,
+no invented hazards on walkable terrain, and CBF relaxation when the rows conflict.
+
+All runs use the Table I defaults of SafetyConfig, the controller's own estimates (no ground
+truth), and fixed seeds; outcomes are scored from the simulator's truth. Cliff margins are signed
+horizontal distances of the trunk origin (and of the feet) to the declared edges, positive on the
+plateau side, per phase of the run (the collection route walks on the low side on purpose).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from proprio_safe.config import ControllerConfig, MpcConfig, SafetyConfig
+from proprio_safe.controller import Command
+from proprio_safe.experiments.safety import run_cliff, run_local_safety
+from proprio_safe.experiments.walk import run_walk
+from proprio_safe.lowlevel import TORQUE_LIMITS
+
+#: Ten seeded cliff runs, the approach headings (deg from the edge normal) cycling -30, 0, +30.
+CLIFF_RUNS = [(seed, (-30.0, 0.0, 30.0)[seed % 3]) for seed in range(10)]
+#: Required base margin to an edge while the CBF is on, m (the trunk origin; the feet are checked
+#: not to pass the edge at all).
+MIN_MARGIN_M = 0.05
+#: "Stopped": mean horizontal speed over the last 0.5 s of a phase below this, m/s, while the
+#: command still asks for 0.4 m/s.
+STOPPED_MPS = 0.15
+
+
+def test_without_cbfs_the_robot_walks_over_the_front_edge_and_falls():
+    result = run_cliff(0, cbf=False, heading_deg=0.0)
+    cliff = result["cliff"]
+    approach = cliff["approach"]
+    assert result["fell"] and cliff["fell_phase"] == "approach", cliff["fell_phase"]
+    assert approach["hazard_fraction"] == 0.0  # the search is off with the global CBF
+    # The front feet and then the trunk origin went past the edge (the run ends at the fall).
+    assert approach["min_foot_margin_front_m"] < -0.1, approach
+    assert approach["min_margin_front_m"] < 0.0, approach
+    assert result["safety"]["min_margin_to_edge_m"] < 0.0  # the walk JSON says so too
+
+
+@pytest.mark.parametrize("seed, heading_deg", CLIFF_RUNS)
+def test_with_cbfs_the_robot_stops_before_the_front_edge_then_walks_left_to_the_left_edge(
+    seed, heading_deg
+):
+    result = run_cliff(seed, cbf=True, heading_deg=heading_deg)
+    cliff = result["cliff"]
+    assert not result["fell"], f"fell at {result['fell_at_s']} s in the {cliff['fell_phase']}"
+    approach, left = cliff["approach"], cliff["left"]
+    # Approach: the hazard was found and the robot stopped short of the edge.
+    assert approach["hazard_fraction"] > 0.3, approach
+    assert approach["min_margin_to_edge_m"] >= MIN_MARGIN_M, approach
+    assert approach["min_foot_margin_front_m"] >= 0.0, approach
+    assert approach["final_speed_mps"] < STOPPED_MPS, approach
+    # Turned left: it moved again along the front edge and stopped at the left boundary.
+    assert left["final_xy"][1] - left["start_xy"][1] > 0.15, left
+    assert left["min_margin_to_edge_m"] >= MIN_MARGIN_M, left
+    assert min(left["min_foot_margin_front_m"], left["min_foot_margin_left_m"]) >= 0.0, left
+    assert left["final_margin_left_m"] <= 0.6, left
+    assert left["final_speed_mps"] < STOPPED_MPS, left
+    # The walk JSON's margin (scored from the first tick on the plateau) agrees.
+    assert result["safety"]["min_margin_to_edge_m"] >= MIN_MARGIN_M, result["safety"]
+    assert result["safety"]["hazard_detected"]
+
+
+@pytest.mark.parametrize("axis", ["pitch", "roll"])
+def test_local_cbfs_hold_an_attitude_commanded_20_deg_off_the_slope_within_delta(axis):
+    with_cbf = run_local_safety(0, True, axis=axis, offset_deg=20.0)
+    without_cbf = run_local_safety(0, False, axis=axis, offset_deg=20.0)
+    assert not with_cbf["fell"] and not without_cbf["fell"]
+    delta = with_cbf["delta_deg"]
+    assert delta == pytest.approx(10.0)
+    assert with_cbf["max_error_deg"] <= delta + 1.0, with_cbf["max_error_deg"]
+    # Without the local CBFs the body follows the command, 20 deg away from the slope.
+    assert without_cbf["mean_error_deg"] > delta + 5.0, without_cbf["mean_error_deg"]
+
+
+def _walk_config(cbf: bool) -> ControllerConfig:
+    return ControllerConfig(safety=SafetyConfig(global_cbf=cbf, local_cbf=cbf))
+
+
+@pytest.mark.parametrize("scene, seconds, min_x", [("flat", 8.0, 2.5), ("paper_slopes", 22.0, 8.6)])
+def test_no_hazard_is_invented_on_walkable_terrain(scene, seconds, min_x):
+    with_cbf = run_walk(scene, command=Command(vx=0.4), seconds=seconds, seed=4,
+                        config=_walk_config(True))
+    without_cbf = run_walk(scene, command=Command(vx=0.4), seconds=seconds, seed=4,
+                           config=_walk_config(False))
+    assert not with_cbf["fell"] and not without_cbf["fell"]
+    assert with_cbf["safety"]["hazard_detected"] is False
+    assert with_cbf["safety"]["cbf_active_fraction"] == 0.0
+    x_on, x_off = with_cbf["final_position"][0], without_cbf["final_position"][0]
+    assert x_on > min_x, x_on
+    assert abs(x_on - x_off) <= 0.03, (x_on, x_off)
+
+
+def test_veering_fast_into_the_front_edge_from_close_relaxes_the_cbf_with_finite_commands():
+    # After stopping at the front edge and turning left, the robot is commanded 1.2 m/s forward
+    # while turning right at 1 rad/s: its direction sweeps onto the edge 0.4 m away at a speed
+    # the barrier cannot absorb in one MPC step, so the CBF rows conflict with the dynamics.
+    result = run_cliff(0, cbf=True, heading_deg=-30.0, left_s=3.0,
+                       left_command=Command(vx=1.2, yaw_rate=-1.0))
+    cliff = result["cliff"]
+    assert cliff["left"]["qp_relaxed"] > 0, cliff["left"]
+    assert result["qp_relaxed_count"] >= cliff["left"]["qp_relaxed"]
+    assert result["safety"]["qp_relaxed_count"] == result["qp_relaxed_count"]
+    # Forces within the QP's bounds (normal force <= f_max, friction pyramid, rotated by a
+    # slightly tilted estimated plane) and torques within the motor limits: all finite.
+    mpc = MpcConfig()
+    force_bound = mpc.f_max * math.sqrt(1.0 + 2.0 * mpc.mu**2)
+    assert math.isfinite(cliff["max_abs_force_n"]) and cliff["max_abs_force_n"] <= force_bound
+    assert math.isfinite(result["max_abs_torque_nm"])
+    assert result["max_abs_torque_nm"] <= float(np.max(TORQUE_LIMITS)) + 1e-9
+
+
+def _fake_cliff_result(cbf: bool, x_end: float, fell: bool) -> dict:
+    t = np.linspace(0.0, 20.0, 201)
+    x = np.where(t < 10.0, 2.5, 0.9 + (x_end - 0.9) * (t - 10.0) / 10.0)
+    y = np.where(t < 10.0, -3.0 + 0.45 * t, -0.2)
+    return {
+        "fell": fell,
+        "cliff": {
+            "cbf": cbf,
+            "phases": {"approach_s": 10.0, "turn_s": 15.0, "left_s": 16.0, "end_s": 20.0},
+            "trajectory": np.stack([t, x, y], axis=1).tolist(),
+            "hazards": [[12.0, 2.38, -0.2, 0.0, 1.97, -0.2, 0.7]] if cbf else [],
+        },
+    }
+
+
+def test_top_view_plot_draws_cliff_runs_and_names_a_result_without_a_cliff_block(tmp_path):
+    import imageio.v3 as iio
+
+    from proprio_safe.sim.scene import load_scene
+    from proprio_safe.viz.safety_plots import plot_cliff_top_view
+
+    scene = load_scene("cliff")
+    results = {"with_cbf": _fake_cliff_result(True, 1.8, False),
+               "without_cbf": _fake_cliff_result(False, 2.2, True)}
+    out = plot_cliff_top_view(results, tmp_path / "plots" / "top.png", scene)
+    image = iio.imread(out)
+    assert image.shape[0] > 400 and image.shape[1] > 400
+    assert image[..., :3].std() > 10.0  # not a blank canvas
+    with pytest.raises(ValueError, match="results.broken"):
+        plot_cliff_top_view({"broken": {"fell": False}}, tmp_path / "x.png", scene)
