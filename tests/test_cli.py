@@ -116,6 +116,21 @@ def test_walk_truth_on_flat_writes_the_documented_keys_and_tracks_the_command(
     assert "did not fall" in text and f"wrote {out}" in text
 
 
+def test_walk_estimator_map_method_and_cbf_switches_reach_the_config(tmp_path: Path) -> None:
+    out = tmp_path / "e.json"
+    rc = cli.main(["walk", "--scene", "flat", "--command", "0.2,0,0", "--seconds", "2",
+                   "--estimator", "decoupled", "--map-method", "point", "--no-cbf",
+                   "--json", str(out)])
+    assert rc == 0
+    result = strict_json(out)
+    assert result["config"]["estimator"]["mode"] == "decoupled"
+    assert result["config"]["estimator"]["map_method"] == "point"
+    assert result["estimator"] == {"mode": "decoupled", "map_method": "point"}
+    assert result["config"]["safety"]["global_cbf"] is False
+    assert result["config"]["safety"]["local_cbf"] is False
+    assert result["state_source"] == "estimate" and result["fell"] is False
+
+
 def test_walk_route_file_sets_the_commands_and_the_duration(tmp_path: Path) -> None:
     route = tmp_path / "route.toml"
     route.write_text("[[segment]]\nduration = 1.0\n\n[[segment]]\nduration = 1.5\nvx = 0.2\n")

@@ -109,6 +109,24 @@ def _load_walk_inputs(args: argparse.Namespace) -> tuple[Any, Any, Any, float]:
         config = load_config(args.config) if args.config else ControllerConfig()
         if args.state is not None:
             config = config.replace(state_source=args.state)
+        estimator_changes = {
+            k: v
+            for k, v in (
+                ("mode", getattr(args, "estimator", None)),
+                ("map_method", getattr(args, "map_method", None)),
+            )
+            if v is not None
+        }
+        if estimator_changes:
+            config = config.replace(
+                estimator=dataclasses.replace(config.estimator, **estimator_changes)
+            )
+        if getattr(args, "cbf", None) is not None:
+            config = config.replace(
+                safety=dataclasses.replace(
+                    config.safety, global_cbf=args.cbf, local_cbf=args.cbf
+                )
+            )
     except ValueError as e:
         raise UsageError("--config", str(e)) from None
     if args.model is not None and not Path(args.model).is_file():
@@ -346,6 +364,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--state", choices=("truth", "estimate"), default=None,
                    help="base state source (default: the configuration's, 'estimate')")
     p.add_argument("--route", default=None, help="timed command route TOML (instead of --command)")
+    p.add_argument("--estimator", choices=("coupled", "decoupled"), default=None,
+                   help="state estimator: terrain-coupled (paper) or flat-ground (default coupled)")
+    p.add_argument("--map-method", choices=("fusion", "point", "local-slope"), default=None,
+                   help="terrain method whose plane the controller and the filter use "
+                   "(default fusion)")
+    p.add_argument("--cbf", dest="cbf", action="store_true", default=None,
+                   help="global and local CBF rows on (the default)")
+    p.add_argument("--no-cbf", dest="cbf", action="store_false",
+                   help="global and local CBF rows off (comparison runs)")
     p.add_argument("--config", default=None, help="controller configuration TOML")
     p.add_argument("--model", default=None, help="another Go1 MJCF with the standard names")
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
