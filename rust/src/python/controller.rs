@@ -208,6 +208,26 @@ fn config_from_dict(d: &Bound<'_, PyDict>) -> PyResult<ControllerConfig> {
     Ok(cfg)
 }
 
+/// The configuration of a binding: the nested dict, or the defaults.
+fn config_or_default(config: Option<&Bound<'_, PyDict>>) -> PyResult<ControllerConfig> {
+    match config {
+        None => Ok(ControllerConfig::default()),
+        Some(d) => config_from_dict(d),
+    }
+}
+
+/// LowState fields (quaternion, gyroscope, accelerometer, q, dq, foot_force) from arrays.
+fn sensors_from_arrays(a: [&Array1<'_>; 6]) -> PyResult<SensorInput> {
+    Ok(SensorInput {
+        quaternion: fixed::<4>("low_state.quaternion", a[0])?,
+        gyroscope: fixed::<3>("low_state.gyroscope", a[1])?,
+        accelerometer: fixed::<3>("low_state.accelerometer", a[2])?,
+        q: fixed::<12>("low_state.q", a[3])?,
+        dq: fixed::<12>("low_state.dq", a[4])?,
+        foot_force: fixed::<4>("low_state.foot_force", a[5])?,
+    })
+}
+
 fn status_name(s: &MpcStatus) -> String {
     match s {
         MpcStatus::NotSolved => "not_solved".into(),
@@ -230,12 +250,8 @@ impl PyController {
     #[new]
     #[pyo3(signature = (config=None))]
     fn new(config: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let cfg = match config {
-            None => ControllerConfig::default(),
-            Some(d) => config_from_dict(d)?,
-        };
         Ok(Self {
-            inner: Controller::new(cfg).map_err(to_py_err)?,
+            inner: Controller::new(config_or_default(config)?).map_err(to_py_err)?,
         })
     }
 
@@ -270,14 +286,14 @@ impl PyController {
         command: CommandTuple,
         base: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
-        let sensors = SensorInput {
-            quaternion: fixed::<4>("low_state.quaternion", &quaternion)?,
-            gyroscope: fixed::<3>("low_state.gyroscope", &gyroscope)?,
-            accelerometer: fixed::<3>("low_state.accelerometer", &accelerometer)?,
-            q: fixed::<12>("low_state.q", &q)?,
-            dq: fixed::<12>("low_state.dq", &dq)?,
-            foot_force: fixed::<4>("low_state.foot_force", &foot_force)?,
-        };
+        let sensors = sensors_from_arrays([
+            &quaternion,
+            &gyroscope,
+            &accelerometer,
+            &q,
+            &dq,
+            &foot_force,
+        ])?;
         let (vx, vy, yaw_rate, body_height, gait, pitch, roll) = command;
         let cmd = UserCommand {
             vx,
@@ -406,10 +422,7 @@ impl PyProprioception {
     #[new]
     #[pyo3(signature = (config=None))]
     fn new(config: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let cfg = match config {
-            None => ControllerConfig::default(),
-            Some(d) => config_from_dict(d)?,
-        };
+        let cfg = config_or_default(config)?;
         Ok(Self {
             inner: Proprioception::new(cfg.estimator, cfg.dt).map_err(to_py_err)?,
         })
@@ -443,14 +456,14 @@ impl PyProprioception {
         dq: Array1<'py>,
         foot_force: Array1<'py>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let sensors = SensorInput {
-            quaternion: fixed::<4>("low_state.quaternion", &quaternion)?,
-            gyroscope: fixed::<3>("low_state.gyroscope", &gyroscope)?,
-            accelerometer: fixed::<3>("low_state.accelerometer", &accelerometer)?,
-            q: fixed::<12>("low_state.q", &q)?,
-            dq: fixed::<12>("low_state.dq", &dq)?,
-            foot_force: fixed::<4>("low_state.foot_force", &foot_force)?,
-        };
+        let sensors = sensors_from_arrays([
+            &quaternion,
+            &gyroscope,
+            &accelerometer,
+            &q,
+            &dq,
+            &foot_force,
+        ])?;
         sensors.validate().map_err(to_py_err)?;
         let legs = leg_kinematics(&sensors);
         let o = *self.inner.step(&sensors, &legs).map_err(to_py_err)?;
