@@ -71,6 +71,9 @@ def test_sdk_client_drives_the_emulator_from_lying_to_standing():
             quat_norms.append(np.linalg.norm(state.imu.quaternion))
         q_end = np.array([state.motorState[i].q for i in range(NUM_MOTORS)])
         truth = emu.truth()
+        # The emulator thread counts a state after handing it to the socket: the SDK may have
+        # received the last one before the counter moves.
+        wait_until(lambda: emu.states_sent == steps, "the emulator to count its last state")
         assert emu.commands_received == steps and emu.history_length == steps
         assert emu.sim_ticks == steps and emu.states_sent == steps
         np.testing.assert_allclose(emu.last_command.kp, 60.0)
