@@ -30,7 +30,9 @@ def test_clock_keeps_an_absolute_schedule_and_skips_missed_deadlines():
     clock = FixedRateClock(0.002, spin_s=0.0002)
     t0 = clock.start()
     scheduled = [clock.wait()[0] for _ in range(3)]
-    np.testing.assert_allclose(np.array(scheduled) - t0, [0.0, 0.002, 0.004], atol=1e-12)
+    # Deadlines are monotonic-clock seconds (thousands of seconds of uptime): 1 ns tolerance,
+    # well above the float64 spacing there (~1e-12 s) and far below any timing that matters.
+    np.testing.assert_allclose(np.array(scheduled) - t0, [0.0, 0.002, 0.004], atol=1e-9)
     missed_deadline = clock.deadline
     time.sleep(0.0075)  # a stall of several periods
     sched, start = clock.wait()
@@ -38,7 +40,7 @@ def test_clock_keeps_an_absolute_schedule_and_skips_missed_deadlines():
     assert 0.0 <= start - sched < 0.002  # the tick counts from the last deadline it passed
     k = (sched - t0) / 0.002
     assert k == pytest.approx(round(k), abs=1e-6)  # still on the original grid
-    assert clock.deadline == pytest.approx(sched + 0.002, abs=1e-12)
+    assert clock.deadline == pytest.approx(sched + 0.002, abs=1e-9)
 
 
 def test_loop_timing_statistics_and_overruns():
