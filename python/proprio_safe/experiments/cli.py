@@ -16,16 +16,7 @@ import math
 from pathlib import Path
 from typing import Any, Callable
 
-
-def _json_safe(value: Any) -> Any:
-    """``value`` with non-finite floats replaced by None, so the JSON stays strict."""
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
+from ..cli import _json_safe
 
 
 def _positive_int(text: str) -> int:
