@@ -54,16 +54,35 @@ def test_fused_support_plane_angle_error_is_at_most_half_a_degree_on_each_slope(
     assert err["slope2"] <= 0.5
 
 
-# The world-frame platform height, between-track and path map errors are reported by the
-# experiment beside these; they are dominated by the base estimate's drift (a few per cent of the
-# distance walked) rather than by the terrain fusion, and do not meet the 1 cm / 2 cm targets.
-def test_fused_platform_height_and_map_are_within_targets_once_the_base_drift_is_removed(terrain):
+def test_fused_platform_height_error_is_at_most_one_centimetre_in_the_world_frame(terrain):
+    v = _fused(terrain)
+    assert v["platform"]["map_cells"] > 0
+    assert abs(v["platform"]["plane_height_error_cm"]) <= 1.0
+    assert abs(v["platform"]["map_height_error_cm"]) <= 1.0
+
+
+def test_fused_map_has_no_trench_between_the_foot_tracks_in_the_world_frame(terrain):
     band = _fused(terrain)["map"]["between_tracks"]
     assert band["known_fraction"] >= 0.9
+    assert band["mae_m"] <= 0.01
+
+
+def test_fused_map_rmse_along_the_path_is_at_most_two_centimetres_in_the_world_frame(terrain):
+    path = _fused(terrain)["map"]["path"]
+    assert path["known_fraction"] >= 0.9
+    assert path["rmse_m"] <= 0.02
+
+
+def test_fused_map_stays_within_targets_once_the_base_drift_is_removed(terrain):
     v = _fused(terrain)
     assert abs(v["platform"]["plane_height_error_cm_aligned"]) <= 1.0
     assert v["map"]["between_tracks"]["mae_m_aligned"] <= 0.01
     assert v["map"]["path"]["rmse_m_aligned"] <= 0.02
+
+
+def test_terrain_acceptance_block_passes_every_target(terrain):
+    failed = [k for k, a in terrain["acceptance"].items() if not a["passed"]]
+    assert not failed, failed
 
 
 def test_point_updating_leaves_the_band_between_the_foot_tracks_unknown_or_worse(terrain):

@@ -14,16 +14,46 @@ def test_replayed_estimates_equal_the_online_ones_on_a_slope_walk():
     start = sim.truth().base_pos.copy()
     controller = Controller(ControllerConfig())
     controller.reset(state, position=start)
-    recorded, online = [], []
+    recorded, swing, online = [], [], []
     for _ in range(1500):
         recorded.append(state.copy())
         motor = controller.step(state, Command(vx=0.4))
+        swing.append(controller.scheduled_swing())
         online.append(controller.status()["estimate_position"])
         state = sim.step(motor)
-    offline = replay(recorded, start, ControllerConfig())
+    assert any(any(s) for s in swing), "the walk swung no leg"
+    offline = replay(recorded, start, ControllerConfig(), swing)
     np.testing.assert_array_equal(offline["position"], np.asarray(online))
     assert np.all(np.isfinite(offline["plane_normal"]))
     assert offline["map"]["known"].any()
+
+
+def test_replay_without_the_schedule_differs_but_stays_close():
+    """The schedule only removes lifting legs from the odometry: without it the estimate is
+    still sound (a log from another controller), just not identical."""
+    sim = Go1Sim("flat", seed=3)
+    state = sim.reset()
+    start = sim.truth().base_pos.copy()
+    controller = Controller(ControllerConfig())
+    controller.reset(state, position=start)
+    recorded, swing = [], []
+    for _ in range(1000):
+        recorded.append(state.copy())
+        state = sim.step(controller.step(state, Command(vx=0.4)))
+        swing.append(controller.scheduled_swing())
+    with_schedule = replay(recorded, start, ControllerConfig(), swing)
+    without = replay(recorded, start, ControllerConfig())
+    gap = np.abs(with_schedule["position"] - without["position"]).max()
+    assert 0.0 < gap < 0.05, gap
+
+
+def test_replay_with_a_short_schedule_names_the_tick():
+    import pytest
+
+    sim = Go1Sim("flat", seed=3)
+    state = sim.reset()
+    with pytest.raises(ValueError, match="scheduled_swing: ends at tick 1"):
+        replay([state, state], sim.truth().base_pos, ControllerConfig(), [(False,) * 4])
 
 
 def test_replay_of_an_empty_stream_is_an_error():

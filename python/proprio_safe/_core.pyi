@@ -100,10 +100,14 @@ class Estimator:
         foot_vel_body: ArrayLike,
         foot_force: ArrayLike,
         dt: float,
+        scheduled_swing: Optional[Sequence[bool]] = None,
+        foot_roll_velocity: Optional[ArrayLike] = None,
     ) -> dict[str, Any]:
         """One tick. Inputs: IMU quaternion (4,), gyro (3,) body rad/s, accelerometer specific
-        force (3,) body m/s^2, feet relative to the trunk (4, 3) body m and their velocities
-        (4, 3) body m/s, foot force readings (4,) sensor units, dt s.
+        force (3,) body m/s^2, feet relative to the trunk (4, 3) body m and their sole-point
+        velocities (4, 3) body m/s, foot force readings (4,) sensor units, dt s; the legs the
+        controller swings (4 bools, default none) and the feet centres' rolling velocities
+        (4, 3) world m/s (default zeros).
 
         Returns a dict: ``position`` (3,), ``velocity`` (3,), ``rotation`` (3, 3),
         ``omega_world`` (3,), ``foot_pos_world`` (4, 3), ``contact_prob`` (4,), ``contact`` (4,)
@@ -310,6 +314,8 @@ class Controller:
         limits. Raises ValueError naming the field for a non-finite or mis-shaped input."""
     def mpc_stats(self) -> dict[str, Any]:
         """``solves``, ``last_solve_time_s``, ``last_iterations``, ``qp_relaxed_count``."""
+    def scheduled_swing(self) -> Tuple[bool, bool, bool, bool]:
+        """Legs the estimator was told the controller swung in the last tick (leg order)."""
     def status(self) -> dict[str, Any]:
         """Diagnostics of the last tick: state source, base state used, contacts, forces (world,
         N), MPC counters and the last initial state / reference / prediction, disturbance
@@ -335,8 +341,10 @@ class Proprioception:
         q: ArrayLike,
         dq: ArrayLike,
         foot_force: ArrayLike,
+        scheduled_swing: Optional[Sequence[bool]] = None,
     ) -> dict[str, Any]:
-        """One tick; returns position, velocity (world), foot_pos_world (4, 3), contact_prob,
-        contact, plane_normal, plane_d, plane_cells, plane_from_map."""
+        """One tick (``scheduled_swing``: the legs the controller swung, default none); returns
+        position, velocity (world), foot_pos_world (4, 3), contact_prob, contact, plane_normal,
+        plane_d, plane_cells, plane_from_map."""
     def map_arrays(self) -> dict[str, Any]:
         """The terrain map window (see :meth:`Estimator.map_arrays`)."""

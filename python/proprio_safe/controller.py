@@ -174,6 +174,12 @@ class Controller:
             self._solve_ms.append(1e3 * st["last_solve_time_s"])
         return MotorCommand(tau=tau, q=q, dq=dq, kp=kp, kd=kd)
 
+    def scheduled_swing(self) -> tuple[bool, bool, bool, bool]:
+        """The legs (order FR, FL, RR, RL) the estimator was told the controller swung in the last
+        :meth:`step`. Record them beside the LowStates: :func:`proprio_safe.estimation.replay`
+        needs them to reproduce the online estimates."""
+        return tuple(self._core.scheduled_swing())
+
     def solve_times_ms(self) -> list[float]:
         """Wall times of the MPC solves since reset, ms."""
         return list(self._solve_ms)

@@ -7,7 +7,7 @@ of a run's LowStates reproduces the online estimates exactly (same configuration
 
 from __future__ import annotations
 
-from typing import Any, Iterable, Optional
+from typing import Any, Iterable, Optional, Sequence
 
 import numpy as np
 
@@ -36,10 +36,26 @@ class Proprioception:
             np.asarray(position, float),
         )
 
-    def step(self, state: LowState) -> dict[str, Any]:
+    def step(
+        self, state: LowState, scheduled_swing: Optional[Sequence[bool]] = None
+    ) -> dict[str, Any]:
         """One 0.002 s tick; returns position and velocity (world, m and m/s), foot positions
         (world, m), contact probabilities and decisions, the support plane (unit normal and
-        offset d, ``n . p + d = 0``) and the number of map cells the plane used."""
+        offset d, ``n . p + d = 0``) and the number of map cells the plane used.
+
+        Args:
+            state: the LowState of the tick.
+            scheduled_swing: the 4 legs (FR, FL, RR, RL) the controller swung in this tick
+                (:meth:`proprio_safe.controller.Controller.scheduled_swing`); a swinging leg
+                gives no leg odometry. None: unknown, no leg is taken as swinging.
+        """
+        swing = None
+        if scheduled_swing is not None:
+            swing = [bool(v) for v in np.asarray(scheduled_swing).reshape(-1)]
+            if len(swing) != 4:
+                raise ValueError(
+                    f"scheduled_swing: {len(swing)} values (expected 4, leg order FR, FL, RR, RL)"
+                )
         return dict(
             self._core.step(
                 np.asarray(state.quaternion, float),
@@ -48,6 +64,7 @@ class Proprioception:
                 np.asarray(state.q, float),
                 np.asarray(state.dq, float),
                 np.asarray(state.foot_force, float),
+                swing,
             )
         )
 
@@ -60,6 +77,7 @@ def replay(
     states: Iterable[LowState],
     position: np.ndarray,
     config: Optional[ControllerConfig] = None,
+    scheduled_swing: Optional[Iterable[Sequence[bool]]] = None,
 ) -> dict[str, np.ndarray]:
     """Runs the estimation pipeline over a recorded LowState stream.
 
@@ -68,6 +86,9 @@ def replay(
             and every state (the first included) is then stepped, as the controller does.
         position: trunk position at the first state, world, m.
         config: the configuration the recording was made with.
+        scheduled_swing: per state, the controller's swinging legs of that tick
+            (:meth:`proprio_safe.controller.Controller.scheduled_swing`), as recorded; with them
+            the replay equals the online estimates. None: unknown (a stream without them).
 
     Returns:
         Arrays over ticks: ``position`` (T, 3), ``velocity`` (T, 3), ``foot_pos_world``
@@ -84,8 +105,16 @@ def replay(
     keys = ("position", "velocity", "foot_pos_world", "contact_prob", "contact", "plane_normal")
     out: dict[str, list] = {k: [] for k in keys}
     out["plane_d"] = []
-    for state in _chain(first, it):
-        est = pipe.step(state)
+    swings = iter(scheduled_swing) if scheduled_swing is not None else None
+    for k, state in enumerate(_chain(first, it)):
+        swing = None
+        if swings is not None:
+            swing = next(swings, None)
+            if swing is None:
+                raise ValueError(
+                    f"scheduled_swing: ends at tick {k} (expected one entry per state)"
+                )
+        est = pipe.step(state, swing)
         for k in keys:
             out[k].append(est[k])
         out["plane_d"].append(est["plane_d"])

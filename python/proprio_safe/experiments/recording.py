@@ -46,6 +46,8 @@ class Recording:
         foot_contact: true foot-terrain contact (MuJoCo), (T, 4) bool.
         pseudo_contact: the sensor model suppressed the force reading, (T, 4) bool.
         foot_force: the foot-force readings the estimators saw, sensor units, (T, 4).
+        scheduled_swing: the legs the controller swung at each state (what its estimator was
+            told, replayed with the stream), (T, 4) bool.
         fell: whether the walk ended with a fall.
         seed: the seed of the sensor noise.
         state_source: where the controller took its base state from while recording.
@@ -63,6 +65,7 @@ class Recording:
     foot_contact: np.ndarray
     pseudo_contact: np.ndarray
     foot_force: np.ndarray
+    scheduled_swing: np.ndarray
     fell: bool
     seed: int
     state_source: str
@@ -101,7 +104,8 @@ def record_walk(
     n_ticks = int(round(seconds / sim.control_dt))
     states: list[LowState] = []
     rows: dict[str, list[Any]] = {k: [] for k in (
-        "t", "base_pos", "base_quat", "base_vel", "foot_pos", "foot_contact", "pseudo_contact"
+        "t", "base_pos", "base_quat", "base_vel", "foot_pos", "foot_contact", "pseudo_contact",
+        "scheduled_swing",
     )}
     fell = False
     for tick in range(n_ticks):
@@ -115,6 +119,7 @@ def record_walk(
         rows["pseudo_contact"].append(truth.pseudo_contact)
         base = scene_base_state(scene_obj, truth) if use_truth else None
         state = sim.step(controller.step(state, command, base))
+        rows["scheduled_swing"].append(controller.scheduled_swing())
         truth = sim.truth()
         if tick % FALL_CHECK_EVERY == 0 and sim.fell():
             fell = True
@@ -133,6 +138,7 @@ def record_walk(
         foot_contact=arr["foot_contact"].astype(bool),
         pseudo_contact=arr["pseudo_contact"].astype(bool),
         foot_force=np.asarray([s.foot_force for s in states]),
+        scheduled_swing=arr["scheduled_swing"].astype(bool).reshape(-1, 4),
         fell=fell,
         seed=seed,
         state_source=cfg.state_source,
@@ -189,7 +195,7 @@ def replay_recording(
     out: dict[str, list[Any]] = {k: [] for k in keys}
     archive = MapArchive()
     for k, state in enumerate(recording.states):
-        est = pipe.step(state)
+        est = pipe.step(state, recording.scheduled_swing[k])
         for key in keys:
             out[key].append(est[key])
         if k % snapshot_every == snapshot_every - 1:

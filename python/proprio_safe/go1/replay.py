@@ -67,7 +67,8 @@ def replay_log(path: str | os.PathLike[str]) -> dict[str, Any]:
     config = config_from_dict(cfg_dict, source=os.fspath(path)) if cfg_dict else ControllerConfig()
     states = _states(run, rows)
     start = standing_position(states[0])
-    est = replay(states, start, config)
+    swing = run["scheduled_swing"][rows].astype(bool) if "scheduled_swing" in run else None
+    est = replay(states, start, config, swing)
     online = run["est_position"][rows].astype(float)
     diff = float(np.max(np.abs(est["position"] - online)))
     contact = np.asarray(est["contact"], dtype=bool)

@@ -296,7 +296,10 @@ impl Controller {
         sensors: &SensorInput,
         supplied: Option<&SuppliedBaseState>,
     ) -> Result<BaseState> {
-        let est = *self.proprio.step(sensors, &self.legs)?;
+        // The legs execute the previous tick's schedule: those it swings give no odometry.
+        let swinging = self.gait.contacts().map(|c| !c);
+        let est = *self.proprio.step(sensors, &self.legs, &swinging)?;
+        self.status.scheduled_swing = swinging;
         self.status.estimate_position = est.position;
         self.status.estimate_velocity = est.velocity;
         self.status.estimate_plane = est.plane;

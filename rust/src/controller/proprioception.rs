@@ -35,19 +35,25 @@ impl Proprioception {
             .reset(position, sensors.quaternion, &legs.map(|l| l.p_body))
     }
 
-    /// One tick from validated `sensors` and their leg kinematics.
+    /// One tick from validated `sensors`, their leg kinematics and the legs the controller is
+    /// swinging (all false when unknown).
     pub fn step(
         &mut self,
         sensors: &SensorInput,
         legs: &[LegKinematics; NUM_LEGS],
+        scheduled_swing: &[bool; NUM_LEGS],
     ) -> Result<&EstimatorOutput> {
+        let roll = self.foot_roll_velocities(sensors);
+        let rot = *sensors.orientation().to_rotation_matrix().matrix();
         let input = EstimatorInput {
             quaternion: sensors.quaternion,
             gyro: Vector3::from(sensors.gyroscope),
             accel: Vector3::from(sensors.accelerometer),
             foot_pos_body: legs.map(|l| l.p_body),
-            foot_vel_body: self.rolling_corrected_foot_velocities(sensors, legs),
+            foot_vel_body: std::array::from_fn(|i| legs[i].v_body - rot.transpose() * roll[i]),
+            foot_roll_velocity: roll,
             foot_force: sensors.foot_force,
+            scheduled_swing: *scheduled_swing,
             dt: self.dt,
         };
         self.estimator.step(&input)
@@ -58,25 +64,19 @@ impl Proprioception {
         &self.estimator
     }
 
-    /// Foot-centre velocities relative to the trunk (body frame) with the rolling of the foot
-    /// sphere removed. A stance foot rolls with its calf: its centre moves by Omega x (r n) in
-    /// the world (Omega the calf's angular velocity, n the ground normal), which a
-    /// stationary-foot leg odometry would otherwise read as trunk motion (5-10 % of the walking
-    /// speed for a 2 cm foot).
-    fn rolling_corrected_foot_velocities(
-        &self,
-        sensors: &SensorInput,
-        legs: &[LegKinematics; NUM_LEGS],
-    ) -> [Vector3<f64>; NUM_LEGS] {
+    /// Velocity of each foot centre in the world if its foot rolls without slipping on the
+    /// last support plane: Omega x (r n), Omega the calf's angular velocity, n the plane normal.
+    /// A stance foot rolls with its calf, so its centre moves by this while its sole point stays;
+    /// a stationary-foot odometry that ignored it would read 5-10 % of the walking speed as trunk
+    /// lag (2 cm foot).
+    fn foot_roll_velocities(&self, sensors: &SensorInput) -> [Vector3<f64>; NUM_LEGS] {
         let rot = *sensors.orientation().to_rotation_matrix().matrix();
         let omega_world = rot * Vector3::from(sensors.gyroscope);
         let rn = self.estimator.output().plane.normal * self.estimator.config().foot_radius;
-        let mut out = [Vector3::zeros(); NUM_LEGS];
-        for (i, o) in out.iter_mut().enumerate() {
+        std::array::from_fn(|i| {
             let calf =
                 omega_world + rot * calf_angular_velocity(&sensors.leg_q(i), &sensors.leg_dq(i));
-            *o = legs[i].v_body - rot.transpose() * calf.cross(&rn);
-        }
-        out
+            calf.cross(&rn)
+        })
     }
 }

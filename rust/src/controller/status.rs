@@ -26,6 +26,9 @@ pub struct ControllerStatus {
     pub plane: Plane,
     /// Scheduled contacts after the tick.
     pub contacts: [bool; NUM_LEGS],
+    /// Legs the estimator was told the controller swings in this tick (the previous tick's
+    /// schedule); a replay of the LowState stream needs them to reproduce the estimates.
+    pub scheduled_swing: [bool; NUM_LEGS],
     /// Ground reaction forces held from the last MPC solve, world, N.
     pub forces: [Vector3<f64>; NUM_LEGS],
     /// MPC solves since reset.
@@ -81,6 +84,7 @@ impl ControllerStatus {
             rpy: Vector3::zeros(),
             plane: Plane::default(),
             contacts: [true; NUM_LEGS],
+            scheduled_swing: [false; NUM_LEGS],
             forces: [Vector3::zeros(); NUM_LEGS],
             mpc_solves: 0,
             qp_relaxed_count: 0,

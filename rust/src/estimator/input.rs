@@ -15,10 +15,21 @@ pub struct EstimatorInput {
     pub accel: Vector3<f64>,
     /// Foot centres relative to the trunk origin, body frame, m (leg order FR, FL, RR, RL).
     pub foot_pos_body: [Vector3<f64>; 4],
-    /// Foot velocities relative to the trunk, body frame, m/s.
+    /// Velocities of the foot material points at the sole relative to the trunk, body frame,
+    /// m/s: zero world velocity for a foot that neither slips nor lifts (for a rolling sphere
+    /// foot, the centre's velocity minus `foot_roll_velocity` expressed in the body frame).
     pub foot_vel_body: [Vector3<f64>; 4],
+    /// Velocity of each foot centre in the world when its foot rolls without slipping
+    /// (Omega_calf x r n for a sphere of radius r on a plane with normal n), m/s; zero for point
+    /// feet. A stance foot's state moves with it, so rolling is not read as the trunk lagging.
+    pub foot_roll_velocity: [Vector3<f64>; 4],
     /// Foot force readings, sensor units (see `ContactConfig::force_scale`).
     pub foot_force: [f64; 4],
+    /// Legs the controller is swinging this tick (its gait schedule); all false when unknown
+    /// (e.g. a replay without the schedule). A swinging leg gives no leg odometry whatever the
+    /// contact estimate says: the foot is being lifted before the force and the distance to the
+    /// plane show it. Contact estimation itself (P(c), the decision) does not use it.
+    pub scheduled_swing: [bool; 4],
     /// Time since the previous tick, s.
     pub dt: f64,
 }
@@ -126,6 +137,12 @@ const FOOT_VEL: [&str; 4] = [
     "estimator.foot_vel_body[2]",
     "estimator.foot_vel_body[3]",
 ];
+const FOOT_ROLL: [&str; 4] = [
+    "estimator.foot_roll_velocity[0]",
+    "estimator.foot_roll_velocity[1]",
+    "estimator.foot_roll_velocity[2]",
+    "estimator.foot_roll_velocity[3]",
+];
 const FOOT_FORCE: [&str; 4] = [
     "estimator.foot_force[0]",
     "estimator.foot_force[1]",
@@ -193,6 +210,9 @@ pub fn validate(input: &EstimatorInput, rules: &OutlierRules) -> Result<Matrix3<
     for (field, v) in FOOT_VEL.iter().zip(&input.foot_vel_body) {
         check_vec(field, v)?;
     }
+    for (field, v) in FOOT_ROLL.iter().zip(&input.foot_roll_velocity) {
+        check_vec(field, v)?;
+    }
     for (field, &f) in FOOT_FORCE.iter().zip(&input.foot_force) {
         check_finite(field, f)?;
     }
@@ -214,6 +234,9 @@ pub fn validate(input: &EstimatorInput, rules: &OutlierRules) -> Result<Matrix3<
     for (field, v) in FOOT_VEL.iter().zip(&input.foot_vel_body) {
         check_norm(field, v.norm(), rules.max_foot_speed)?;
     }
+    for (field, v) in FOOT_ROLL.iter().zip(&input.foot_roll_velocity) {
+        check_norm(field, v.norm(), rules.max_foot_speed)?;
+    }
     Ok(rotation)
 }
 
@@ -228,7 +251,9 @@ mod tests {
             accel: Vector3::new(0.0, 0.0, 9.81),
             foot_pos_body: [Vector3::new(0.2, 0.1, -0.3); 4],
             foot_vel_body: [Vector3::zeros(); 4],
+            foot_roll_velocity: [Vector3::zeros(); 4],
             foot_force: [10.0; 4],
+            scheduled_swing: [false; 4],
             dt: 0.002,
         }
     }

@@ -4,10 +4,11 @@
 //! relative to the trunk in the body frame, omega^B the gyro rate:
 //! - relative position (3 rows): p_base - p_i = -R p_i^B, noise r_foot_position;
 //! - leg odometry (3 rows): v_base = -R (omega^B x p_i^B + pdot_i^B), target blended with the prior
-//!   by the stance weight w_i, (1 - w_i) v^- + w_i v_leg, noise r_velocity (1 + (1 - w_i) k);
+//!   by the stance weight w_i,a of the row's world axis a, (1 - w) v^- + w v_leg, noise
+//!   r_velocity (1 + (1 - w) k);
 //! - foot height (1 row): z_i = (1 - P(c)_i) p_i,z^- + P(c)_i z_est,i with z_est,i the height of a
 //!   foot centre resting on the plane at the foot's xy, plane.height_at(x, y) + r_foot / n_z
-//!   (DESIGN section 5: corrected sign of D), noise r_foot_height (1 + (1 - w_i) k).
+//!   (DESIGN section 5: corrected sign of D), noise r_foot_height (1 + (1 - w_i,z) k).
 //!   The coupled filter passes the last support plane, the decoupled one flat ground z = 0.
 //!
 //! All 28 rows have diagonal noise and 1-2 non-zero entries in H, so they are applied as 28
@@ -33,8 +34,8 @@ pub struct MeasurementInput<'a> {
     pub foot_vel_body: &'a [Vector3<f64>; 4],
     /// Contact probability P(c)_i (foot-height blend).
     pub prob: &'a [f64; 4],
-    /// Stance weight w_i in [0, 1] (noise scaling).
-    pub stance: &'a [f64; 4],
+    /// Stance weight w_i in [0, 1] per world axis (noise scaling; see `stance`).
+    pub stance: &'a [Vector3<f64>; 4],
     /// Plane giving the foot-height targets.
     pub plane: &'a Plane,
     /// Foot sphere radius, m.
@@ -63,7 +64,7 @@ pub fn gated_stance(
     dt: f64,
     noise: &KfNoise,
     gate: f64,
-) -> [f64; 4] {
+) -> [Vector3<f64>; 4] {
     let cov = s.p.fixed_view::<3, 3>(vel(0), vel(0)).into_owned()
         + Matrix3::identity() * (noise.q_velocity * dt + noise.r_velocity);
     let Some(inv) = cov.try_inverse() else {
@@ -72,7 +73,7 @@ pub fn gated_stance(
     let mut out = *m.stance;
     let mut passed = 0;
     for (leg, w) in out.iter_mut().enumerate() {
-        if *w <= 0.0 {
+        if w.max() <= 0.0 {
             continue;
         }
         let innov = leg_velocity(
@@ -82,7 +83,7 @@ pub fn gated_stance(
             &m.foot_vel_body[leg],
         ) - velocity_pred;
         if innov.dot(&(inv * innov)) > gate {
-            *w = 0.0;
+            *w = Vector3::zeros();
         } else {
             passed += 1;
         }
@@ -124,8 +125,8 @@ pub fn update(s: &mut KalmanState, m: &MeasurementInput, noise: &KfNoise) -> usi
         let pb = &m.foot_pos_body[leg];
         rel[leg] = -(m.rotation * pb);
         let v_leg = leg_velocity(m.rotation, m.omega_body, pb, &m.foot_vel_body[leg]);
-        let w = m.stance[leg];
-        v_target[leg] = v_prior * (1.0 - w) + v_leg * w;
+        let w = &m.stance[leg];
+        v_target[leg] = v_prior.zip_zip_map(&v_leg, w, |p, l, w| p * (1.0 - w) + l * w);
         let f = s.foot(leg);
         let z_est = m.plane.height_at(f.x, f.y) + m.foot_radius / m.plane.normal.z;
         z_target[leg] = (1.0 - m.prob[leg]) * f.z + m.prob[leg] * z_est;
@@ -138,13 +139,14 @@ pub fn update(s: &mut KalmanState, m: &MeasurementInput, noise: &KfNoise) -> usi
         }
     }
     for (leg, v) in v_target.iter().enumerate() {
-        let r = noise.r_velocity * (1.0 + (1.0 - m.stance[leg]) * noise.swing_inflation);
         for axis in 0..3 {
+            let w = m.stance[leg][axis];
+            let r = noise.r_velocity * (1.0 + (1.0 - w) * noise.swing_inflation);
             rejected += !scalar_update(s, &[(vel(axis), 1.0)], v[axis], r) as usize;
         }
     }
     for (leg, &z) in z_target.iter().enumerate() {
-        let r = noise.r_foot_height * (1.0 + (1.0 - m.stance[leg]) * noise.swing_inflation);
+        let r = noise.r_foot_height * (1.0 + (1.0 - m.stance[leg].z) * noise.swing_inflation);
         rejected += !scalar_update(s, &[(foot(leg, 2), 1.0)], z, r) as usize;
     }
     rejected
@@ -167,7 +169,7 @@ mod tests {
             let rel = -(m.rotation * pb);
             let v_leg = -(m.rotation * (m.omega_body.cross(pb) + m.foot_vel_body[leg]));
             let w = m.stance[leg];
-            let vt = v_prior * (1.0 - w) + v_leg * w;
+            let vt = v_prior.zip_zip_map(&v_leg, &w, |p, l, w| p * (1.0 - w) + l * w);
             for axis in 0..3 {
                 let i = 3 * leg + axis;
                 h[(i, pos(axis))] = 1.0;
@@ -177,13 +179,13 @@ mod tests {
                 let j = 12 + 3 * leg + axis;
                 h[(j, vel(axis))] = 1.0;
                 y[j] = vt[axis];
-                r[j] = noise.r_velocity * (1.0 + (1.0 - w) * noise.swing_inflation);
+                r[j] = noise.r_velocity * (1.0 + (1.0 - w[axis]) * noise.swing_inflation);
             }
             let f = s.foot(leg);
             let z_est = m.plane.height_at(f.x, f.y) + m.foot_radius / m.plane.normal.z;
             h[(24 + leg, foot(leg, 2))] = 1.0;
             y[24 + leg] = (1.0 - m.prob[leg]) * f.z + m.prob[leg] * z_est;
-            r[24 + leg] = noise.r_foot_height * (1.0 + (1.0 - w) * noise.swing_inflation);
+            r[24 + leg] = noise.r_foot_height * (1.0 + (1.0 - w.z) * noise.swing_inflation);
         }
         let sm = h * s.p * h.transpose() + SMatrix::<f64, 28, 28>::from_diagonal(&r);
         let k = s.p * h.transpose() * sm.try_inverse().unwrap();
@@ -226,7 +228,12 @@ mod tests {
             foot_pos_body: &fb,
             foot_vel_body: &fv,
             prob: &[0.8, 0.1, 0.2, 0.75],
-            stance: &[1.0, 0.0, 0.0, 1.0],
+            stance: &[
+                Vector3::repeat(1.0),
+                Vector3::zeros(),
+                Vector3::new(0.3, 0.3, 0.0),
+                Vector3::new(1.0, 1.0, 0.6),
+            ],
             plane: &plane,
             foot_radius: 0.02,
         };
@@ -256,7 +263,7 @@ mod tests {
             foot_pos_body: &fb,
             foot_vel_body: &[zero; 4],
             prob: &[1.0; 4],
-            stance: &[1.0; 4],
+            stance: &[Vector3::repeat(1.0); 4],
             plane: &plane,
             foot_radius: 0.02,
         };

@@ -12,7 +12,8 @@
 //!    the body (PCA over the map, or the method's own plane).
 //!
 //! The stance weight that scales the process and measurement noise of a leg is its contact
-//! decision (1 in contact, 0 otherwise), the paper's "estimated contact", set to 0 for the tick
+//! decision (the paper's "estimated contact"), 0 while the controller swings the leg, ramped in
+//! over the first `stance.touchdown_ramp_s` of a stance ([`stance`]), and set to 0 for the tick
 //! when the leg's odometry fails the velocity gate (the foot moves: lift-off before the contact
 //! decision drops, or a slip). P(c) itself saturates
 //! near 0.8 for a loaded foot and is ~0.2 in pseudo-contact, so scaling the A1-style inflation
@@ -25,6 +26,7 @@ pub mod input;
 pub mod measurement;
 pub mod noise;
 pub mod process;
+pub mod stance;
 pub mod synthetic;
 
 use nalgebra::{Matrix3, Vector3};
@@ -40,6 +42,8 @@ use crate::terrain::{
 pub use input::{EstimatorInput, OutlierRules};
 pub use noise::KfNoise;
 use process::KalmanState;
+use stance::StanceTrust;
+pub use stance::StanceTrustConfig;
 
 /// Standard gravity, m/s^2 (world z up).
 pub const GRAVITY: f64 = 9.81;
@@ -72,6 +76,8 @@ pub struct EstimatorConfig {
     pub foot_radius: f64,
     /// Contact probability from which a foot position is a foothold for the map.
     pub foothold_min_prob: f64,
+    /// Stance weights of the filter (touchdown ramp).
+    pub stance: StanceTrustConfig,
 }
 
 impl Default for EstimatorConfig {
@@ -105,6 +111,7 @@ impl EstimatorConfig {
             outliers: OutlierRules::default(),
             foot_radius: terrain.foot_radius,
             foothold_min_prob: terrain.foothold_min_prob,
+            stance: StanceTrustConfig::default(),
         }
     }
 
@@ -127,6 +134,7 @@ impl EstimatorConfig {
         self.contact.validate()?;
         self.terrain().validate()?;
         self.noise.validate()?;
+        self.stance.validate()?;
         self.outliers.validate()
     }
 }
@@ -185,6 +193,7 @@ pub struct StateEstimator {
     terrain: TerrainEstimator,
     out: EstimatorOutput,
     initialised: bool,
+    stance: StanceTrust,
 }
 
 impl StateEstimator {
@@ -197,6 +206,7 @@ impl StateEstimator {
             terrain: TerrainEstimator::new(&cfg.terrain())?,
             out: EstimatorOutput::initial(),
             initialised: false,
+            stance: StanceTrust::new(cfg.stance),
             cfg,
         })
     }
@@ -230,6 +240,7 @@ impl StateEstimator {
         let feet = foot_pos_body.map(|f| position + rotation * f);
         self.kf = KalmanState::new(&position, &feet, &self.cfg.noise);
         self.contact.reset();
+        self.stance.reset_settled();
         self.terrain.recentre(position.x, position.y);
         self.terrain.clear_standing_on(&feet)?;
         let rejected = self.out.rejected_inputs;
@@ -275,7 +286,8 @@ impl StateEstimator {
         }
         let mut contact = self.contact.clone();
         let c = contact.update(&distance, &input.foot_force);
-        let contact_weight = c.contact.map(|b| if b { 1.0 } else { 0.0 });
+        let mut stance_trust = self.stance;
+        let contact_weight = stance_trust.weights(&c.contact, &input.scheduled_swing, dt);
 
         // Kalman filter; contact legs whose odometry says the foot moves are treated as swinging.
         let mut meas = measurement::MeasurementInput {
@@ -299,7 +311,13 @@ impl StateEstimator {
         );
         meas.stance = &stance;
         let mut kf = self.kf.clone();
-        kf.predict(&accel_world, dt, &stance, &self.cfg.noise);
+        kf.predict(
+            &accel_world,
+            dt,
+            &stance,
+            &input.foot_roll_velocity,
+            &self.cfg.noise,
+        );
         measurement::update(&mut kf, &meas, &self.cfg.noise);
         kf.guard(self.cfg.noise.variance_floor);
         if !kf.is_finite() {
@@ -322,6 +340,7 @@ impl StateEstimator {
 
         self.kf = kf;
         self.contact = contact;
+        self.stance = stance_trust;
         self.out = EstimatorOutput {
             position,
             velocity: self.kf.velocity(),

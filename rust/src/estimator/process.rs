@@ -74,13 +74,16 @@ impl KalmanState {
         self.position() + self.velocity() * dt + accel_world * (0.5 * dt * dt)
     }
 
-    /// Prediction step. `stance[leg]` in [0, 1] is the leg's stance weight: the foot's process
-    /// noise is q_stance w + q_swing (1 - w), so a stance foot stays put and a swing foot is free.
+    /// Prediction step. `stance[leg][axis]` in [0, 1] is the leg's stance weight along a world
+    /// axis: the foot's process noise there is q_stance w + q_swing (1 - w), so a stance foot
+    /// stays put and a swing foot is free. A stance foot centre moves by w `roll[leg]` dt (its
+    /// rolling velocity, world, m/s).
     pub fn predict(
         &mut self,
         accel_world: &Vector3<f64>,
         dt: f64,
-        stance: &[f64; 4],
+        stance: &[Vector3<f64>; 4],
+        roll: &[Vector3<f64>; 4],
         noise: &KfNoise,
     ) {
         for axis in 0..3 {
@@ -104,9 +107,10 @@ impl KalmanState {
             self.p[(pos(axis), pos(axis))] += noise.q_position * dt;
             self.p[(vel(axis), vel(axis))] += noise.q_velocity * dt;
         }
-        for (leg, &w) in stance.iter().enumerate() {
-            let q = (noise.q_foot_stance * w + noise.q_foot_swing * (1.0 - w)) * dt;
+        for (leg, w) in stance.iter().enumerate() {
             for axis in 0..3 {
+                let q = (noise.q_foot_stance * w[axis] + noise.q_foot_swing * (1.0 - w[axis])) * dt;
+                self.x[foot(leg, axis)] += w[axis] * roll[leg][axis] * dt;
                 self.p[(foot(leg, axis), foot(leg, axis))] += q;
             }
         }
@@ -160,7 +164,8 @@ mod tests {
             }
         }
         let acc = Vector3::new(0.1, -0.2, 0.3);
-        s.predict(&acc, dt, &[1.0, 0.0, 0.5, 1.0], &noise);
+        let w = [1.0, 0.0, 0.5, 1.0].map(Vector3::repeat);
+        s.predict(&acc, dt, &w, &[Vector3::zeros(); 4], &noise);
         assert!((s.p - expect).norm() < 1e-12);
         assert!((s.position() - Vector3::new(1.0, 2.0, 0.3) - acc * 0.5 * dt * dt).norm() < 1e-15);
         assert!((s.velocity() - acc * dt).norm() < 1e-15);

@@ -248,7 +248,10 @@ impl SyntheticWalk {
             accel,
             foot_pos_body,
             foot_vel_body,
+            foot_roll_velocity: [Vector3::zeros(); 4],
             foot_force,
+            // The walker's own schedule, as a controller would give it.
+            scheduled_swing: truth.in_stance.map(|s| !s),
             dt: cfg.dt,
         };
         (input, truth)

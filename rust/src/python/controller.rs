@@ -16,6 +16,7 @@ use crate::controller::{
 use crate::estimator::EstimatorMode;
 use crate::gait::{GaitKind, GaitParams};
 use crate::mpc::MpcStatus;
+use crate::robot::NUM_LEGS;
 use crate::terrain::MapMethod;
 use crate::Plane;
 
@@ -355,6 +356,11 @@ impl PyController {
         Ok(d)
     }
 
+    /// Legs the estimator was told the controller swung in the last tick (replays need them).
+    fn scheduled_swing(&self) -> [bool; NUM_LEGS] {
+        self.inner.status().scheduled_swing
+    }
+
     /// Diagnostics of the last tick (see `_core.pyi`).
     fn status<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let s = self.inner.status();
@@ -367,6 +373,7 @@ impl PyController {
         d.set_item("plane_normal", s.plane.normal.as_slice().to_vec())?;
         d.set_item("plane_d", s.plane.d)?;
         d.set_item("contacts", s.contacts.to_vec())?;
+        d.set_item("scheduled_swing", s.scheduled_swing.to_vec())?;
         let forces: Vec<Vec<f64>> = s.forces.iter().map(|f| f.as_slice().to_vec()).collect();
         d.set_item("forces", forces)?;
         d.set_item("mpc_solves", s.mpc_solves)?;
@@ -444,8 +451,10 @@ impl PyProprioception {
         self.inner.reset(p, &sensors).map_err(to_py_err)
     }
 
-    /// One tick from LowState fields; returns the estimate as a dict.
+    /// One tick from LowState fields and the legs the controller swung (4 bools, default none);
+    /// returns the estimate as a dict.
     #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (quaternion, gyroscope, accelerometer, q, dq, foot_force, scheduled_swing=None))]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
@@ -455,6 +464,7 @@ impl PyProprioception {
         q: Array1<'py>,
         dq: Array1<'py>,
         foot_force: Array1<'py>,
+        scheduled_swing: Option<[bool; NUM_LEGS]>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let sensors = sensors_from_arrays([
             &quaternion,
@@ -466,7 +476,11 @@ impl PyProprioception {
         ])?;
         sensors.validate().map_err(to_py_err)?;
         let legs = leg_kinematics(&sensors);
-        let o = *self.inner.step(&sensors, &legs).map_err(to_py_err)?;
+        let swing = scheduled_swing.unwrap_or([false; NUM_LEGS]);
+        let o = *self
+            .inner
+            .step(&sensors, &legs, &swing)
+            .map_err(to_py_err)?;
         let d = PyDict::new(py);
         d.set_item("position", o.position.as_slice().to_vec())?;
         d.set_item("velocity", o.velocity.as_slice().to_vec())?;

@@ -118,6 +118,7 @@ fn set_estimator(cfg: &mut EstimatorConfig, key: &str, v: f64) -> bool {
         "r_foot_height" => &mut n.r_foot_height,
         "swing_inflation" => &mut n.swing_inflation,
         "leg_velocity_gate" => &mut o.leg_velocity_gate,
+        "touchdown_ramp_s" => &mut cfg.stance.touchdown_ramp_s,
         "max_accel" => &mut o.max_accel,
         "max_gyro" => &mut o.max_gyro,
         "max_foot_force" => &mut o.max_foot_force,
@@ -274,8 +275,11 @@ impl PyEstimator {
             .map_err(to_py_err)
     }
 
-    /// One tick; returns the estimate as a dict.
+    /// One tick; `scheduled_swing` (4 bools, default none) are the legs the controller swings,
+    /// `foot_roll_velocity` (4 x 3, world, m/s, default zeros) the feet's rolling velocities.
+    /// Returns the estimate as a dict.
     #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (quaternion, gyro, accel, foot_pos_body, foot_vel_body, foot_force, dt, scheduled_swing=None, foot_roll_velocity=None))]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
@@ -286,14 +290,22 @@ impl PyEstimator {
         foot_vel_body: Array2<'_>,
         foot_force: Array1<'_>,
         dt: f64,
+        scheduled_swing: Option<[bool; 4]>,
+        foot_roll_velocity: Option<Array2<'_>>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        let foot_roll_velocity = match foot_roll_velocity {
+            Some(a) => feet4("foot_roll_velocity", &a)?,
+            None => [Vector3::zeros(); 4],
+        };
         let input = EstimatorInput {
             quaternion: vec_n::<4>("quaternion", &quaternion)?,
             gyro: Vector3::from(vec_n::<3>("gyro", &gyro)?),
             accel: Vector3::from(vec_n::<3>("accel", &accel)?),
             foot_pos_body: feet4("foot_pos_body", &foot_pos_body)?,
             foot_vel_body: feet4("foot_vel_body", &foot_vel_body)?,
+            foot_roll_velocity,
             foot_force: vec_n::<4>("foot_force", &foot_force)?,
+            scheduled_swing: scheduled_swing.unwrap_or([false; 4]),
             dt,
         };
         self.inner.step(&input).map_err(to_py_err)?;
