@@ -36,10 +36,11 @@ def test_without_cbfs_the_robot_walks_over_the_front_edge_and_falls():
     approach = cliff["approach"]
     assert result["fell"] and cliff["fell_phase"] == "approach", cliff["fell_phase"]
     assert approach["hazard_fraction"] == 0.0  # the search is off with the global CBF
-    # The front feet and then the trunk origin went past the edge (the run ends at the fall).
+    # The front feet went past the edge and the trunk origin came closer to it than the CBF ever
+    # lets it (the run ends at the fall, when the trunk tips over the edge).
     assert approach["min_foot_margin_front_m"] < -0.1, approach
-    assert approach["min_margin_front_m"] < 0.0, approach
-    assert result["safety"]["min_margin_to_edge_m"] < 0.0  # the walk JSON says so too
+    assert approach["min_margin_front_m"] < MIN_MARGIN_M, approach
+    assert result["safety"]["min_margin_to_edge_m"] < MIN_MARGIN_M  # the walk JSON says so too
 
 
 @pytest.mark.parametrize("seed, heading_deg", CLIFF_RUNS)

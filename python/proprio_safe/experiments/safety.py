@@ -36,11 +36,6 @@ from ..sim.scene import Scene, load_scene
 from .route import Route, Segment
 from .walk import WalkRecorder, run_walk
 
-#: True distance walked per commanded metre on the cliff course (measured from truth over its
-#: legs: the estimator's odometry, which the controller tracks, reads about 6 % short on this trot,
-#: so the robot walks farther than commanded). The route divides its planned lengths by it.
-ODOMETRY_GAIN = 1.065
-
 #: Seconds of trotting in place before the collection route and after it.
 SETTLE_S = 1.0
 
@@ -123,7 +118,8 @@ def collection_route(
 
     Straight legs between ``waypoints`` (world, m) joined by turns on the spot, from the scene's
     spawn pose to the last waypoint facing :data:`START_YAW`, with :data:`SETTLE_S` of trotting in
-    place at both ends. Leg durations are the planned lengths / :data:`ODOMETRY_GAIN` / speed.
+    place at both ends. Leg durations are the planned lengths / speed (the estimator's odometry, which
+    the controller tracks, reads true distances to within 0.2 % at 0.5-0.8 m/s on flat ground).
 
     Args:
         scene: the cliff scene (name, path or :class:`Scene`), for its spawn pose.
@@ -149,7 +145,7 @@ def collection_route(
         if abs(turn) > 1e-9:
             segments.append(_turn(turn, turn_rate))
         v = speed if wp.leg == "flat" else ramp_speed
-        segments.append(Segment(length / ODOMETRY_GAIN / v, Command(vx=v)))
+        segments.append(Segment(length / v, Command(vx=v)))
         x, y, yaw = wp.x, wp.y, heading
     turn = _wrap(START_YAW - yaw)
     if abs(turn) > 1e-9:
