@@ -118,8 +118,9 @@ def collection_route(
 
     Straight legs between ``waypoints`` (world, m) joined by turns on the spot, from the scene's
     spawn pose to the last waypoint facing :data:`START_YAW`, with :data:`SETTLE_S` of trotting in
-    place at both ends. Leg durations are the planned lengths / speed (the estimator's odometry, which
-    the controller tracks, reads true distances to within 0.2 % at 0.5-0.8 m/s on flat ground).
+    place at both ends. Leg durations are the planned lengths / speed (the estimator's odometry,
+    which the controller tracks, reads true distances to within 0.2 % at 0.5-0.8 m/s on flat
+    ground).
 
     Args:
         scene: the cliff scene (name, path or :class:`Scene`), for its spawn pose.
