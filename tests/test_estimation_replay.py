@@ -47,6 +47,26 @@ def test_replay_without_the_schedule_differs_but_stays_close():
     assert 0.0 < gap < 0.05, gap
 
 
+def test_touchdown_ramp_setting_reaches_the_estimator():
+    from proprio_safe.config import EstimatorConfig
+
+    sim = Go1Sim("flat", seed=4)
+    state = sim.reset()
+    start = sim.truth().base_pos.copy()
+    controller = Controller(ControllerConfig())
+    controller.reset(state, position=start)
+    recorded, swing = [], []
+    for _ in range(600):
+        recorded.append(state.copy())
+        state = sim.step(controller.step(state, Command(vx=0.4)))
+        swing.append(controller.scheduled_swing())
+    ramped = replay(recorded, start, ControllerConfig(), swing)
+    at_once = replay(
+        recorded, start, ControllerConfig(estimator=EstimatorConfig(touchdown_ramp_s=0.0)), swing
+    )
+    assert np.abs(ramped["velocity"] - at_once["velocity"]).max() > 1e-4
+
+
 def test_replay_with_a_short_schedule_names_the_tick():
     import pytest
 

@@ -266,6 +266,8 @@ class EstimatorConfig:
         resolution: map cell size, m.
         map_size: side of the square map window that follows the robot, m.
         foot_radius: foot sphere radius, m (map heights are foot centre minus this).
+        touchdown_ramp_s: time over which a new stance's horizontal leg odometry is ramped in,
+            s (a landing foot slides for ~30 ms before it sticks); 0 trusts it at once.
     """
 
     mode: str = "coupled"
@@ -273,6 +275,7 @@ class EstimatorConfig:
     resolution: float = 0.05
     map_size: float = 8.0
     foot_radius: float = 0.02
+    touchdown_ramp_s: float = 0.03
 
     def validate(self, prefix: str = "estimator") -> None:
         if self.mode not in ("coupled", "decoupled"):
@@ -285,6 +288,7 @@ class EstimatorConfig:
         _check_range(f"{prefix}.resolution", self.resolution, 0.01, 0.5)
         _check_range(f"{prefix}.map_size", self.map_size, 2.0, 50.0)
         _check_range(f"{prefix}.foot_radius", self.foot_radius, 0.0, 0.1)
+        _check_range(f"{prefix}.touchdown_ramp_s", self.touchdown_ramp_s, 0.0, 1.0)
 
 
 @dataclass(frozen=True)

@@ -188,6 +188,12 @@ fn config_from_dict(d: &Bound<'_, PyDict>) -> PyResult<ControllerConfig> {
     cfg.estimator.map.length_x = size;
     cfg.estimator.map.length_y = size;
     cfg.estimator.foot_radius = get(d, e, "foot_radius", cfg.estimator.foot_radius)?;
+    cfg.estimator.stance.touchdown_ramp_s = get(
+        d,
+        e,
+        "touchdown_ramp_s",
+        cfg.estimator.stance.touchdown_ramp_s,
+    )?;
     let c = Some("contact");
     let ct = &mut cfg.estimator.contact;
     ct.k_pos = get(d, c, "k_pos", ct.k_pos)?;
