@@ -28,19 +28,25 @@ def test_replayed_estimates_equal_the_online_ones_on_a_slope_walk():
     assert offline["map"]["known"].any()
 
 
-def test_replay_without_the_schedule_differs_but_stays_close():
-    """The schedule only removes lifting legs from the odometry: without it the estimate is
-    still sound (a log from another controller), just not identical."""
-    sim = Go1Sim("flat", seed=3)
+def _flat_walk(seed, ticks):
+    """A 0.4 m/s trot on flat ground: its LowStates, start position and swing schedule."""
+    sim = Go1Sim("flat", seed=seed)
     state = sim.reset()
     start = sim.truth().base_pos.copy()
     controller = Controller(ControllerConfig())
     controller.reset(state, position=start)
     recorded, swing = [], []
-    for _ in range(1000):
+    for _ in range(ticks):
         recorded.append(state.copy())
         state = sim.step(controller.step(state, Command(vx=0.4)))
         swing.append(controller.scheduled_swing())
+    return recorded, start, swing
+
+
+def test_replay_without_the_schedule_differs_but_stays_close():
+    """The schedule only removes lifting legs from the odometry: without it the estimate is
+    still sound (a log from another controller), just not identical."""
+    recorded, start, swing = _flat_walk(3, 1000)
     with_schedule = replay(recorded, start, ControllerConfig(), swing)
     without = replay(recorded, start, ControllerConfig())
     gap = np.abs(with_schedule["position"] - without["position"]).max()
@@ -50,16 +56,7 @@ def test_replay_without_the_schedule_differs_but_stays_close():
 def test_touchdown_ramp_setting_reaches_the_estimator():
     from proprio_safe.config import EstimatorConfig
 
-    sim = Go1Sim("flat", seed=4)
-    state = sim.reset()
-    start = sim.truth().base_pos.copy()
-    controller = Controller(ControllerConfig())
-    controller.reset(state, position=start)
-    recorded, swing = [], []
-    for _ in range(600):
-        recorded.append(state.copy())
-        state = sim.step(controller.step(state, Command(vx=0.4)))
-        swing.append(controller.scheduled_swing())
+    recorded, start, swing = _flat_walk(4, 600)
     ramped = replay(recorded, start, ControllerConfig(), swing)
     at_once = replay(
         recorded, start, ControllerConfig(estimator=EstimatorConfig(touchdown_ramp_s=0.0)), swing
