@@ -28,6 +28,11 @@ from .truth import GroundTruth
 FALL_TILT_RAD = math.radians(60.0)
 #: fell(): trunk origin closer than this to the terrain below it is a fall (m).
 FALL_MIN_HEIGHT_M = 0.12
+#: The fall check reuses the terrain height under the trunk while the trunk has moved less than
+#: this horizontally, m: evaluating the scene's surface costs ~90 us, most of a tick's Python
+#: time, and within 2 mm it changes by < 1 mm on a 20 deg ramp (at a cliff edge the drop is seen
+#: at most 2 mm late).
+FALL_HEIGHT_REUSE_M = 0.002
 
 
 def _check_dt(name: str, value: float) -> float:
@@ -166,6 +171,7 @@ class Go1Sim:
         mujoco.mj_forward(self._model, self._data)
         self._sensors.reset(self._seed)
         self._applied_tau = np.zeros(NUM_MOTORS)
+        self._terrain_below = (math.nan, math.nan, math.nan)
         return self._observe()
 
     def step(self, cmd: MotorCommand) -> LowState:
@@ -252,5 +258,10 @@ class Go1Sim:
         roll, pitch = _roll_pitch(d.qpos[b + 3:b + 7])
         if abs(roll) > FALL_TILT_RAD or abs(pitch) > FALL_TILT_RAD:
             return True
-        height = d.qpos[b + 2] - self._scene.height_at(d.qpos[b], d.qpos[b + 1])
+        x, y = float(d.qpos[b]), float(d.qpos[b + 1])
+        cx, cy, ground = self._terrain_below
+        if not math.hypot(x - cx, y - cy) < FALL_HEIGHT_REUSE_M:
+            ground = float(self._scene.height_at(x, y))
+            self._terrain_below = (x, y, ground)
+        height = d.qpos[b + 2] - ground
         return not bool(height >= FALL_MIN_HEIGHT_M)  # a NaN height (no ground) is a fall
