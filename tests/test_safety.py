@@ -16,7 +16,7 @@ import pytest
 
 from proprio_safe.config import ControllerConfig, MpcConfig, SafetyConfig
 from proprio_safe.controller import Command
-from proprio_safe.experiments.safety import run_cliff, run_local_safety
+from proprio_safe.experiments.safety import cliff_scene, run_cliff, run_local_safety
 from proprio_safe.experiments.walk import run_walk
 from proprio_safe.lowlevel import TORQUE_LIMITS
 
@@ -65,6 +65,28 @@ def test_with_cbfs_the_robot_stops_before_the_front_edge_then_walks_left_to_the_
     # The walk JSON's margin (scored from the first tick on the plateau) agrees.
     assert result["safety"]["min_margin_to_edge_m"] >= MIN_MARGIN_M, result["safety"]
     assert result["safety"]["hazard_detected"]
+
+
+def test_with_cbfs_the_robot_stops_before_a_0_55_m_drop_just_above_the_hazard_threshold():
+    # Table I's h_thr is 0.5 m: the drop is a hazard, and the stopped robot stands nearer to the
+    # edge cell than l_min (the controller keeps searching from the robot while it holds it).
+    result = run_cliff(1, cbf=True, heading_deg=0.0, scene=cliff_scene(0.55))
+    cliff = result["cliff"]
+    assert not result["fell"], f"fell at {result['fell_at_s']} s in the {cliff['fell_phase']}"
+    approach = cliff["approach"]
+    assert approach["hazard_fraction"] > 0.3, approach
+    assert approach["min_margin_to_edge_m"] >= MIN_MARGIN_M, approach
+    assert approach["min_foot_margin_front_m"] >= 0.0, approach
+    assert approach["final_speed_mps"] < STOPPED_MPS, approach
+
+
+def test_cliff_scene_variant_keeps_the_layout_and_rejects_a_bad_height():
+    low, ref = cliff_scene(0.55), cliff_scene(0.8)
+    assert low.spawn == ref.spawn and low.cliff_edges == ref.cliff_edges
+    assert low.height_at(1.0, -1.0) == pytest.approx(0.55)
+    assert low.height_at(-0.6, -2.5) == pytest.approx(0.55)  # the ramp's top landing
+    with pytest.raises(ValueError, match="height_m"):
+        cliff_scene(0.1)
 
 
 @pytest.mark.parametrize("axis", ["pitch", "roll"])

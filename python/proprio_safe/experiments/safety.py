@@ -32,7 +32,8 @@ import numpy as np
 from ..config import ControllerConfig
 from ..controller import Command, Controller
 from ..sim import Go1Sim
-from ..sim.scene import Scene, load_scene
+from ..sim.scene import SCENES_DIR, Scene, load_scene, scene_from_dict
+from ..sim.terrain.toml_io import read_toml
 from .route import Route, Segment
 from .walk import WalkRecorder, run_walk
 
@@ -104,6 +105,27 @@ def _wrap(a: float) -> float:
 def _check_number(name: str, v: Any, lo: float, hi: float, unit: str) -> None:
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo < v <= hi:
         raise ValueError(f"{name}: {v!r} (expected a number in ({lo:g}, {hi:g}] {unit})")
+
+
+def cliff_scene(height_m: float) -> Scene:
+    """The ``cliff`` scene with a plateau (and ramp rise) of ``height_m`` instead of 0.8 m; the
+    ramp keeps its 15 deg and its foot, and its top landing absorbs the length difference, so
+    the spawn, the collection route and the edges are unchanged.
+
+    Args:
+        height_m: drop of the front and left edges, m, in [0.3, 1.2].
+    """
+    _check_number("height_m", height_m, 0.3, 1.2, "m")
+    d = read_toml(SCENES_DIR / "cliff.toml")
+    d["name"] = f"cliff_{height_m:g}"
+    for feature in d["feature"]:
+        if feature["kind"] == "cliff":
+            feature["height"] = height_m
+        elif feature["kind"] == "ramp":
+            slope = math.tan(math.radians(feature["angle_deg"]))
+            feature["plateau"] += (feature["rise"] - height_m) / slope
+            feature["rise"] = height_m
+    return scene_from_dict(d, f"cliff.toml with height {height_m:g} m")
 
 
 def collection_route(
@@ -317,6 +339,7 @@ def run_cliff(
     frame_callback: Optional[Callable[[Go1Sim, Controller], None]] = None,
     frame_every: int = 17,
     recorder: Optional[WalkRecorder] = None,
+    scene: Union[str, Scene] = "cliff",
 ) -> dict[str, Any]:
     """The cliff experiment (paper Sec. V-D) in MuJoCo; returns the walk dict plus ``cliff``.
 
@@ -333,6 +356,8 @@ def run_cliff(
         left_command: the command after the turn to the left (default forward at ``speed``).
         frame_callback, frame_every: as for :func:`run_walk` (video).
         recorder: filled with decimated per-tick records when given.
+        scene: the cliff scene (name, path or :class:`Scene`); a variant of ``cliff`` with the
+            same layout (spawn, plateau footprint, ramp position), e.g. another drop height.
 
     Returns:
         The :func:`run_walk` dict with an added ``cliff`` block: ``phases`` (start times, s);
@@ -351,9 +376,11 @@ def run_cliff(
         heading_deg, speed, approach_s=approach_s, left_s=left_s, collection=collection,
         left_command=left_command,
     )
-    scene = load_scene("cliff")
+    scene = scene if isinstance(scene, Scene) else load_scene(scene)
     if len(scene.cliff_edges) < 2:
-        raise ValueError("scene cliff: expected at least two cliff_edges (front, left)")
+        raise ValueError(
+            f"scene {scene.name}: expected at least two cliff_edges (front, left)"
+        )
     log = CliffLog(frame_callback, frame_every)
     result = run_walk(scene, route=route, seconds=route.duration, config=cfg, seed=seed,
                       frame_callback=log, frame_every=1, recorder=recorder)

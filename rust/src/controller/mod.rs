@@ -21,7 +21,7 @@ use crate::mpc::{GlobalCbfInput, LocalCbfInput, Mpc};
 use crate::plane::Plane;
 use crate::robot::{leg_gravity_compensation, Leg, NUM_LEGS, TORQUE_LIMITS};
 use crate::swing::{BaseMotion, FootholdPlanner, SwingTrajectory};
-use crate::terrain::find_hazard;
+use crate::terrain::find_hazard_within;
 
 pub use config::{ControllerConfig, GaitTable, StateSource};
 pub use io::{MotorOutput, SensorInput, SuppliedBaseState, UserCommand};
@@ -351,12 +351,20 @@ impl Controller {
             return Ok(None);
         }
         let direction = v_des.normalize();
-        let found = find_hazard(
+        // Hysteresis: while a hazard is held the search starts at the robot (see
+        // `find_hazard_within`), so stopping short of a low drop does not forget it.
+        let l_near = if self.status.hazard.is_some() {
+            0.0
+        } else {
+            self.cfg.hazard.l_min
+        };
+        let found = find_hazard_within(
             self.proprio.estimator().map(),
             base.position.xy(),
             direction,
             &base.plane,
             &self.cfg.hazard,
+            l_near,
         )?;
         self.status.hazard = found;
         if found.is_some() {

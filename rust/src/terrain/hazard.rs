@@ -108,7 +108,8 @@ pub struct Hazard {
 }
 
 /// Searches `map` for the hazard ahead of the robot at `base_xy` along `direction` (any non-zero
-/// xy vector; normalised here), with the support plane `plane`. Allocation-free.
+/// xy vector; normalised here), with the support plane `plane`, over distances
+/// [`HazardConfig::l_min`], [`HazardConfig::l_max`]. Allocation-free.
 pub fn find_hazard(
     map: &TerrainMap,
     base_xy: Vector2<f64>,
@@ -116,6 +117,32 @@ pub fn find_hazard(
     plane: &Plane,
     cfg: &HazardConfig,
 ) -> Result<Option<Hazard>> {
+    find_hazard_within(map, base_xy, direction, plane, cfg, cfg.l_min)
+}
+
+/// [`find_hazard`] with the nearest searched distance `l_near` (m, 0..=l_max) in place of
+/// `l_min`. A robot the global CBF has stopped stands d . (S' - P) = gamma from S', i.e.
+/// gamma + dz / tan(theta_thr) from S: for a drop dz below (l_min - gamma) tan(theta_thr)
+/// (0.61 m with Table I) that is nearer than l_min, so a search from l_min would lose the hazard
+/// it stopped for and let the robot walk on. The controller therefore searches from 0 while it
+/// holds a hazard (a hysteresis); cells at the robot's own height never qualify.
+pub fn find_hazard_within(
+    map: &TerrainMap,
+    base_xy: Vector2<f64>,
+    direction: Vector2<f64>,
+    plane: &Plane,
+    cfg: &HazardConfig,
+    l_near: f64,
+) -> Result<Option<Hazard>> {
+    check_finite("hazard.l_near", l_near)?;
+    if !(0.0..=cfg.l_max).contains(&l_near) {
+        return Err(Error::OutOfRange {
+            field: "hazard.l_near",
+            value: l_near,
+            min: 0.0,
+            max: cfg.l_max,
+        });
+    }
     check_finite("hazard.base_xy.x", base_xy.x)?;
     check_finite("hazard.base_xy.y", base_xy.y)?;
     check_finite("hazard.direction.x", direction.x)?;
@@ -157,7 +184,7 @@ pub fn find_hazard(
             continue;
         }
         let l = rel.norm();
-        if l < cfg.l_min || l > cfg.l_max || (pz - cell.height).abs() <= cfg.h_thr {
+        if l < l_near || l > cfg.l_max || (pz - cell.height).abs() <= cfg.h_thr {
             continue;
         }
         if best.is_none_or(|(bl, _)| l < bl) {
@@ -242,6 +269,34 @@ mod tests {
             m.set(idx, -1.0, 1.0);
         }
         assert!(search(&m, (0.0, 0.0), (1.0, 0.0)).is_none());
+    }
+
+    #[test]
+    fn a_held_hazard_nearer_than_l_min_is_still_found() {
+        // 0.55 m drop at x = 1.0; the robot stands 0.45 m from it (inside l_min = 0.5).
+        let m = cliff_map(0.05, 1.0, 0.55, 0.5);
+        let (plane, cfg) = (Plane::flat(0.0), HazardConfig::default());
+        let base = Vector2::new(0.55, 0.0);
+        let dir = Vector2::new(1.0, 0.0);
+        // From l_min the search skips the edge cell and returns one of the lower ground behind
+        // it, a point that moves on with the robot (it would creep towards the edge).
+        let far = find_hazard(&m, base, dir, &plane, &cfg)
+            .unwrap()
+            .expect("lower ground");
+        assert!(far.s.x > 1.04, "{far:?}");
+        let h = find_hazard_within(&m, base, dir, &plane, &cfg, 0.0)
+            .unwrap()
+            .expect("held hazard");
+        assert!((h.s.x - 1.025).abs() < 1e-9, "{h:?}");
+        // Flat ground around the robot never qualifies, however near.
+        let flat = cliff_map(0.05, 5.0, 0.55, 0.5);
+        assert!(find_hazard_within(&flat, base, dir, &plane, &cfg, 0.0)
+            .unwrap()
+            .is_none());
+        for bad in [-0.1, 2.0, f64::NAN] {
+            let e = find_hazard_within(&m, base, dir, &plane, &cfg, bad).unwrap_err();
+            assert!(e.to_string().contains("hazard.l_near"), "{e}");
+        }
     }
 
     #[test]

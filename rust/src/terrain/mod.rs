@@ -22,7 +22,7 @@ use crate::error::{check_all_finite, check_finite, Error, Result};
 pub use footholds::FootholdMemory;
 pub use fusion::FusionConfig;
 pub use grid::{Cell, CellIndex, MapConfig, TerrainMap};
-pub use hazard::{find_hazard, Hazard, HazardConfig};
+pub use hazard::{find_hazard, find_hazard_within, Hazard, HazardConfig};
 pub use local_slope::LocalSlopeConfig;
 pub use plane_fit::{PlaneEstimate, PlaneFitConfig};
 pub use point_update::PointUpdateConfig;
