@@ -107,15 +107,11 @@ def test_switches_gaits_stand_trot_walk_stand_while_moving():
     assert result["final_position"][0] > 2.0
 
 
-def test_paces_on_flat_ground_on_the_true_base_state():
-    # The pace runs on the simulator's base state: on the estimator's its one-sided stances drive
-    # the foot into the ground and out again (+-2 cm at ~1.6 m/s), the vertical odometry drifts
-    # (base height error ~0.15 m after 6 s) and the robot falls after 4-8 s. The trot, crawl and
-    # gait switches above run on estimates.
-    cfg = ControllerConfig(state_source="truth")
-    result = run_walk(
-        "flat", command=Command(vx=0.2, gait="pace"), seconds=8.0, seed=7, config=cfg
-    )
-    assert result["state_source"] == "truth"
+def test_paces_on_flat_ground():
+    # The pace stands on one side at a time: its local roll rows are released (a line support
+    # cannot hold roll both ways), so the slope barrier does not fight the gait's sway.
+    result = run_walk("flat", command=Command(vx=0.2, gait="pace"), seconds=8.0, seed=7)
+    assert result["state_source"] == "estimate"
     assert not result["fell"], f"fell at {result['fell_at_s']} s"
     assert _close(result["mean_velocity"]["vx"], 0.2)
+    assert result["qp_relaxed_count"] == 0

@@ -83,6 +83,13 @@ def trot_contacts() -> np.ndarray:
     return c
 
 
+def line_contacts(pair: tuple[bool, bool, bool, bool]) -> np.ndarray:
+    """Alternating line supports: ``pair`` for 5 steps, its complement for 5 (pace: one side;
+    bound: one end)."""
+    first = np.array(pair)
+    return np.array([first if (k // 5) % 2 == 0 else ~first for k in range(N)])
+
+
 def hand_built_problems() -> dict[str, MpcProblem]:
     a = np.deg2rad(20.0)
     slope_normal = np.array([-np.sin(a), 0.0, np.cos(a)])
@@ -108,6 +115,18 @@ def hand_built_problems() -> dict[str, MpcProblem]:
             x0=x0_fast,
             x_ref=walking_reference(np.array([1.0, 0.0])) + np.r_[np.zeros(3), 1.0, np.zeros(8)],
             hazard=(np.array([1.0, 0.0]), np.array([0.5, 0.0])),
+        ),
+        "pace_on_slope_roll_rows_released": standing_problem(
+            x_ref=walking_reference(np.array([0.3, 0.0])),
+            contact=line_contacts((True, False, True, False)),
+            plane_normal=slope_normal,
+            slope=(-a, 0.05),
+        ),
+        "bound_on_slope_pitch_rows_released": standing_problem(
+            x_ref=walking_reference(np.array([0.3, 0.0])),
+            contact=line_contacts((True, True, False, False)),
+            plane_normal=slope_normal,
+            slope=(-a, 0.05),
         ),
         "three_legs": standing_problem(
             contact=np.tile([True, True, False, True], (N, 1)),
@@ -140,6 +159,26 @@ def test_qp_data_equals_reference_matrices(tight_mpc: _core.Mpc) -> None:
     assert np.abs(dense(data["A"]) - ref.A.toarray()).max() < 1e-12
     assert np.abs(data["b"] - ref.b).max() < 1e-12
     assert np.abs(data["q"] - ref.q).max() < 1e-9
+
+
+def test_local_rows_of_an_axis_a_line_support_cannot_hold_are_inactive(tight_mpc) -> None:
+    params = MpcParams.from_config(tight_mpc.config)
+    problems = hand_built_problems()
+    for name, released in (
+        ("pace_on_slope_roll_rows_released", (2, 3)),
+        ("bound_on_slope_pitch_rows_released", (0, 1)),
+    ):
+        problem = problems[name]
+        solve_rust(tight_mpc, problem)
+        data = tight_mpc.qp_data()
+        ref = build_qp(params, problem)
+        assert np.abs(data["b"] - ref.b).max() < 1e-12, name
+        # Local rows follow the friction (24 per step) and global (1 per step) rows.
+        first_local = data["zero_cone"] + 24 * N + N
+        b_local = np.asarray(data["b"])[first_local : first_local + 4 * N].reshape(N, 4)
+        kept = [r for r in range(4) if r not in released]
+        assert np.all(b_local[:, list(released)] == 1.0), name
+        assert np.all(b_local[:, kept] != 1.0), name
 
 
 def test_forces_match_clarabel_reference_on_seeded_random_instances(tight_mpc) -> None:

@@ -17,8 +17,9 @@ pitch_upper, roll_lower, roll_upper]``. Equality rows: the dynamics of each step
 ``delta u = 0`` for every force component (delta = 1 in swing, 0 in stance). Inequality rows:
 friction pyramid and normal bounds in the plane frame (6 per leg per step), the global CBF row
 of each step, the four local CBF rows of each step, and ``-s <= 0``. Inactive CBF rows are zero
-rows with bound 1. The pyramid and lower-bound rows of a swing foot get bound 1 (its force is
-pinned to zero by the equality rows).
+rows with bound 1; the local rows of an axis are inactive at x_k when the support of step k - 1
+cannot hold it (roll: no stance foot on one side; pitch: none at one end). The pyramid and
+lower-bound rows of a swing foot get bound 1 (its force is pinned to zero by the equality rows).
 """
 
 from __future__ import annotations
@@ -275,13 +276,15 @@ def build_qp(params: MpcParams, problem: MpcProblem) -> ReferenceQp:
             h[rg] = 1.0
         c, s = np.cos(yaw_at(k)), np.sin(yaw_at(k))
         rates = {"pitch": np.array([-s, c]), "roll": np.array([c, s])}
+        fr, fl, rr, rl_ = contact[k - 1]
+        held = {"pitch": (fr or fl) and (rr or rl_), "roll": (fr or rr) and (fl or rl_)}
         for r in range(4):
             rl = loc0 + 4 * (k - 1) + r
             G[rl, islack(k, 1 + r)] = -1.0
-            if problem.slope is None or not params.local_cbf:
+            axis = "pitch" if r < 2 else "roll"
+            if problem.slope is None or not params.local_cbf or not held[axis]:
                 h[rl] = 1.0
                 continue
-            axis = "pitch" if r < 2 else "roll"
             centre = problem.slope[0] if axis == "pitch" else problem.slope[1]
             delta = params.delta_pitch if axis == "pitch" else params.delta_roll
             upper = r % 2 == 1
@@ -372,7 +375,10 @@ def random_problem(rng: np.random.Generator, params: MpcParams) -> MpcProblem:
     x0[9:12] = np.append(cmd, 0.0) + rng.uniform(-0.2, 0.2, 3)
     x_ref = np.zeros((N, 12))
     levers = np.zeros((N, 4, 3))
-    trotting = rng.uniform() < 0.8
+    # trot 70 %, pace 10 %, bound 10 % (line supports: the local rows of one axis go inactive),
+    # stand 10 %
+    u_gait = rng.uniform()
+    gait = "trot" if u_gait < 0.7 else "pace" if u_gait < 0.8 else "bound" if u_gait < 0.9 else ""
     phase = int(rng.integers(0, 10))
     contact = np.ones((N, 4), dtype=bool)
     for k in range(N):
@@ -388,9 +394,13 @@ def random_problem(rng: np.random.Generator, params: MpcParams) -> MpcProblem:
                 [-0.05, -0.03], [0.05, 0.03]
             )
             levers[k, leg] = np.append(rz[:2, :2] @ b, -height)
-        if trotting:
-            first = ((k + phase) // 5) % 2 == 0
+        first = ((k + phase) // 5) % 2 == 0
+        if gait == "trot":
             contact[k] = [first, not first, not first, first]
+        elif gait == "pace":
+            contact[k] = [first, not first, first, not first]
+        elif gait == "bound":
+            contact[k] = [first, first, not first, not first]
     d = cmd / np.linalg.norm(cmd) if np.linalg.norm(cmd) > 1e-3 else np.array([1.0, 0.0])
     hazard = (d, p + d * rng.uniform(0.3, 1.2))
     return MpcProblem(

@@ -102,7 +102,11 @@ pub fn write(
             a_nz[layout.nz_global(k, i)] = global.coeffs[i];
         }
         b[layout.row_global(k)] = global.b;
-        let local = cbf::local_rows(input.slope.as_ref(), model_yaw(input, k), &cfg.cbf);
+        // x_k results from the support of step k - 1.
+        let local = cbf::local_rows_for_support(
+            cbf::local_rows(input.slope.as_ref(), model_yaw(input, k), &cfg.cbf),
+            &input.contact[k - 1],
+        );
         for (r, row) in local.iter().enumerate().take(LOCAL_ROWS) {
             for i in 0..local_state(r).len() {
                 a_nz[layout.nz_local(k, r, i)] = row.coeffs[i];

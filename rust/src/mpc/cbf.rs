@@ -44,6 +44,35 @@ pub fn global_row(
     }
 }
 
+/// Which attitude axes the stance legs `contact` (leg order FR, FL, RR, RL) can hold: roll needs
+/// a stance foot on each side, pitch one at each end. A pace's one-sided support (or a bound's
+/// front or hind pair) stands on a line along that axis: ground forces, which only push, turn the
+/// body about it one way only, so a two-sided attitude barrier on it is infeasible whenever the
+/// gait's own sway crosses the band, and relaxing it every solve (as happened, ~50 solves/s)
+/// distorts the MPC until the pace falls. The local rows of a step are therefore active only on
+/// the axes its support holds. Returns (pitch, roll).
+pub fn supported_axes(contact: &[bool; 4]) -> (bool, bool) {
+    let right = contact[0] || contact[2];
+    let left = contact[1] || contact[3];
+    let front = contact[0] || contact[1];
+    let hind = contact[2] || contact[3];
+    (front && hind, left && right)
+}
+
+/// `rows` (as from [`local_rows`]) with the rows of the axes `contact` does not hold made
+/// inactive (see [`supported_axes`]).
+pub fn local_rows_for_support(rows: [Row<3>; 4], contact: &[bool; 4]) -> [Row<3>; 4] {
+    let (pitch, roll) = supported_axes(contact);
+    let mut out = rows;
+    for (r, row) in out.iter_mut().enumerate() {
+        let held = if r < 2 { pitch } else { roll };
+        if !held {
+            *row = Row::INACTIVE;
+        }
+    }
+    out
+}
+
 /// The four local rows on (wx, wy, angle) of x_k at heading `yaw`, in the order pitch lower,
 /// pitch upper, roll lower, roll upper. Euler rates (yaw-only model): roll_dot = c wx + s wy,
 /// pitch_dot = -s wx + c wy.
@@ -111,6 +140,27 @@ mod tests {
             .iter()
             .all(|r| r.coeffs == [0.0; 3] && r.b == INACTIVE_B));
         assert_eq!(global_row(None, &Vector2::zeros(), &cfg).b, INACTIVE_B);
+    }
+
+    #[test]
+    fn line_supports_release_the_axis_they_cannot_hold() {
+        // FR, FL, RR, RL
+        assert_eq!(supported_axes(&[true, false, false, true]), (true, true)); // trot
+        assert_eq!(supported_axes(&[true, false, true, false]), (true, false)); // pace, right
+        assert_eq!(supported_axes(&[true, true, false, false]), (false, true)); // bound, front
+        assert_eq!(supported_axes(&[false; 4]), (false, false));
+        let cfg = CbfConfig::default();
+        let slope = LocalCbfInput {
+            pitch: 0.1,
+            roll: 0.05,
+        };
+        let rows = local_rows(Some(&slope), 0.2, &cfg);
+        let pace = local_rows_for_support(rows, &[false, true, false, true]);
+        assert_eq!(pace[..2], rows[..2]);
+        assert!(pace[2..]
+            .iter()
+            .all(|r| r.b == INACTIVE_B && r.coeffs == [0.0; 3]));
+        assert_eq!(local_rows_for_support(rows, &[true; 4]), rows);
     }
 
     #[test]
