@@ -28,8 +28,9 @@ def test_replayed_estimates_equal_the_online_ones_on_a_slope_walk():
     assert offline["map"]["known"].any()
 
 
-def _flat_walk(seed, ticks):
-    """A 0.4 m/s trot on flat ground: its LowStates, start position and swing schedule."""
+def _flat_walk(seed, ticks, vx=0.4):
+    """A ``vx`` m/s trot on flat ground: its LowStates, start position and swing schedule (and
+    the simulator, for its truth at the end)."""
     sim = Go1Sim("flat", seed=seed)
     state = sim.reset()
     start = sim.truth().base_pos.copy()
@@ -38,15 +39,15 @@ def _flat_walk(seed, ticks):
     recorded, swing = [], []
     for _ in range(ticks):
         recorded.append(state.copy())
-        state = sim.step(controller.step(state, Command(vx=0.4)))
+        state = sim.step(controller.step(state, Command(vx=vx)))
         swing.append(controller.scheduled_swing())
-    return recorded, start, swing
+    return recorded, start, swing, sim
 
 
 def test_replay_without_the_schedule_differs_but_stays_close():
     """The schedule only removes lifting legs from the odometry: without it the estimate is
     still sound (a log from another controller), just not identical."""
-    recorded, start, swing = _flat_walk(3, 1000)
+    recorded, start, swing, _ = _flat_walk(3, 1000)
     with_schedule = replay(recorded, start, ControllerConfig(), swing)
     without = replay(recorded, start, ControllerConfig())
     gap = np.abs(with_schedule["position"] - without["position"]).max()
@@ -56,12 +57,26 @@ def test_replay_without_the_schedule_differs_but_stays_close():
 def test_touchdown_ramp_setting_reaches_the_estimator():
     from proprio_safe.config import EstimatorConfig
 
-    recorded, start, swing = _flat_walk(4, 600)
+    recorded, start, swing, _ = _flat_walk(4, 600)
     ramped = replay(recorded, start, ControllerConfig(), swing)
     at_once = replay(
         recorded, start, ControllerConfig(estimator=EstimatorConfig(touchdown_ramp_s=0.0)), swing
     )
     assert np.abs(ramped["velocity"] - at_once["velocity"]).max() > 1e-4
+
+
+def test_foot_compliance_removes_most_of_the_height_drift_of_a_fast_trot():
+    from proprio_safe.config import EstimatorConfig
+
+    recorded, start, swing, sim = _flat_walk(0, 3000, vx=1.0)
+    true_z = sim.truth().base_pos[2]  # one 2 ms tick after the last replayed state
+    rigid = replay(recorded, start, ControllerConfig(), swing)
+    soft = replay(
+        recorded, start, ControllerConfig(estimator=EstimatorConfig(foot_compliance=2.4e-5)), swing
+    )
+    drift_rigid = abs(rigid["position"][-1, 2] - true_z)
+    drift_soft = abs(soft["position"][-1, 2] - true_z)
+    assert drift_soft < 0.5 * drift_rigid, (drift_soft, drift_rigid)
 
 
 def test_replay_with_a_short_schedule_names_the_tick():

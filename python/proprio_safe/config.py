@@ -266,6 +266,11 @@ class EstimatorConfig:
         resolution: map cell size, m.
         map_size: side of the square map window that follows the robot, m.
         foot_radius: foot sphere radius, m (map heights are foot centre minus this).
+        foot_compliance: compression of a loaded foot per newton of normal force, m/N; the
+            estimator measures the leg to the undeformed foot. Default 0 (rigid); the project's
+            MuJoCo Go1 measures 2.4e-5 (~3 mm over 0-130 N), menagerie's softened feet 1.0e-4.
+            2.4e-5 cuts the height drift at 1 m/s on flat ground (8.3 to 0.7 cm in 6 s) but
+            raises the world-frame platform error on ``paper_slopes`` (0.7 to 1.8 cm).
         touchdown_ramp_s: time over which a new stance's horizontal leg odometry is ramped in,
             s (a landing foot slides for ~30 ms before it sticks); 0 trusts it at once.
     """
@@ -275,6 +280,7 @@ class EstimatorConfig:
     resolution: float = 0.05
     map_size: float = 8.0
     foot_radius: float = 0.02
+    foot_compliance: float = 0.0
     touchdown_ramp_s: float = 0.03
 
     def validate(self, prefix: str = "estimator") -> None:
@@ -288,6 +294,7 @@ class EstimatorConfig:
         _check_range(f"{prefix}.resolution", self.resolution, 0.01, 0.5)
         _check_range(f"{prefix}.map_size", self.map_size, 2.0, 50.0)
         _check_range(f"{prefix}.foot_radius", self.foot_radius, 0.0, 0.1)
+        _check_range(f"{prefix}.foot_compliance", self.foot_compliance, 0.0, 1e-2)
         _check_range(f"{prefix}.touchdown_ramp_s", self.touchdown_ramp_s, 0.0, 1.0)
 
 

@@ -16,6 +16,8 @@ use super::legs::{leg_kinematics, LegKinematics};
 pub struct Proprioception {
     estimator: StateEstimator,
     dt: f64,
+    /// Foot normal forces of the previous tick, N (None right after a reset).
+    last_force: Option<[f64; NUM_LEGS]>,
 }
 
 impl Proprioception {
@@ -24,6 +26,7 @@ impl Proprioception {
         Ok(Self {
             estimator: StateEstimator::new(cfg)?,
             dt,
+            last_force: None,
         })
     }
 
@@ -31,6 +34,7 @@ impl Proprioception {
     pub fn reset(&mut self, position: Vector3<f64>, sensors: &SensorInput) -> Result<()> {
         sensors.validate()?;
         let legs = leg_kinematics(sensors);
+        self.last_force = None;
         self.estimator
             .reset(position, sensors.quaternion, &legs.map(|l| l.p_body))
     }
@@ -45,12 +49,15 @@ impl Proprioception {
     ) -> Result<&EstimatorOutput> {
         let roll = self.foot_roll_velocities(sensors);
         let rot = *sensors.orientation().to_rotation_matrix().matrix();
+        let (shift, shift_rate) = self.compression(sensors, &rot);
         let input = EstimatorInput {
             quaternion: sensors.quaternion,
             gyro: Vector3::from(sensors.gyroscope),
             accel: Vector3::from(sensors.accelerometer),
-            foot_pos_body: legs.map(|l| l.p_body),
-            foot_vel_body: std::array::from_fn(|i| legs[i].v_body - rot.transpose() * roll[i]),
+            foot_pos_body: std::array::from_fn(|i| legs[i].p_body + shift[i]),
+            foot_vel_body: std::array::from_fn(|i| {
+                legs[i].v_body - rot.transpose() * roll[i] + shift_rate[i]
+            }),
             foot_roll_velocity: roll,
             foot_force: sensors.foot_force,
             scheduled_swing: *scheduled_swing,
@@ -62,6 +69,33 @@ impl Proprioception {
     /// The estimator (map, plane, state).
     pub fn estimator(&self) -> &StateEstimator {
         &self.estimator
+    }
+
+    /// Offsets (body frame, m) from each foot centre to where the centre of the undeformed foot
+    /// would be, c F n with c `foot_compliance`, F the normal force (force_scale x reading, >= 0)
+    /// and n the last plane normal, and their rates (m/s, from the previous tick's force).
+    /// A loaded foot sinks (MuJoCo: ~1.7 mm at touchdown to ~3.4 mm at 130 N) and rises again as
+    /// the load comes off; the filter trusts the vertical odometry from contact onset to the
+    /// scheduled lift-off, when the foot is still loaded, so without this the net sink of every
+    /// stance reads as the trunk rising (measured on flat ground: 0.2 cm/s at 0.5 m/s, 1.4 cm/s
+    /// at 1 m/s). Zero offsets when `foot_compliance` is 0 (the default).
+    fn compression(
+        &mut self,
+        sensors: &SensorInput,
+        rot: &nalgebra::Matrix3<f64>,
+    ) -> ([Vector3<f64>; NUM_LEGS], [Vector3<f64>; NUM_LEGS]) {
+        let cfg = self.estimator.config();
+        let n_body = rot.transpose() * self.estimator.output().plane.normal;
+        let force = sensors
+            .foot_force
+            .map(|f| (f * cfg.contact.force_scale).max(0.0));
+        let last = self.last_force.unwrap_or(force);
+        self.last_force = Some(force);
+        let c = cfg.foot_compliance;
+        (
+            std::array::from_fn(|i| n_body * (c * force[i])),
+            std::array::from_fn(|i| n_body * (c * (force[i] - last[i]) / self.dt)),
+        )
     }
 
     /// Velocity of each foot centre in the world if its foot rolls without slipping on the

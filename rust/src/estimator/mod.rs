@@ -74,6 +74,14 @@ pub struct EstimatorConfig {
     pub outliers: OutlierRules,
     /// Foot sphere radius, m (Go1 URDF 0.02; MuJoCo menagerie 0.023).
     pub foot_radius: f64,
+    /// Compression of a loaded foot (and of the ground under it) per newton of normal force,
+    /// m/N; the leg kinematics are moved by it to the undeformed foot (see
+    /// `controller::proprioception`). Default 0 (rigid). The project's MuJoCo Go1 measures
+    /// 2.4e-5 (about 3 mm over 0-130 N, least squares), menagerie's softened feet 1.0e-4. With
+    /// 2.4e-5 the estimate's height drift on flat ground at 1 m/s falls from 8.3 to 0.7 cm in
+    /// 6 s, but on `paper_slopes` the world-frame platform error grows from 0.7 to 1.8 cm, so it
+    /// is not the default.
+    pub foot_compliance: f64,
     /// Contact probability from which a foot position is a foothold for the map.
     pub foothold_min_prob: f64,
     /// Stance weights of the filter (touchdown ramp).
@@ -110,6 +118,7 @@ impl EstimatorConfig {
             noise: KfNoise::default(),
             outliers: OutlierRules::default(),
             foot_radius: terrain.foot_radius,
+            foot_compliance: 0.0,
             foothold_min_prob: terrain.foothold_min_prob,
             stance: StanceTrustConfig::default(),
         }
@@ -135,6 +144,15 @@ impl EstimatorConfig {
         self.terrain().validate()?;
         self.noise.validate()?;
         self.stance.validate()?;
+        check_finite("foot_compliance", self.foot_compliance)?;
+        if !(0.0..=1e-2).contains(&self.foot_compliance) {
+            return Err(Error::OutOfRange {
+                field: "foot_compliance",
+                value: self.foot_compliance,
+                min: 0.0,
+                max: 1e-2,
+            });
+        }
         self.outliers.validate()
     }
 }
