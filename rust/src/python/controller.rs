@@ -188,8 +188,7 @@ fn config_from_dict(d: &Bound<'_, PyDict>) -> PyResult<ControllerConfig> {
     cfg.estimator.map.length_x = size;
     cfg.estimator.map.length_y = size;
     cfg.estimator.foot_radius = get(d, e, "foot_radius", cfg.estimator.foot_radius)?;
-    cfg.estimator.foot_compliance =
-        get(d, e, "foot_compliance", cfg.estimator.foot_compliance)?;
+    cfg.estimator.foot_compliance = get(d, e, "foot_compliance", cfg.estimator.foot_compliance)?;
     cfg.estimator.stance.touchdown_ramp_s = get(
         d,
         e,
