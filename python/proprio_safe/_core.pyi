@@ -74,7 +74,8 @@ class Estimator:
             ``r_foot_position`` (1e-4 m^2), ``r_velocity`` (1e-2 m^2/s^2),
             ``r_foot_height`` (1e-4 m^2), ``swing_inflation`` (1e3);
             outlier rules: ``leg_velocity_gate`` (16.3), ``max_accel`` (160 m/s^2),
-            ``max_gyro`` (35 rad/s), ``max_foot_force`` (1e4), ``dt_max`` (0.1 s).
+            ``max_gyro`` (35 rad/s), ``max_foot_force`` (1e4), ``dt_max`` (0.1 s);
+            stance weights: ``touchdown_ramp_s`` (0.03 s).
 
     Raises:
         ValueError: for an unknown keyword or an invalid value (the message names the field).
