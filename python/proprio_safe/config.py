@@ -347,8 +347,15 @@ def _to_plain(value: Any) -> Any:
     return value
 
 
-def _build(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
-    known = {f.name: f for f in fields(cls)}
+def build_dataclass(
+    cls: type, data: Mapping[str, Any], prefix: str, exclude: frozenset[str] = frozenset()
+) -> Any:
+    """An instance of the frozen dataclass ``cls`` from a TOML-like mapping: absent keys keep
+    their defaults, nested dataclasses come from tables, values are type-checked against the
+    defaults (bool, int, float, str, tuple of numbers). Fields in ``exclude`` cannot be set.
+    Errors are :class:`ConfigError` naming the key as ``prefix + key`` (``prefix`` ends with a
+    dot when not empty). The result is not validated."""
+    known = {f.name: f for f in fields(cls) if f.name not in exclude}
     kwargs: dict[str, Any] = {}
     for key, value in data.items():
         path = f"{prefix}{key}"
@@ -360,7 +367,7 @@ def _build(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
         if dataclasses.is_dataclass(default):
             if not isinstance(value, Mapping):
                 raise ConfigError(f"{path}: expected a table, got {type(value).__name__}")
-            kwargs[key] = _build(type(default), value, f"{path}.")
+            kwargs[key] = build_dataclass(type(default), value, f"{path}.")
         elif isinstance(default, bool):
             if not isinstance(value, bool):
                 raise ConfigError(f"{path}: expected true or false, got {value!r}")
@@ -407,18 +414,25 @@ def config_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Control
                 safety[base] = math.radians(value)
         data["safety"] = safety
     try:
-        return _build(ControllerConfig, data, "").validate()
+        return build_dataclass(ControllerConfig, data, "").validate()
     except ConfigError as e:
         raise ConfigError(f"{source}: {e}") from None
 
 
-def load_config(path: str | os.PathLike[str]) -> ControllerConfig:
-    """Reads a TOML configuration file; missing keys keep their documented defaults."""
+def read_toml_file(
+    path: str | os.PathLike[str], kind: str = "configuration", error: type[Exception] = ConfigError
+) -> dict[str, Any]:
+    """The tables of a TOML file; ``error`` (naming the file) when it is missing or malformed.
+    ``kind`` names the file in the message ("no such <kind> file")."""
     try:
         with open(path, "rb") as f:
-            data = tomllib.load(f)
+            return tomllib.load(f)
     except FileNotFoundError:
-        raise ConfigError(f"{os.fspath(path)}: no such configuration file") from None
+        raise error(f"{os.fspath(path)}: no such {kind} file") from None
     except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"{os.fspath(path)}: not valid TOML ({e})") from None
-    return config_from_dict(data, source=os.fspath(path))
+        raise error(f"{os.fspath(path)}: not valid TOML ({e})") from None
+
+
+def load_config(path: str | os.PathLike[str]) -> ControllerConfig:
+    """Reads a TOML configuration file; missing keys keep their documented defaults."""
+    return config_from_dict(read_toml_file(path), source=os.fspath(path))

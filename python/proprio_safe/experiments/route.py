@@ -20,16 +20,11 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import sys
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
+from ..config import read_toml_file
 from ..controller import Command
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 
 class RouteError(ValueError):
@@ -100,11 +95,5 @@ def route_from_segments(items: Sequence[Mapping[str, Any]], source: str = "<rout
 
 def load_route(path: str | os.PathLike[str]) -> Route:
     """Reads a route TOML file."""
-    try:
-        with open(path, "rb") as f:
-            data = tomllib.load(f)
-    except FileNotFoundError:
-        raise RouteError(f"{os.fspath(path)}: no such route file") from None
-    except tomllib.TOMLDecodeError as e:
-        raise RouteError(f"{os.fspath(path)}: not valid TOML ({e})") from None
+    data = read_toml_file(path, "route", RouteError)
     return route_from_segments(data.get("segment", []), source=os.fspath(path))

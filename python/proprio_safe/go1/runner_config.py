@@ -19,17 +19,17 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-import sys
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any, Mapping
 
-from ..config import ConfigError, ControllerConfig, config_from_dict
+from ..config import (
+    ConfigError,
+    ControllerConfig,
+    build_dataclass,
+    config_from_dict,
+    read_toml_file,
+)
 from ..controller import GAITS
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 
 def _check(key: str, value: Any, lo: float, hi: float, *, lo_open: bool = False) -> None:
@@ -144,33 +144,6 @@ class RunnerConfig:
         return self
 
 
-def _build(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
-    known = {f.name for f in fields(cls) if f.name != "controller"}
-    kwargs: dict[str, Any] = {}
-    for key, value in data.items():
-        path = f"{prefix}.{key}"
-        if key not in known:
-            raise ConfigError(f"{path}: unknown key (expected one of {', '.join(sorted(known))})")
-        default = getattr(cls(), key)
-        if dataclasses.is_dataclass(default):
-            if not isinstance(value, Mapping):
-                raise ConfigError(f"{path}: expected a table, got {type(value).__name__}")
-            kwargs[key] = _build(type(default), value, path)
-        elif isinstance(default, str):
-            if not isinstance(value, str):
-                raise ConfigError(f"{path}: expected a string, got {value!r}")
-            kwargs[key] = value
-        elif isinstance(default, int):
-            if isinstance(value, bool) or not isinstance(value, int):
-                raise ConfigError(f"{path}: expected an integer, got {value!r}")
-            kwargs[key] = value
-        else:
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ConfigError(f"{path}: expected a number, got {value!r}")
-            kwargs[key] = float(value)
-    return cls(**kwargs)
-
-
 def runner_config_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> RunnerConfig:
     """A validated RunnerConfig from a nested mapping: the controller tables plus ``runner``."""
     data = dict(data)
@@ -179,7 +152,7 @@ def runner_config_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> 
         raise ConfigError(f"{source}: runner: expected a table, got {type(runner).__name__}")
     controller = config_from_dict(data, source)
     try:
-        cfg = _build(RunnerConfig, runner, "runner")
+        cfg = build_dataclass(RunnerConfig, runner, "runner.", exclude=frozenset({"controller"}))
         return dataclasses.replace(cfg, controller=controller).validate()
     except ConfigError as e:
         raise ConfigError(f"{source}: {e}") from None
@@ -187,11 +160,4 @@ def runner_config_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> 
 
 def load_runner_config(path: str | os.PathLike[str]) -> RunnerConfig:
     """Reads a runner configuration TOML file; missing keys keep their documented defaults."""
-    try:
-        with open(path, "rb") as f:
-            data = tomllib.load(f)
-    except FileNotFoundError:
-        raise ConfigError(f"{os.fspath(path)}: no such configuration file") from None
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"{os.fspath(path)}: not valid TOML ({e})") from None
-    return runner_config_from_dict(data, source=os.fspath(path))
+    return runner_config_from_dict(read_toml_file(path), source=os.fspath(path))
