@@ -12,11 +12,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from pathlib import Path
 from typing import Any, Callable
 
-from ..cli import _json_safe
+from ..cli import _json_safe, _positive_seconds
 
 
 def _positive_int(text: str) -> int:
@@ -27,17 +26,6 @@ def _positive_int(text: str) -> int:
         value = 0
     if value < 1:
         raise argparse.ArgumentTypeError(f"{text!r} is not an integer >= 1")
-    return value
-
-
-def _positive_seconds(text: str) -> float:
-    """argparse type of a duration (s, finite, > 0)."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a duration > 0 in s")
     return value
 
 

@@ -3,7 +3,7 @@
 //! the offline replay of a recorded LowState stream run this same code, so replayed estimates
 //! equal the online ones.
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 
 use crate::error::Result;
 use crate::estimator::{EstimatorConfig, EstimatorInput, EstimatorOutput, StateEstimator};
@@ -47,8 +47,8 @@ impl Proprioception {
         legs: &[LegKinematics; NUM_LEGS],
         scheduled_swing: &[bool; NUM_LEGS],
     ) -> Result<&EstimatorOutput> {
-        let roll = self.foot_roll_velocities(sensors);
         let rot = *sensors.orientation().to_rotation_matrix().matrix();
+        let roll = self.foot_roll_velocities(sensors, &rot);
         let (shift, shift_rate) = self.compression(sensors, &rot);
         let input = EstimatorInput {
             quaternion: sensors.quaternion,
@@ -82,7 +82,7 @@ impl Proprioception {
     fn compression(
         &mut self,
         sensors: &SensorInput,
-        rot: &nalgebra::Matrix3<f64>,
+        rot: &Matrix3<f64>,
     ) -> ([Vector3<f64>; NUM_LEGS], [Vector3<f64>; NUM_LEGS]) {
         let cfg = self.estimator.config();
         let n_body = rot.transpose() * self.estimator.output().plane.normal;
@@ -103,8 +103,12 @@ impl Proprioception {
     /// A stance foot rolls with its calf, so its centre moves by this while its sole point stays;
     /// a stationary-foot odometry that ignored it would read 5-10 % of the walking speed as trunk
     /// lag (2 cm foot).
-    fn foot_roll_velocities(&self, sensors: &SensorInput) -> [Vector3<f64>; NUM_LEGS] {
-        let rot = *sensors.orientation().to_rotation_matrix().matrix();
+    /// `rot` is the body-to-world rotation of `sensors`.
+    fn foot_roll_velocities(
+        &self,
+        sensors: &SensorInput,
+        rot: &Matrix3<f64>,
+    ) -> [Vector3<f64>; NUM_LEGS] {
         let omega_world = rot * Vector3::from(sensors.gyroscope);
         let rn = self.estimator.output().plane.normal * self.estimator.config().foot_radius;
         std::array::from_fn(|i| {
