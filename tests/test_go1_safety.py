@@ -3,9 +3,13 @@ unitree_legged_sdk 3.8 binding on the same random inputs), and the outgoing-comm
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
+
 import numpy as np
 import pytest
 
+from proprio_safe.controller import Command, Controller
 from proprio_safe.go1.safety import (
     GO1_LIMITS,
     SAFETY_OK,
@@ -15,6 +19,7 @@ from proprio_safe.go1.safety import (
     UnsafeCommandError,
     check_finite_command,
 )
+from proprio_safe.go1.standup import STAND_Q
 from proprio_safe.go1.wire import POS_STOP_F
 from proprio_safe.lowlevel import NUM_MOTORS, TORQUE_LIMITS, LowState, MotorCommand
 
@@ -134,6 +139,84 @@ def test_torque_guard_treats_nan_as_over_the_limit_and_rejects_bad_limits():
         TorqueGuard().check(cmd)
     with pytest.raises(ValueError, match="TorqueGuard.limits"):
         TorqueGuard(limits=-TORQUE_LIMITS)
+
+
+def test_python_and_rust_torque_limits_are_the_same_per_joint_values():
+    # The controller (rust/src/robot.rs) clamps to robot::TORQUE_LIMITS, the guard checks
+    # lowlevel.TORQUE_LIMITS: one set of numbers, or the two disagree at the limit.
+    source = (Path(__file__).parents[1] / "rust" / "src" / "robot.rs").read_text()
+    match = re.search(r"pub const TORQUE_LIMITS: \[f64; JOINTS_PER_LEG\] = \[([^\]]*)\];", source)
+    assert match, "robot::TORQUE_LIMITS not found in rust/src/robot.rs"
+    rust = [float(v) for v in match.group(1).split(",")]
+    np.testing.assert_array_equal(TORQUE_LIMITS, np.tile(rust, 4))
+
+
+def clamped_like_the_controller(total, damping, limit):
+    """tau_ff as rust/src/controller/mod.rs computes it: the motor-law torque at the state
+    clamped to the limit, minus the damping part the motor adds."""
+    return np.clip(np.clip(total, -limit, limit) - damping, -limit, limit)
+
+
+def test_torque_guard_passes_commands_clamped_exactly_at_the_limit_and_fails_1e_3_over():
+    rng = np.random.default_rng(5)
+    guard = TorqueGuard()
+    for _ in range(200):
+        state = make_state(dq=rng.uniform(-20, 20, NUM_MOTORS))
+        cmd = MotorCommand.zeros()
+        cmd.q[:] = state.q  # kp 0, q_des = q: as the controller's stance and swing commands
+        sign = rng.choice([-1.0, 1.0], NUM_MOTORS)
+        # damping toward the saturated side, |damping| <= 20 N m: the clamped tau_ff stays
+        # within the limit, so the motor law lands on the limit itself
+        cmd.dq[:] = state.dq + sign * rng.uniform(0, 20, NUM_MOTORS)
+        cmd.kd[:] = rng.uniform(0.0, 1.0, NUM_MOTORS)
+        damping = cmd.kd * (cmd.dq - state.dq)
+        total = sign * rng.uniform(40, 80, NUM_MOTORS)  # saturated
+        cmd.tau[:] = clamped_like_the_controller(total, damping, TORQUE_LIMITS)
+        torque = guard.torque(cmd, state)
+        assert np.abs(np.abs(torque) - TORQUE_LIMITS).max() < 1e-12  # at the limit, round-off
+        guard.check(cmd, state)  # passes: only float round-off past the limit
+        over = cmd.copy()
+        m = int(rng.integers(NUM_MOTORS))
+        over.tau[m] += 1e-3 * np.sign(torque[m])
+        with pytest.raises(UnsafeCommandError, match=rf"motor {m}\): motor-law torque"):
+            guard.check(over, state)
+
+
+def test_torque_guard_judges_a_command_at_the_state_it_was_computed_from_not_a_newer_one():
+    guard = TorqueGuard()
+    computed_at = make_state(dq=np.full(NUM_MOTORS, -2.0))
+    cmd = MotorCommand.zeros()
+    cmd.q[:], cmd.kd[:] = computed_at.q, 1.0  # damping kd (0 - dq) = +2 N m at that state
+    cmd.tau[:] = clamped_like_the_controller(np.full(NUM_MOTORS, 50.0), 2.0, TORQUE_LIMITS)
+    guard.check(cmd, computed_at)  # at the limit at the state the controller saw
+    moved = make_state(dq=np.full(NUM_MOTORS, -2.5))  # a late loop: the joints moved on
+    with pytest.raises(UnsafeCommandError, match="exceeds the limit"):
+        guard.check(cmd, moved)  # the same command is 0.5 N m over at the newer state
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="rust/src/controller/mod.rs command_legs clamps tau_ff a second time after "
+    "subtracting the damping kd (dq_des - dq); when |damping| > 2 x limit (a fast swing "
+    "joint) the motor-law torque leaves the limit (issue #9). Remove the mark with the fix.",
+)
+def test_controller_commands_stay_within_the_motor_limits_at_the_state_they_were_computed_from():
+    controller = Controller()
+    stand = make_state(q=STAND_Q.copy())
+    stand.foot_force[:] = 30.0
+    controller.reset(stand)
+    guard = TorqueGuard()
+    checked = 0
+    for _ in range(60):
+        swing = np.asarray(controller.status()["scheduled_swing"], dtype=bool)
+        state = make_state(q=STAND_Q.copy())
+        state.foot_force[:] = 30.0
+        for leg in np.flatnonzero(swing):  # a swing thigh moving fast (a stumble, a kick)
+            state.dq[3 * leg + 1] = 60.0
+        cmd = controller.step(state, Command(vx=0.3))
+        guard.check(cmd, state)
+        checked += int(swing.any())
+    assert checked > 10
 
 
 # ---------------------------------------------------------------- against the SDK (real peer)

@@ -18,8 +18,17 @@ LEG_NAMES = ("FR", "FL", "RR", "RL")
 JOINT_NAMES = ("hip", "thigh", "calf")
 MOTOR_NAMES = tuple(f"{leg}_{joint}" for leg in LEG_NAMES for joint in JOINT_NAMES)
 
-#: Go1 motor torque limits (N m) per motor, hip/thigh/calf, from the URDF effort limits.
+#: Go1 motor torque limits (N m) per motor, hip/thigh/calf, from the URDF effort limits. The
+#: Rust controller clamps with the same per-joint values (``robot::TORQUE_LIMITS``; a test
+#: checks that the two agree).
 TORQUE_LIMITS = np.tile(np.array([23.7, 23.7, 35.55]), NUM_LEGS)
+
+#: Round-off allowance of a torque check against :data:`TORQUE_LIMITS`, N m. A controller that
+#: clamps the motor-law torque to exactly the limit computes ``tau_ff = clamp(total) - damping``;
+#: re-evaluating ``tau_ff + damping`` in another order can land a few ulp (~1e-14 N m) past the
+#: limit. 1e-9 N m covers that with a wide berth and is far below the wire's torque resolution
+#: (1/256 N m), so it never admits a torque the motor could tell apart from the limit.
+TORQUE_LIMIT_TOLERANCE = 1e-9
 
 #: Motor mode bytes of the SDK (comm.h).
 MODE_SERVO = 0x0A
@@ -187,15 +196,27 @@ class MotorCommand:
         )
 
 
-def motor_law(cmd: MotorCommand, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-    """The Go1 motor law, torques in N m clamped to :data:`TORQUE_LIMITS`.
+def motor_law_torque(cmd: MotorCommand, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+    """The torque the Go1 motor law asks for at the measured ``q`` (rad), ``dq`` (rad/s), N m,
+    before the motor's clamp: ``tau + kp (q_des - q) + kd (dq_des - dq)`` in servo mode and
+    ``-kd dq`` in damping mode (0x00), as the robot's motor driver does.
 
-    Motors in damping mode (0x00) apply ``-kd * dq`` only, as the robot's motor driver does.
+    The one formula that both the simulated motors (:func:`motor_law`) and the runner's torque
+    guard (:class:`proprio_safe.go1.safety.TorqueGuard`) evaluate.
     """
-    servo = cmd.mode == MODE_SERVO
-    tau = np.where(
-        servo,
-        cmd.tau + cmd.kp * (cmd.q - q) + cmd.kd * (cmd.dq - dq),
-        -cmd.kd * dq,
+    kd = np.asarray(cmd.kd)
+    tau = (
+        np.asarray(cmd.tau)
+        + np.asarray(cmd.kp) * (np.asarray(cmd.q) - q)
+        + kd * (np.asarray(cmd.dq) - dq)
     )
-    return np.clip(tau, -TORQUE_LIMITS, TORQUE_LIMITS)
+    servo = np.asarray(cmd.mode) == MODE_SERVO
+    if not servo.all():
+        tau = np.where(servo, tau, -kd * dq)
+    return tau
+
+
+def motor_law(cmd: MotorCommand, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+    """The Go1 motor law, torques in N m clamped to :data:`TORQUE_LIMITS`
+    (:func:`motor_law_torque`, then the clamp)."""
+    return np.clip(motor_law_torque(cmd, q, dq), -TORQUE_LIMITS, TORQUE_LIMITS)

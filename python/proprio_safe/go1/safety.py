@@ -33,9 +33,11 @@ from ..lowlevel import (
     MODE_SERVO,
     MOTOR_NAMES,
     NUM_MOTORS,
+    TORQUE_LIMIT_TOLERANCE,
     TORQUE_LIMITS,
     LowState,
     MotorCommand,
+    motor_law_torque,
 )
 
 _log = logging.getLogger(__name__)
@@ -185,7 +187,6 @@ class UnsafeCommandError(ValueError):
 _COMMAND_FIELDS = ("tau", "q", "dq", "kp", "kd")
 _GAIN_FIELDS = ("kp", "kd")
 _ALLOWED_MODES = frozenset((MODE_SERVO, MODE_DAMPING))
-_ALL_SERVO = bytes([MODE_SERVO]) * NUM_MOTORS
 
 
 def _command_array(cmd: MotorCommand, name: str) -> np.ndarray:
@@ -245,12 +246,20 @@ class TorqueGuard:
     """Rejects commands that ask a motor for more torque than it has.
 
     With a measured state, the checked torque is the motor law at that state before the motor's
-    own clamp: ``tau + kp (q_des - q) + kd (dq_des - dq)`` in servo mode and ``-kd dq`` in damping
-    mode (:func:`proprio_safe.lowlevel.motor_law`); without one, the feed-forward ``tau``. The
-    motor would silently saturate such a command; the guard makes it an error instead.
+    own clamp (:func:`proprio_safe.lowlevel.motor_law_torque`, the formula the simulated motors
+    use): ``tau + kp (q_des - q) + kd (dq_des - dq)`` in servo mode and ``-kd dq`` in damping
+    mode; without one, the feed-forward ``tau``. The motor would silently saturate such a
+    command; the guard makes it an error instead.
+
+    The state must be the one the command was computed from: a controller that clamps the
+    motor-law torque does so at the state it saw, and the same command re-evaluated at a newer
+    state (the loop ran late, a fresher packet arrived) can exceed the limit although nothing
+    is wrong. A torque passes when ``|torque| <= limit + TORQUE_LIMIT_TOLERANCE``
+    (:data:`proprio_safe.lowlevel.TORQUE_LIMIT_TOLERANCE`, 1e-9 N m: float round-off only).
 
     Attributes:
-        limits: per-motor torque limit, N m, shape (12,) (default: the URDF effort limits).
+        limits: per-motor torque limit, N m, shape (12,) (default: the URDF effort limits,
+            :data:`proprio_safe.lowlevel.TORQUE_LIMITS`, the values the controller clamps to).
     """
 
     def __init__(self, limits: np.ndarray = TORQUE_LIMITS) -> None:
@@ -260,29 +269,25 @@ class TorqueGuard:
                 f"TorqueGuard.limits: {limits!r} (expected 12 finite positive torques in N m)"
             )
         self.limits = limits
+        self._bound = limits + TORQUE_LIMIT_TOLERANCE
 
     def torque(self, cmd: MotorCommand, state: LowState | None = None) -> np.ndarray:
         """The checked torque per motor, N m (see the class docstring)."""
-        tau = _command_array(cmd, "tau")
+        for name in _COMMAND_FIELDS:
+            _command_array(cmd, name)  # shapes, with an UnsafeCommandError naming the field
         if state is None:
-            return tau.copy()
-        kp, kd = _command_array(cmd, "kp"), _command_array(cmd, "kd")
-        torque = kp * (_command_array(cmd, "q") - state.q)
-        torque += kd * (_command_array(cmd, "dq") - state.dq)
-        torque += tau
-        mode = _mode_bytes(cmd.mode)
-        if mode != _ALL_SERVO:
-            servo = np.frombuffer(mode, dtype=np.uint8) == MODE_SERVO
-            torque = np.where(servo, torque, -kd * state.dq)
-        return torque
+            return np.array(cmd.tau, dtype=np.float64)
+        _mode_bytes(cmd.mode)
+        return motor_law_torque(cmd, np.asarray(state.q), np.asarray(state.dq))
 
     def check(self, cmd: MotorCommand, state: LowState | None = None) -> None:
-        """Raises :class:`UnsafeCommandError` if any motor's torque exceeds its limit."""
+        """Raises :class:`UnsafeCommandError` if any motor's torque exceeds its limit (by more
+        than the round-off tolerance) at ``state``, the state ``cmd`` was computed from."""
         torque = self.torque(cmd, state)
-        magnitude = np.abs(torque)
-        if (magnitude <= self.limits).all():  # False for NaN
+        ok = np.abs(torque) <= self._bound  # False for NaN
+        if ok.all():
             return
-        i = int(np.argmax(~(magnitude <= self.limits)))
+        i = int(np.argmax(~ok))
         what = "feed-forward torque" if state is None else "motor-law torque"
         raise UnsafeCommandError(
             f"MotorCommand {MOTOR_NAMES[i]} (motor {i}): {what} {float(torque[i])!r} N m exceeds "
