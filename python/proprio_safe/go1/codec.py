@@ -23,7 +23,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..lowlevel import NUM_LEGS, NUM_MOTORS, LowState, MotorCommand
+from ..lowlevel import MODE_DAMPING, MODE_SERVO, NUM_LEGS, NUM_MOTORS, LowState, MotorCommand
 from .batch import LOW_CMD, LOW_STATE, FieldSpec, PacketKind
 from .conversions import F32_MAX, BytesLike, to_fixed, to_float32
 from .crc import crc32
@@ -34,6 +34,13 @@ from .currency import (
     motor_array,
     motor_command_from_slots,
     state_array,
+)
+from .layout import (
+    LOW_CMD_ORDER,
+    LOW_CMD_STRUCT,
+    LOW_STATE_NUMERIC,
+    LOW_STATE_ORDER,
+    LOW_STATE_STRUCT,
 )
 from .packets import (
     BmsCmd,
@@ -118,6 +125,8 @@ class _Buffer:
 _CMD_SLOT = field_offset(LOW_CMD_DTYPE, ("motorCmd",))
 _STATE_SLOT = field_offset(LOW_STATE_DTYPE, ("motorState",))
 _CMD_FIXED_SCALES = np.array([[256.0], [32.0], [16.0]])  # tau, Kp, Kd (wire order)
+_CMD_INV_SCALES = np.repeat(1.0 / _CMD_FIXED_SCALES[:, 0], NUM_MOTORS)
+_COMMAND_MODES = frozenset((MODE_SERVO, MODE_DAMPING))
 # Inner bounds of the fast check (|q|, |dq| <= float32 max; |tau| < 127.99, |Kp| < 1023.9,
 # |Kd| < 2047.9): inside them every value encodes; outside, the exact check decides.
 _CMD_FAST_BOUNDS = np.array([[F32_MAX], [F32_MAX], [127.99], [1023.9], [2047.9]])
@@ -167,9 +176,8 @@ class LowCmdEncoder:
             np.copyto(s32, s, casting="same_kind")
             fixed = s32[2:]
             fixed *= self._scales32
-            np.trunc(fixed, out=fixed)
             self._q_dq[...] = s32[:2].T
-            self._fixed[...] = fixed.T
+            self._fixed[...] = fixed.T  # float -> int16 truncates toward zero, as cvttss2si
         else:  # near or beyond a limit, or not finite: the exact per-field check decides
             self._encode_checked(s)
         self._mode[...] = mode
@@ -213,12 +221,25 @@ class LowCmdDecoder:
         return bytes(self._packet.buffer)
 
     def motor_command(self) -> MotorCommand:
-        """Slots 0..11 of the loaded packet. BadValueError for non-finite values or negative
-        gains."""
-        with np.errstate(invalid="ignore"):  # signalling-NaN bit patterns convert silently
-            q_dq = np.array(self._q_dq.T, dtype=np.float64, order="C")
-        fixed = self._fixed.T / _CMD_FIXED_SCALES
-        return motor_command_from_slots(q_dq[0], q_dq[1], fixed[0], fixed[1], fixed[2], self._mode)
+        """Slots 0..11 of the loaded packet (new arrays, slices of one float64 array).
+        BadValueError for non-finite values, negative gains or a mode other than servo or
+        damping."""
+        values = LOW_CMD_STRUCT.unpack_from(self._packet.buffer)
+        arr = np.array(values)[LOW_CMD_ORDER]  # q, dq, tau, Kp, Kd
+        arr[24:] *= _CMD_INV_SCALES  # exact: powers of two
+        modes = values[0::6]
+        if (
+            not math.isfinite(sum(values))
+            or min(values[4::6] + values[5::6]) < 0
+            or not set(modes) <= _COMMAND_MODES
+        ):
+            return motor_command_from_slots(
+                arr[0:12], arr[12:24], arr[24:36], arr[36:48], arr[48:60], self._mode
+            )  # raises BadValueError naming the field
+        return MotorCommand(
+            tau=arr[24:36], q=arr[0:12], dq=arr[12:24], kp=arr[36:48], kd=arr[48:60],
+            mode=np.array(modes, dtype=np.uint8),
+        )
 
     def packet(self) -> LowCmdPacket:
         """The loaded packet with every field."""
@@ -236,6 +257,16 @@ _TICK_AT = field_offset(LOW_STATE_DTYPE, ("tick",))
 _REMOTE_AT = field_offset(LOW_STATE_DTYPE, ("wirelessRemote",))
 _TAU_EST_AT = _STATE_SLOT + field_offset(MOTOR_STATE_DTYPE, ("tauEst",))
 _IMU_FLOATS = 10  # quaternion, gyroscope, accelerometer (the LowState part of the IMU block)
+#: LowState fields staged by the fast encoder: (name, start, size) in one float64 array.
+_STATE_STAGE = (
+    ("quaternion", 0, 4), ("gyroscope", 4, 3), ("accelerometer", 7, 3), ("q", 10, NUM_MOTORS),
+    ("dq", 22, NUM_MOTORS), ("tau_est", 34, NUM_MOTORS), ("foot_force", 46, NUM_LEGS),
+)
+# Inner bounds of the fast check (float32 range; |tau_est| < 127.99 N m, |foot force| < 32767):
+# inside them every value encodes; outside, the exact check decides.
+_STATE_FAST_BOUNDS = np.concatenate(
+    [np.full(34, F32_MAX), np.full(NUM_MOTORS, 127.99), np.full(NUM_LEGS, 32766.0)]
+)
 
 
 class _StateViews:
@@ -267,35 +298,36 @@ class LowStateDecoder:
         return struct.unpack_from("<I", self._packet.buffer, _TICK_AT)[0]
 
     def low_state(self) -> LowState:
-        """The loaded packet as a LowState (new arrays; quaternion, gyroscope, accelerometer, q
-        and dq are slices of one array). BadValueError for non-finite values or a quaternion
-        whose norm is not close to 1."""
-        v, buf = self._views, self._packet.buffer
-        floats = np.empty(_IMU_FLOATS + 2 * NUM_MOTORS)  # one array: one finiteness check
-        q_dq = floats[_IMU_FLOATS:].reshape(2, NUM_MOTORS)
-        with np.errstate(invalid="ignore"):  # signalling-NaN bit patterns convert silently
-            floats[:_IMU_FLOATS] = v.imu
-            q_dq[...] = v.q_dq.T
-        values = floats.tolist()
-        if not math.isfinite(sum(values)):  # float32 inputs cannot overflow the float64 sum
+        """The loaded packet as a LowState (new arrays, all slices of one float64 array).
+        BadValueError for non-finite values or a quaternion whose norm is not close to 1.
+
+        One precompiled struct read (:data:`~proprio_safe.go1.layout.LOW_STATE_STRUCT`) takes
+        every field; float32 NaN bit patterns (signalling ones too) convert without a warning.
+        """
+        values = LOW_STATE_STRUCT.unpack_from(self._packet.buffer)
+        if not math.isfinite(sum(values[:LOW_STATE_NUMERIC])):  # float32 values cannot overflow
+            floats = np.array(values[:LOW_STATE_NUMERIC])[LOW_STATE_ORDER]
             raise BadValueError(
                 first_nonfinite(
                     "LowState",
                     ("quaternion", "gyroscope", "accelerometer", "q", "dq"),
-                    (floats[0:4], floats[4:7], floats[7:10], q_dq[0], q_dq[1]),
+                    (floats[0:4], floats[4:7], floats[7:10], floats[10:22], floats[22:34]),
                 )
             )
         check_unit_norm(values[0:4])
+        arr = np.array(values[:LOW_STATE_NUMERIC])[LOW_STATE_ORDER]
+        tau_est = arr[34:46]
+        tau_est *= 1.0 / 256.0  # exact: a power of two
         return LowState(
-            quaternion=floats[0:4],
-            gyroscope=floats[4:7],
-            accelerometer=floats[7:10],
-            q=q_dq[0],
-            dq=q_dq[1],
-            tau_est=v.tau_est * (1.0 / 256.0),
-            foot_force=v.foot_force.astype(np.float64),
-            tick=struct.unpack_from("<I", buf, _TICK_AT)[0],
-            wireless_remote=bytes(buf[_REMOTE_AT : _REMOTE_AT + WIRELESS_REMOTE_LENGTH]),
+            quaternion=arr[0:4],
+            gyroscope=arr[4:7],
+            accelerometer=arr[7:10],
+            q=arr[10:22],
+            dq=arr[22:34],
+            tau_est=tau_est,
+            foot_force=arr[46:50],
+            tick=values[LOW_STATE_NUMERIC],
+            wireless_remote=values[LOW_STATE_NUMERIC + 1],
         )
 
     def packet(self) -> LowStatePacket:
@@ -319,6 +351,11 @@ class LowStateEncoder:
     def __init__(self, base: LowStatePacket | None = None) -> None:
         self._packet = _Buffer(LOW_STATE)
         self._views = _StateViews(self._packet.buffer)
+        n = _STATE_STAGE[-1][1] + _STATE_STAGE[-1][2]
+        self._stage = np.empty(n)  # quaternion, gyroscope, accelerometer, q, dq, tau_est, ff
+        self._check = np.empty(n)
+        self._fixed32 = np.empty(n - _IMU_FLOATS - 2 * NUM_MOTORS, dtype=np.float32)
+        self._inv_bounds = 1.0 / _STATE_FAST_BOUNDS
         self.set_base(base if base is not None else LowStatePacket())
 
     def set_base(self, packet: LowStatePacket) -> None:
@@ -328,6 +365,34 @@ class LowStateEncoder:
     def encode(self, state: LowState) -> memoryview:
         """The packet bytes for ``state``; the view is valid until the next ``encode``.
         Raises BadValueError naming the field for values the wire cannot hold."""
+        stage = self._stage
+        try:
+            for name, at, size in _STATE_STAGE:
+                stage[at : at + size] = getattr(state, name)
+        except (ValueError, TypeError):  # a wrong shape or type: the exact path names it
+            return self._encode_checked(state)
+        check = np.abs(stage, out=self._check)
+        check *= self._inv_bounds
+        tick = state.tick
+        if not (check.max() <= 1.0 and type(tick) is int and 0 <= tick < 2**32):  # NaN: False
+            return self._encode_checked(state)
+        v, buf = self._views, self._packet.buffer
+        v.imu[...] = stage[:_IMU_FLOATS]
+        v.q_dq[...] = stage[_IMU_FLOATS : _IMU_FLOATS + 2 * NUM_MOTORS].reshape(2, NUM_MOTORS).T
+        fixed = self._fixed32
+        np.copyto(fixed, stage[_IMU_FLOATS + 2 * NUM_MOTORS :], casting="same_kind")
+        fixed[:NUM_MOTORS] *= 256.0  # the float32 value times the scale, as the SDK
+        v.tau_est[...] = fixed[:NUM_MOTORS]  # float -> int16 truncates toward zero
+        v.foot_force[...] = fixed[NUM_MOTORS:]
+        struct.pack_into("<I", buf, _TICK_AT, tick)
+        remote = state.wireless_remote
+        if len(remote) != WIRELESS_REMOTE_LENGTH:
+            raise BadValueError(f"LowState.wireless_remote: got {len(remote)} bytes, expected 40")
+        buf[_REMOTE_AT : _REMOTE_AT + WIRELESS_REMOTE_LENGTH] = remote
+        return self._packet.seal()
+
+    def _encode_checked(self, state: LowState) -> memoryview:
+        """The exact per-field path: BadValueError names the field, motor, value and range."""
         v, buf = self._views, self._packet.buffer
 
         def named(name: str) -> Callable[[tuple], str]:

@@ -45,6 +45,11 @@ _log = logging.getLogger(__name__)
 SAFETY_OK = 1
 SAFETY_TRIPPED = -1
 
+# PowerProtect compares a sum of 12 float32 products with its limit. Rounding tauEst and dq to
+# float32 and each product to float32 moves the sum by < 2e-7 relative; outside this band
+# around the limit the float64 sum gives the SDK's decision, inside it the exact sum decides.
+_POWER_EXACT_BAND = 1e-5
+
 _RIGHT_LEGS = ("FR", "RR")  # their hip range is mirrored: [-hip_max, -hip_min]
 
 
@@ -135,13 +140,9 @@ class Go1Safety:
         factor = int(factor)
         factor = 10 if factor > 10 else (1 if factor <= 0 else factor)
         limit = factor / 10.0 * float(self.watt_limit)
-        with np.errstate(over="ignore", invalid="ignore"):  # float32 overflow gives inf, as in C
-            products = np.abs(
-                np.asarray(state.tau_est, dtype=np.float32) * np.asarray(state.dq, dtype=np.float32)
-            )
-        power = 0.0
-        for p in products[:NUM_MOTORS].tolist():  # sequential float64 sum, as the SDK
-            power += p
+        power = self._power_float64(state)
+        if not (math.isfinite(power) and abs(power - limit) > _POWER_EXACT_BAND * limit):
+            power = self._power_float32(state)  # near the limit, or not finite: the SDK's sum
         if power > limit:
             self.over_power_count = min(self.over_power_count + 1, 10)
         elif power <= limit:
@@ -156,6 +157,23 @@ class Go1Safety:
             )
             return SAFETY_TRIPPED
         return SAFETY_OK
+
+    @staticmethod
+    def _power_float64(state: LowState) -> float:
+        """sum |tauEst dq| in float64 (W): within 1e-6 relative of the SDK's float32 sum."""
+        return float(np.abs(state.tau_est) @ np.abs(state.dq))
+
+    @staticmethod
+    def _power_float32(state: LowState) -> float:
+        """The SDK's sum: float32 products, summed in float64 in motor order (W)."""
+        with np.errstate(over="ignore", invalid="ignore"):  # float32 overflow gives inf, as in C
+            products = np.abs(
+                np.asarray(state.tau_est, dtype=np.float32) * np.asarray(state.dq, dtype=np.float32)
+            )
+        power = 0.0
+        for p in products[:NUM_MOTORS].tolist():  # sequential float64 sum, as the SDK
+            power += p
+        return power
 
     def position_protect(self, cmd: MotorCommand, state: LowState, limit: float = 0.087) -> int:
         """SDK ``PositionProtect``: returns 1, or -1 after setting all 12 modes to damping when
@@ -274,11 +292,13 @@ class TorqueGuard:
     def torque(self, cmd: MotorCommand, state: LowState | None = None) -> np.ndarray:
         """The checked torque per motor, N m (see the class docstring)."""
         for name in _COMMAND_FIELDS:
-            _command_array(cmd, name)  # shapes, with an UnsafeCommandError naming the field
+            value = getattr(cmd, name)
+            if not (type(value) is np.ndarray and value.shape == (NUM_MOTORS,)):
+                _command_array(cmd, name)  # an UnsafeCommandError naming the field
         if state is None:
             return np.array(cmd.tau, dtype=np.float64)
         _mode_bytes(cmd.mode)
-        return motor_law_torque(cmd, np.asarray(state.q), np.asarray(state.dq))
+        return motor_law_torque(cmd, state.q, state.dq)
 
     def check(self, cmd: MotorCommand, state: LowState | None = None) -> None:
         """Raises :class:`UnsafeCommandError` if any motor's torque exceeds its limit (by more
