@@ -54,7 +54,7 @@ def _cmd_emulate(args: argparse.Namespace) -> int:
     _setup_logging()
     emu = Go1Emulator(
         args.scene, port=args.port, host=args.host, seed=args.seed, pose=args.pose,
-        realtime=not args.lockstep, log=args.log,
+        realtime=not args.lockstep, log=args.log, rt_priority=args.rt_priority, cpu=args.cpu,
     )
     print(f"Go1 emulator on udp://{emu.address[0]}:{emu.address[1]} scene {args.scene} "
           f"({'lock-step' if args.lockstep else 'real time'}); Ctrl-C stops", flush=True)
@@ -89,14 +89,31 @@ def _cmd_emulate(args: argparse.Namespace) -> int:
     return 1 if emu.error is not None else 0
 
 
+def runner_overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """RunnerConfig fields set on the command line (--mpc, --rt-priority, --cpu)."""
+    out: dict[str, Any] = {}
+    if args.mpc is not None:
+        out["mpc_execution"] = args.mpc
+    if args.rt_priority is not None:
+        out["rt_priority"] = args.rt_priority
+    if args.cpu is not None:
+        out["cpu"] = args.cpu
+    return out
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
+    import dataclasses
+    import sys
+
     from ..experiments.route import load_route
     from .connection import Go1Connection
+    from .realtime import RealtimeSetupError
     from .runner import OnboardRunner
     from .runner_config import RunnerConfig, load_runner_config
 
     _setup_logging()
     config = load_runner_config(args.config) if args.config else RunnerConfig()
+    config = dataclasses.replace(config, **runner_overrides(args)).validate()
     route = load_route(args.route) if args.route else None
     with Go1Connection(args.robot_ip, args.robot_port, args.local_port) as conn:
         runner = OnboardRunner(
@@ -106,7 +123,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
                       "local_port": args.local_port},
         )
         with _sigterm_as_ctrl_c():
-            result = runner.run(seconds=args.seconds)
+            try:
+                result = runner.run(seconds=args.seconds)
+            except RealtimeSetupError as exc:
+                print(f"proprio-safe go1 run: {exc}", file=sys.stderr, flush=True)
+                return 2
     print(result.report(), flush=True)
     _write_json(args.json, result.as_dict())
     return 0 if result.exit_reason in NORMAL_EXITS else 1
@@ -135,6 +156,10 @@ def _add_go1_commands(sub: Any) -> None:
     p.add_argument("--pose", choices=("lying", "stand"), default="lying")
     p.add_argument("--lockstep", action="store_true",
                    help="one simulation tick per received command instead of real time")
+    p.add_argument("--rt-priority", type=int, default=0, metavar="N",
+                   help="run the emulator thread SCHED_FIFO at priority N (0: normal)")
+    p.add_argument("--cpu", type=int, default=-1, metavar="K",
+                   help="pin the emulator thread to CPU K (-1: no pinning)")
     p.set_defaults(func=_cmd_emulate)
 
     p = go1_sub.add_parser("run", help="run the onboard controller loop against a Go1")
@@ -149,6 +174,14 @@ def _add_go1_commands(sub: Any) -> None:
     p.add_argument("--config", default=None, help="controller + [runner] configuration TOML")
     p.add_argument("--no-remote", action="store_true", help="ignore the wireless remote")
     p.add_argument("--json", default=None, help="write the run result as JSON to this file")
+    p.add_argument("--mpc", choices=("sync", "async", "config"), default=None,
+                   help="MPC execution (default async: on the controller's solver thread; "
+                        "config: as the controller configuration says)")
+    p.add_argument("--rt-priority", type=int, default=None, metavar="N",
+                   help="run the loop thread SCHED_FIFO at priority N (1..99; needs root or "
+                        "CAP_SYS_NICE)")
+    p.add_argument("--cpu", type=int, default=None, metavar="K",
+                   help="pin the loop thread to CPU K")
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("replay", help="re-run the estimation offline over a runner log")

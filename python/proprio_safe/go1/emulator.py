@@ -32,7 +32,7 @@ from typing import Any, Optional, Union
 
 import numpy as np
 
-from ..lowlevel import MODE_DAMPING, LowLevelError, LowState, MotorCommand
+from ..lowlevel import MODE_DAMPING, LowState, MotorCommand
 from ..sim import Go1Sim
 from ..sim.scene import Scene
 from ..sim.sensors import SensorConfig
@@ -41,6 +41,7 @@ from .command_history import CommandHistory
 from .connection import LinkCounters, RobotSideConnection
 from .log import LogWriter
 from .rate import FixedRateClock, LoopTiming, TimingSummary
+from .realtime import RealtimeSettings
 from .records import EMULATOR_RECORD, fill_motor_command, fill_state
 from .remote import WirelessRemote
 
@@ -81,6 +82,10 @@ class Go1Emulator:
         model_path: another Go1 MJCF with the standard names.
         log: optional log file (:data:`~proprio_safe.go1.records.EMULATOR_RECORD` records).
         history_size: received commands kept for :meth:`command_history`.
+        rt_priority: realtime only: SCHED_FIFO priority of the emulator thread (0: normal).
+        cpu: realtime only: pin the emulator thread to this CPU (-1: no pinning). A refusal
+            stops the thread with :class:`~proprio_safe.go1.realtime.RealtimeSetupError` in
+            :attr:`error`.
     """
 
     def __init__(
@@ -99,6 +104,8 @@ class Go1Emulator:
         model_path: Union[str, os.PathLike, None] = None,
         log: Union[str, os.PathLike, None] = None,
         history_size: int = 15000,
+        rt_priority: int = 0,
+        cpu: int = -1,
     ) -> None:
         if not (math.isfinite(rate_hz) and rate_hz > 0):
             raise ValueError(f"rate_hz: {rate_hz!r} (expected a finite rate > 0 in Hz)")
@@ -122,6 +129,7 @@ class Go1Emulator:
         self._stop = threading.Event()
         self._thread: Optional[threading.Thread] = None
         self._history = CommandHistory(history_size)
+        self._realtime_settings = RealtimeSettings(rt_priority, cpu)
         self._timing = LoopTiming(1.0 / rate_hz)
         self._clock: Optional[FixedRateClock] = None
         self._log_path = None if log is None else os.fspath(log)
@@ -198,6 +206,7 @@ class Go1Emulator:
 
     # ---- the loops ----------------------------------------------------------------------------
     def _run_realtime(self) -> None:
+        self._realtime_settings.apply()  # this thread only
         self._clock = clock = FixedRateClock(1.0 / self._rate_hz)
         clock.start()
         while not self._stop.is_set():
@@ -227,16 +236,12 @@ class Go1Emulator:
                 if self._conn.counters.received == before or not self._realtime:
                     return got  # the socket is empty (or lock-step read its one datagram)
                 continue  # a rejected datagram; more may be queued
-            try:
-                cmd.validate()
-            except LowLevelError as exc:
-                self.commands_rejected += 1
-                _log.debug("rejected command: %s", exc)
-            else:
-                self.commands_received += 1
-                self._last_cmd, self._last_cmd_time = cmd, now
-                self._history.append(self._sim.time, cmd)
-                got = True
+            # The decoder already rejected (and counted) what MotorCommand.validate forbids:
+            # non-finite values, negative gains, modes other than servo and damping.
+            self.commands_received += 1
+            self._last_cmd, self._last_cmd_time = cmd, now
+            self._history.append(self._sim.time, cmd)
+            got = True
             if not self._realtime:
                 return got  # lock-step: one datagram per tick
         return got

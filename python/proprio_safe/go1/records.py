@@ -67,6 +67,7 @@ RUNNER_RECORD = np.dtype(
         ("forces", "<f4", (L, 3)),
         ("mpc_solves", "<u4", ()),
         ("last_solve_time_s", "<f4", ()),
+        ("mpc_solution_age_s", "<f4", ()),
         ("link_received", "<u4", ()),
         ("link_accepted", "<u4", ()),
         ("link_rejected", "<u4", ()),
@@ -106,8 +107,15 @@ STATUS_FIELDS: Mapping[str, str] = {
     "mpc_solves": "mpc_solves",
     "last_solve_time_s": "last_solve_time_s",
 }
+#: Logged when the controller reports them (an async MPC does), NaN otherwise; never counted
+#: as missing.
+OPTIONAL_STATUS_FIELDS: Mapping[str, str] = {
+    "mpc_solution_age_s": "mpc_solution_age_s",
+}
 _FLOAT_STATUS = tuple(
-    log for log in STATUS_FIELDS.values() if RUNNER_RECORD.fields[log][0].base.kind == "f"
+    log
+    for log in (*STATUS_FIELDS.values(), *OPTIONAL_STATUS_FIELDS.values())
+    if RUNNER_RECORD.fields[log][0].base.kind == "f"
 )
 
 
@@ -160,6 +168,9 @@ def fill_status(row: np.void, status: Mapping[str, Any] | None, missing: set[str
                 row[name] = np.nan
             continue
         row[name] = value
+    for key, name in OPTIONAL_STATUS_FIELDS.items():
+        value = status.get(key)
+        row[name] = np.nan if value is None else value
 
 
 def fill_link(row: np.void, c: LinkCounters) -> None:

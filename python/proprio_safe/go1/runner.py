@@ -27,6 +27,7 @@ the loop ends (duration, B, Ctrl-C, any exception), damping is sent for ``shutdo
 from __future__ import annotations
 
 import dataclasses
+import gc
 import logging
 import os
 import socket
@@ -52,6 +53,7 @@ from .guard import (
 )
 from .log import LogWriter
 from .rate import FixedRateClock, LoopTiming
+from .realtime import RealtimeSettings
 from .records import RUNNER_RECORD, fill_link, fill_motor_command, fill_state, fill_status
 from .run_result import RunResult
 from .runner_config import RunnerConfig
@@ -127,7 +129,9 @@ class OnboardRunner:
         log: a log file path (:data:`~proprio_safe.go1.records.RUNNER_RECORD` records), or
             None.
         controller: the controller to run (default: a new
-            :class:`~proprio_safe.controller.Controller` of ``config.controller``).
+            :class:`~proprio_safe.controller.Controller` of ``config.controller_config()``:
+            the controller configuration with the runner's ``mpc_execution``, by default an
+            asynchronous MPC that the loop never waits for).
         metadata: extra entries for the log header (robot address, operator notes, ...).
     """
 
@@ -148,7 +152,7 @@ class OnboardRunner:
         self.config = (config or RunnerConfig()).validate()
         self._conn = connection
         self._controller: StepController = (
-            controller if controller is not None else Controller(self.config.controller)
+            controller if controller is not None else Controller(self.config.controller_config())
         )
         if self._controller.state_source != "estimate":
             raise ValueError(
@@ -181,6 +185,8 @@ class OnboardRunner:
         self._ticks_per_state = {s.name: 0 for s in RunnerState}
         self._timing = LoopTiming(CONTROL_DT)
         self._clock = FixedRateClock(CONTROL_DT, cfg.spin_s)
+        self._realtime = RealtimeSettings(cfg.rt_priority, cfg.cpu)
+        self._gc_managed = False  # True while run() owns the collector (gc_freeze)
         self._log: Optional[LogWriter] = None
         self._t0 = 0.0
         self._loop_tick = 0
@@ -200,6 +206,8 @@ class OnboardRunner:
     def _enter(self, state: RunnerState, now: float) -> None:
         if state != self._state:
             _log.info("runner: %s -> %s", self._state.name, state.name)
+            if self._gc_managed:  # no collection pause while walking; catch up elsewhere
+                gc.disable() if state == RunnerState.WALK else gc.enable()
         self._state = state
         self._t_enter = now
 
@@ -416,6 +424,26 @@ class OnboardRunner:
                                       or max_ticks < 1):
             raise ValueError(f"max_ticks: {max_ticks!r} (expected an integer >= 1, or None)")
         self._open_log()
+        try:
+            self._realtime.apply()
+        except Exception as exc:  # refused before the loop: nothing was sent
+            self._close_log(f"setup error: {exc}")
+            raise
+        gc_enabled = gc.isenabled()
+        if self.config.gc_freeze and gc_enabled:
+            gc.collect()
+            gc.freeze()  # what exists now is never scanned again
+            self._gc_managed = True
+        try:
+            return self._run_loop(seconds, max_ticks)
+        finally:
+            self._realtime.restore()
+            if self._gc_managed:
+                self._gc_managed = False
+                gc.unfreeze()
+                gc.enable()
+
+    def _run_loop(self, seconds: Optional[float], max_ticks: Optional[int]) -> RunResult:
         clock = self._clock
         self._t0 = clock.start()
         end = None if seconds is None else self._t0 + float(seconds)

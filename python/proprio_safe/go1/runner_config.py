@@ -10,6 +10,8 @@ with one more table, ``[runner]``, whose keys are the fields of :class:`RunnerCo
     [runner]
     watchdog_s = 0.02
     power_protect_factor = 4
+    mpc_execution = "async"
+    rt_priority = 10
     [runner.teleop]
     max_vx = 0.5
 """
@@ -30,6 +32,9 @@ from ..config import (
     read_toml_file,
 )
 from ..controller import GAITS
+
+#: Values of :attr:`RunnerConfig.mpc_execution`.
+MPC_EXECUTIONS = ("async", "sync", "config")
 
 
 def _check(key: str, value: Any, lo: float, hi: float, *, lo_open: bool = False) -> None:
@@ -100,6 +105,19 @@ class RunnerConfig:
             knee limit than that).
         shutdown_s: damping commands are sent for this long when the run ends, s.
         spin_s: busy-wait before each loop deadline, s.
+        mpc_execution: how the controller the runner builds solves its MPC: ``"async"``
+            (default: on the controller's solver thread, the loop never waits for it),
+            ``"sync"`` (inline in the tick), or ``"config"`` (as ``controller.mpc.execution``
+            says). Overrides ``[mpc] execution`` of the controller configuration.
+        mpc_latency_ticks: with ``"sync"``/``"async"``, the controller's
+            ``mpc.latency_ticks``: -1 for None (default: real time, the newest finished
+            solution), d >= 0 to apply the solution of tick k from tick k + d.
+        rt_priority: SCHED_FIFO priority of the loop thread, 1..99 (0: keep the normal
+            scheduler). Needs root, CAP_SYS_NICE or an RLIMIT_RTPRIO allowance.
+        cpu: pin the loop thread to this CPU (-1: no pinning).
+        gc_freeze: before the loop, collect and freeze every object built so far
+            (``gc.freeze``), and disable automatic collection while walking (enabled again in
+            the other states, where a collection pause is harmless).
         teleop: the remote mapping.
     """
 
@@ -114,7 +132,23 @@ class RunnerConfig:
     position_protect_limit: float = 0.087
     shutdown_s: float = 0.2
     spin_s: float = 0.0002
+    mpc_execution: str = "async"
+    mpc_latency_ticks: int = -1
+    rt_priority: int = 0
+    cpu: int = -1
+    gc_freeze: bool = True
     teleop: TeleopConfig = field(default_factory=TeleopConfig)
+
+    def controller_config(self) -> ControllerConfig:
+        """The configuration of the controller the runner builds: ``controller`` with
+        ``mpc.execution`` and ``mpc.latency_ticks`` from ``mpc_execution`` and
+        ``mpc_latency_ticks`` (unchanged for ``"config"``)."""
+        cfg = self.controller
+        if self.mpc_execution == "config":
+            return cfg
+        latency = None if self.mpc_latency_ticks < 0 else self.mpc_latency_ticks
+        mpc = dataclasses.replace(cfg.mpc, execution=self.mpc_execution, latency_ticks=latency)
+        return dataclasses.replace(cfg, mpc=mpc)
 
     def validate(self) -> RunnerConfig:
         """Checks every value; returns self. Raises ConfigError naming the key."""
@@ -140,6 +174,18 @@ class RunnerConfig:
         _check("runner.position_protect_limit", self.position_protect_limit, 0.0, 0.5)
         _check("runner.shutdown_s", self.shutdown_s, 0.0, 5.0)
         _check("runner.spin_s", self.spin_s, 0.0, 0.0015)
+        if self.mpc_execution not in MPC_EXECUTIONS:
+            raise ConfigError(
+                f"runner.mpc_execution: {self.mpc_execution!r} (expected one of "
+                f"{', '.join(MPC_EXECUTIONS)})"
+            )
+        for key, lo, hi in (("mpc_latency_ticks", -1, 1000), ("rt_priority", 0, 99),
+                            ("cpu", -1, 4095)):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+                raise ConfigError(f"runner.{key}: {value!r} is not an integer in [{lo}, {hi}]")
+        if not isinstance(self.gc_freeze, bool):
+            raise ConfigError(f"runner.gc_freeze: {self.gc_freeze!r} (expected true or false)")
         self.teleop.validate()
         return self
 
