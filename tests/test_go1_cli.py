@@ -11,6 +11,7 @@ import time
 import numpy as np
 
 from proprio_safe.cli import build_parser, main
+from proprio_safe.go1.cli import runner_overrides
 from proprio_safe.go1.log import read_log
 from proprio_safe.go1.runner import SENT_DAMPING
 
@@ -28,6 +29,10 @@ def test_go1_commands_parse_with_the_documented_defaults():
     args = build_parser().parse_args(["go1", "run", "--robot-ip", "192.168.123.10"])
     assert (args.robot_port, args.local_port, args.dry_run, args.seconds) == (8007, 8080, False,
                                                                             None)
+    assert runner_overrides(args) == {}  # the configuration (default async MPC) decides
+    args = build_parser().parse_args(["go1", "run", "--robot-ip", "127.0.0.1", "--mpc", "sync",
+                                      "--rt-priority", "10", "--cpu", "1"])
+    assert runner_overrides(args) == {"mpc_execution": "sync", "rt_priority": 10, "cpu": 1}
     args = build_parser().parse_args(["go1", "emulate", "--scene", "ramp10", "--seconds", "2"])
     assert (args.scene, args.port, args.seconds, args.host) == ("ramp10", 8007, 2.0, "127.0.0.1")
 

@@ -5,7 +5,10 @@ failures, Ctrl-C and unsafe commands end in damping; --dry-run sends only dampin
 
 from __future__ import annotations
 
+import dataclasses
+import gc
 import json
+import os
 import socket
 import threading
 import time
@@ -22,12 +25,20 @@ from proprio_safe.go1.connection import Go1Connection
 from proprio_safe.go1.emulator import Go1Emulator
 from proprio_safe.go1.guard import SAFETY_WATCHDOG
 from proprio_safe.go1.log import read_log
+from proprio_safe.go1.realtime import RealtimeSetupError
 from proprio_safe.go1.remote import WirelessRemote
 from proprio_safe.go1.replay import replay_log, write_replay
 from proprio_safe.go1.runner import SENT_DAMPING, OnboardRunner, RunnerState
 from proprio_safe.go1.runner_config import RunnerConfig
 from proprio_safe.go1.standup import STAND_Q
-from proprio_safe.lowlevel import MODE_DAMPING, MODE_SERVO, NUM_MOTORS, LowState, MotorCommand
+from proprio_safe.lowlevel import (
+    MODE_DAMPING,
+    MODE_SERVO,
+    NUM_MOTORS,
+    TORQUE_LIMITS,
+    LowState,
+    MotorCommand,
+)
 
 WALK, STAND_UP, DAMPING = int(RunnerState.WALK), int(RunnerState.STAND_UP), int(RunnerState.DAMPING)
 #: Quick stand-up for the fake-robot tests (the robot already stands).
@@ -53,7 +64,8 @@ def test_runner_stands_up_from_lying_then_trots_forward_on_the_emulator(tmp_path
     run_log, emu_log = tmp_path / "run.log", tmp_path / "emu.log"
     # A lock-step emulator answers only commands, so any stall of this process on a busy test
     # machine looks like a silent robot; the watchdog (tested on its own below) gets 1 s here.
-    config = RunnerConfig(watchdog_s=1.0)
+    # The onboard default, asserted here: the MPC solves on the controller's thread.
+    config = RunnerConfig(watchdog_s=1.0, mpc_execution="async")
     # Stand-up and settle last 2 s of wall time, at most 1001 ticks; the rest walks. Counting
     # ticks, not seconds, keeps 5 s of simulated walking when a loaded machine skips deadlines.
     max_ticks = 1001 + walk_ticks + 100
@@ -96,6 +108,8 @@ def test_runner_stands_up_from_lying_then_trots_forward_on_the_emulator(tmp_path
     footer = run["meta"]["footer"]
     assert footer["exit_reason"] == "time limit" and footer["records"] == result.log_records
     assert run["meta"]["metadata"]["config"]["controller"]["state_source"] == "estimate"
+    assert run["meta"]["metadata"]["config"]["mpc_execution"] == "async"
+    assert np.nanmax(run["mpc_solves"][state == WALK]) > 100  # the solver thread kept solving
     assert run["meta"]["metadata"]["robot_address"] == ["127.0.0.1", port]
     # The log replays to the same estimates (est_position is logged as float32).
     replayed = replay_log(run_log)
@@ -399,3 +413,87 @@ def test_remote_a_starts_walking_with_the_sticks_and_b_stops_the_run():
         (0.5 * teleop.max_vx, teleop.max_vy, -0.5 * teleop.max_yaw_rate))
     assert first.gait == teleop.gait
     assert_damping_to_the_end(robot)
+
+
+# ---- the torque guard, the collector and the real-time settings --------------------------------
+class AtTheLimitController(StubController):
+    """Returns, for the state it gets, a command whose motor-law torque is exactly at the
+    limit on every motor, clamped as the controller clamps: tau_ff = clamp(total) - damping."""
+
+    def step(self, state: LowState, command: Command) -> MotorCommand:
+        self.commands.append(command)
+        cmd = MotorCommand.zeros()
+        cmd.q[:], cmd.kd[:] = state.q, 1.0
+        damping = cmd.kd * (cmd.dq - state.dq)
+        cmd.tau[:] = np.clip(np.clip(50.0, -TORQUE_LIMITS, TORQUE_LIMITS) - damping,
+                             -TORQUE_LIMITS, TORQUE_LIMITS)
+        return cmd
+
+
+def test_runner_judges_each_command_at_the_state_it_was_computed_from_while_joints_move():
+    encoder = LowStateEncoder()
+
+    def moving(i: int, tick: int) -> bytes:
+        state = standing_state(tick)
+        state.dq[:] = -2.0 - 0.5 * (i % 2)  # the joints never hold still between states
+        return bytes(encoder.encode(state))
+
+    # two states per command: the newer one arrives while the older one is being used
+    robot = FakeRobot(lambda i: [moving(2 * i, 4 * i + 2), moving(2 * i + 1, 4 * i + 4)])
+    stub = AtTheLimitController()
+    with robot, connect(robot.port) as conn:
+        result = OnboardRunner(conn, QUICK, route=Route.constant(Command(), 1.0), remote=False,
+                               controller=stub).run(0.8)
+    assert result.exit_reason == "time limit", result.report()
+    assert result.safety_trips["torque_guard"] == 0 and len(stub.commands) > 50
+    # what went out was at the limit (to the wire's 1/256 N m) at the state it was computed from
+    sent = [cmd for _, cmd in robot.commands if cmd is not None and (cmd.mode == MODE_SERVO).all()
+            and (cmd.kd == 1.0).all()]
+    assert len(sent) > 50
+
+
+def test_walk_runs_with_the_garbage_collector_disabled_and_the_run_restores_it():
+    class GcProbe(StubController):
+        enabled: list[bool] = []
+
+        def step(self, state: LowState, command: Command) -> MotorCommand:
+            self.enabled.append(gc.isenabled())
+            return super().step(state, command)
+
+    stub = GcProbe()
+    with FakeRobot() as robot, connect(robot.port) as conn:
+        result = OnboardRunner(conn, QUICK, route=Route.constant(Command(), 1.0), remote=False,
+                               controller=stub).run(0.6)
+    assert result.ticks_per_state["WALK"] > 20 and not any(stub.enabled)
+    assert gc.isenabled() and gc.get_freeze_count() == 0
+    stub = GcProbe()
+    stub.enabled = []
+    with FakeRobot() as robot, connect(robot.port) as conn:
+        OnboardRunner(conn, dataclasses.replace(QUICK, gc_freeze=False),
+                      route=Route.constant(Command(), 1.0), remote=False,
+                      controller=stub).run(0.6)
+    assert stub.enabled and all(stub.enabled)  # gc_freeze = false leaves the collector alone
+
+
+def test_a_refused_rt_priority_or_cpu_names_the_option_and_nothing_is_sent(monkeypatch):
+    def refuse(*args):
+        raise PermissionError(1, "Operation not permitted")
+
+    monkeypatch.setattr(os, "sched_setscheduler", refuse)
+    with FakeRobot() as robot, connect(robot.port) as conn:
+        runner = OnboardRunner(conn, dataclasses.replace(QUICK, rt_priority=10), remote=False,
+                               controller=StubController())
+        with pytest.raises(RealtimeSetupError, match=r"--rt-priority 10 .*CAP_SYS_NICE"):
+            runner.run(0.2)
+        time.sleep(0.05)
+        assert robot.commands == []
+
+    def bad_cpu(pid, cpus):
+        raise OSError(22, "Invalid argument")
+
+    monkeypatch.setattr(os, "sched_setaffinity", bad_cpu)
+    with connect(9) as conn:
+        runner = OnboardRunner(conn, dataclasses.replace(QUICK, cpu=7), remote=False,
+                               controller=StubController())
+        with pytest.raises(RealtimeSetupError, match=r"--cpu 7 \(runner.cpu\).*CPUs"):
+            runner.run(0.2)

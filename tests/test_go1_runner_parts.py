@@ -3,6 +3,8 @@ trajectory, the remote mapping, the safety layer and the runner configuration fi
 
 from __future__ import annotations
 
+import dataclasses
+import os
 import time
 
 import numpy as np
@@ -18,6 +20,7 @@ from proprio_safe.go1.guard import (
     CommWatchdog,
 )
 from proprio_safe.go1.rate import FixedRateClock, LoopTiming
+from proprio_safe.go1.realtime import RealtimeSettings, RealtimeSetupError
 from proprio_safe.go1.remote import WirelessRemote
 from proprio_safe.go1.runner_config import RunnerConfig, TeleopConfig, load_runner_config
 from proprio_safe.go1.standup import STAND_Q, StandUp
@@ -160,3 +163,51 @@ def test_runner_config_file_with_a_runner_table(tmp_path):
 def test_runner_config_defaults_are_valid():
     cfg = RunnerConfig().validate()
     assert cfg.watchdog_s == 0.020 and cfg.controller.state_source == "estimate"
+
+
+def test_runner_config_real_time_and_mpc_fields_are_checked_and_loadable(tmp_path):
+    path = tmp_path / "robot.toml"
+    path.write_text('[runner]\nmpc_execution = "sync"\nrt_priority = 20\ncpu = 1\n'
+                    "gc_freeze = false\n")
+    cfg = load_runner_config(path)
+    assert (cfg.mpc_execution, cfg.rt_priority, cfg.cpu, cfg.gc_freeze) == ("sync", 20, 1, False)
+    for bad, match in (({"mpc_execution": "fast"}, "runner.mpc_execution: 'fast'"),
+                       ({"rt_priority": 100}, r"runner.rt_priority: 100 .*\[0, 99\]"),
+                       ({"cpu": -2}, "runner.cpu"), ({"mpc_latency_ticks": 2.5}, "latency")):
+        with pytest.raises(ConfigError, match=match):
+            dataclasses.replace(RunnerConfig(), **bad).validate()
+
+
+def test_runner_builds_an_async_real_time_mpc_by_default_and_sync_on_request():
+    # needs ControllerConfig().mpc.execution / latency_ticks (contract 3)
+    cfg = RunnerConfig().controller_config()
+    assert (cfg.mpc.execution, cfg.mpc.latency_ticks) == ("async", None)
+    cfg = RunnerConfig(mpc_execution="sync", mpc_latency_ticks=3).controller_config()
+    assert (cfg.mpc.execution, cfg.mpc.latency_ticks) == ("sync", 3)
+    own = RunnerConfig(mpc_execution="config")
+    assert own.controller_config() is own.controller
+
+
+def test_realtime_settings_apply_fifo_and_pinning_and_restore_them(monkeypatch):
+    calls = []
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1})
+    monkeypatch.setattr(os, "sched_setaffinity", lambda pid, cpus: calls.append(("cpu", cpus)))
+    monkeypatch.setattr(os, "sched_getscheduler", lambda pid: os.SCHED_OTHER)
+    monkeypatch.setattr(os, "sched_getparam", lambda pid: os.sched_param(0))
+    monkeypatch.setattr(os, "sched_setscheduler",
+                        lambda pid, policy, param: calls.append((policy, param.sched_priority)))
+    settings = RealtimeSettings(rt_priority=30, cpu=1)
+    settings.apply()
+    assert calls == [("cpu", {1}), (os.SCHED_FIFO, 30)]
+    settings.restore()
+    settings.restore()  # idempotent
+    assert calls[2:] == [(os.SCHED_OTHER, 0), ("cpu", {0, 1})]
+
+    def refuse(pid, policy, param):
+        raise PermissionError(1, "Operation not permitted")
+
+    monkeypatch.setattr(os, "sched_setscheduler", refuse)
+    calls.clear()
+    with pytest.raises(RealtimeSetupError, match=r"--rt-priority 30 \(runner.rt_priority\)"):
+        RealtimeSettings(rt_priority=30, cpu=1).apply()
+    assert calls == [("cpu", {1}), ("cpu", {0, 1})]  # the pinning was undone
