@@ -10,6 +10,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __version__: str
+#: The core's build: version, target (triple), profile (release/debug), features.
+__build__: dict[str, str]
 
 def foot_position(leg: int, q: ArrayLike) -> NDArray[np.float64]:
     """Foot-centre position of one leg in the trunk frame, m, shape (3,).

@@ -320,15 +320,23 @@ def _cmd_stand(args: argparse.Namespace) -> int:
     return 1 if result["fell"] else 0
 
 
+def version_text() -> str:
+    """``proprio-safe VERSION`` and the core's build (target triple, cargo profile, features)."""
+    from . import __version__
+    from ._core import __build__
+
+    features = __build__["features"] or "none"
+    return (f"proprio-safe {__version__} (core {__build__['version']}, "
+            f"{__build__['target']}, {__build__['profile']}, features: {features})")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``proprio-safe`` (exposed for tests and docs)."""
-    from . import __version__
-
     parser = argparse.ArgumentParser(
         prog="proprio-safe",
         description="Terrain-aware safe locomotion for the Unitree Go1 from proprioception.",
     )
-    parser.add_argument("--version", action="version", version=f"proprio-safe {__version__}")
+    parser.add_argument("--version", action="version", version=version_text())
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     scene = sub.add_parser("scene", help="list or render simulation scenes")

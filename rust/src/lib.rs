@@ -1,6 +1,7 @@
 //! proprio_safe: terrain-aware safe locomotion for the Unitree Go1 from proprioception.
 //!
 //! Module map (one concept each):
+//! - [`build_info`]: version, target, profile and features of this build.
 //! - [`error`]: the error enum every fallible call returns.
 //! - [`plane`]: the support plane shared by estimation and control.
 //! - [`robot`]: Go1 constants, leg order, leg kinematics (FK, Jacobian, IK) and composite inertia.
@@ -14,6 +15,7 @@
 //!
 //! The PyO3 bindings live in `python/` behind the `python` feature.
 
+pub mod build_info;
 pub mod contact;
 pub mod controller;
 pub mod error;

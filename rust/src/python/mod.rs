@@ -17,7 +17,14 @@ pub(crate) fn to_py_err(e: Error) -> PyErr {
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    let info = crate::build_info::BUILD_INFO;
+    m.add("__version__", info.version)?;
+    let build = pyo3::types::PyDict::new(m.py());
+    build.set_item("version", info.version)?;
+    build.set_item("target", info.target)?;
+    build.set_item("profile", info.profile)?;
+    build.set_item("features", info.features)?;
+    m.add("__build__", build)?;
     controller::register(m)?;
     kinematics::register(m)?;
     mpc::register(m)?;
