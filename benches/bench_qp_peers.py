@@ -536,7 +536,16 @@ def run(instances: list[Instance], peers: list[Peer], warmup: int = 3) -> dict:
     if fastest is not None:
         ratio = rows["rust"]["median_ms"] / eligible[fastest]
         verdict = {"fastest_peer": fastest, "rust_over_fastest": ratio, "within_1_5x": ratio <= 1.5}
-    return {"rows": rows, "fastest": verdict, "records": records}
+    by_label: dict[str, dict[str, Optional[float]]] = {}
+    for label in dict.fromkeys(r["label"] for r in records):
+        recs = [r for r in records if r["label"] == label]
+        cell = {"rust": stats_ms([r["rust"]["solve_s"] for r in recs])["median_ms"]}
+        for p in active:
+            times = [r["peers"][p.name]["solve_s"] for r in recs]
+            ok = [t for r, t in zip(recs, times) if r["peers"][p.name]["status"] != "failed"]
+            cell[p.name] = stats_ms(ok)["median_ms"]
+        by_label[label] = cell
+    return {"rows": rows, "fastest": verdict, "median_ms_by_class": by_label, "records": records}
 
 
 def print_table(result: dict, n_instances: int, seed: int) -> None:
@@ -588,6 +597,15 @@ def print_table(result: dict, n_instances: int, seed: int) -> None:
         )
     console = Console(width=170)
     console.print(table)
+    by_class = result["median_ms_by_class"]
+    solvers = list(next(iter(by_class.values())))
+    classes = Table(title="median solve time by instance class, ms (failed solves left out)")
+    classes.add_column("class")
+    for name in solvers:
+        classes.add_column(name, justify="right")
+    for label, cell in by_class.items():
+        classes.add_row(label, *[num(cell[name], ".2f") for name in solvers])
+    console.print(classes)
     v = result["fastest"]
     if v is None:
         console.print("no peer agreed on every instance: no fastest-peer comparison")
