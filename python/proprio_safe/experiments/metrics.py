@@ -16,15 +16,16 @@ from ..sim.scene import Scene
 PATH_BAND_M = 0.15
 
 
-def _rotation(q: np.ndarray) -> np.ndarray:
-    w, x, y, z = q
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+def _body_z(q: np.ndarray) -> np.ndarray:
+    """Body z axis in the world of a unit quaternion (w, x, y, z), body to world: the third
+    column of its rotation matrix."""
+    w, x, y, z = np.asarray(q, dtype=float).tolist()
+    return np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
+
+
+def _clip_unit(c: float) -> float:
+    """``float(np.clip(c, -1, 1))`` for a float (NaN stays NaN)."""
+    return min(max(c, -1.0), 1.0)
 
 
 class MapArchive:
@@ -105,9 +106,9 @@ class WalkScorer:
         self.vel_err.append(
             np.abs(np.asarray(status["estimate_velocity"]) - np.asarray(truth.base_lin_vel_world))
         )
-        n_true = np.asarray(self.scene.normal_at(p[0], p[1]), dtype=float)
+        n_true = np.asarray(self.scene.normal_at(float(p[0]), float(p[1])), dtype=float)
         n_est = np.asarray(status["estimate_plane_normal"], dtype=float)
-        cosang = float(np.clip(n_true @ n_est / np.linalg.norm(n_est), -1.0, 1.0))
+        cosang = _clip_unit(float(n_true @ n_est / np.linalg.norm(n_est)))
         self.plane_err_deg.append(math.degrees(math.acos(cosang)))
         est_c = np.asarray(status["contact_estimate"], dtype=bool)
         self.contact_hits += int(np.sum(est_c == np.asarray(truth.foot_contact, dtype=bool)))
@@ -119,10 +120,8 @@ class WalkScorer:
             if margin is not None:
                 self.margins.append(margin)
         # Body attitude vs the true slope seen with the body's heading.
-        r = _rotation(np.asarray(truth.base_quat))
-        body_z = r[:, 2]
         self.attitude_err_deg.append(
-            math.degrees(math.acos(float(np.clip(body_z @ n_true, -1.0, 1.0))))
+            math.degrees(math.acos(_clip_unit(float(_body_z(truth.base_quat) @ n_true))))
         )
 
     def _edge_sides(self) -> list[tuple[np.ndarray, np.ndarray, float]]:

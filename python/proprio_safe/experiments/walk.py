@@ -81,14 +81,20 @@ def rpy_of(q: np.ndarray) -> np.ndarray:
 def scene_base_state(scene: Scene, truth: Any) -> BaseState:
     """The base state from ground truth, with the support plane taken from the scene under the
     base (used with ``state_source="truth"``)."""
-    x, y = float(truth.base_pos[0]), float(truth.base_pos[1])
+    return _base_state(scene, truth.base_pos, truth.base_quat, truth.base_lin_vel_world,
+                       truth.base_ang_vel_body)
+
+
+def _base_state(scene: Scene, position: np.ndarray, quaternion: np.ndarray,
+                velocity_world: np.ndarray, omega_body: np.ndarray) -> BaseState:
+    x, y = float(position[0]), float(position[1])
     n = np.asarray(scene.normal_at(x, y), dtype=float)
     z = float(scene.height_at(x, y))
     return BaseState(
-        position=np.asarray(truth.base_pos, dtype=float),
-        quaternion=np.asarray(truth.base_quat, dtype=float),
-        velocity_world=np.asarray(truth.base_lin_vel_world, dtype=float),
-        omega_body=np.asarray(truth.base_ang_vel_body, dtype=float),
+        position=np.asarray(position, dtype=float),
+        quaternion=np.asarray(quaternion, dtype=float),
+        velocity_world=np.asarray(velocity_world, dtype=float),
+        omega_body=np.asarray(omega_body, dtype=float),
         plane_normal=n,
         plane_d=-float(n @ np.array([x, y, z])),
     )
@@ -148,28 +154,31 @@ def run_walk(
     wall0 = time.perf_counter()
     report_every = max(1, n_ticks // 100)
     scorer = WalkScorer(scene_obj)
+    # Full truth (contacts, terrain) is read only at SCORE_EVERY ticks (100 Hz) and recorded
+    # ticks; the controller on truth reads the trunk state every tick; the fall check runs every
+    # tick.
+    base_now = sim.base_truth()
     for tick in range(n_ticks):
         t = tick * sim.control_dt
         cmd = route.command_at(t)
-        base = scene_base_state(scene_obj, truth) if use_truth else None
+        base = _base_state(scene_obj, *base_now) if use_truth else None
         motor = controller.step(state, cmd, base)
         state = sim.step(motor)
-        max_tau = max(max_tau, float(np.max(np.abs(sim.applied_torque))))
+        peak = sim.max_abs_applied_torque()
+        if peak > max_tau:
+            max_tau = peak
         if tick % MAP_EVERY == MAP_EVERY - 1:
             scorer.maps.add(controller.map_arrays())
         if frame_callback is not None and tick % frame_every == 0:
             frame_callback(sim, controller)
         if progress is not None and tick % report_every == 0:
             progress(tick / n_ticks)
+        if use_truth:
+            base_now = sim.base_truth()
         sampled = tick % SCORE_EVERY == 0
         recording = recorder is not None and tick % recorder.every == 0
-        if not (use_truth or sampled or recording):
-            # Truth is only scored at SCORE_EVERY ticks (100 Hz); the fall check runs every tick.
-            if sim.fell():
-                fell, fell_at = True, t
-                break
-            continue
-        truth = sim.truth()
+        if sampled or recording:
+            truth = sim.truth()
         if sampled and t >= SETTLE_S:
             r = quat_to_rotation(truth.base_quat)
             v_b = r.T @ truth.base_lin_vel_world

@@ -5,18 +5,35 @@ Within it, every physics substep (``physics_dt``) applies the Go1 motor law to t
 state, as the motor drivers do at a rate much higher than the control loop. The returned
 ``LowState`` is read from the model's sensors after the last substep (an ``mj_forward`` refreshes
 them), plus the sensor model of :mod:`proprio_safe.sim.sensors`.
+
+The tick runs every control period, so its Python part is kept to a few numpy calls on
+preallocated arrays (views of MuJoCo's state where the model's indices are contiguous). Its
+results are the same, bit for bit, as the plain formulation: motor law
+:func:`~proprio_safe.lowlevel.motor_law` then ``mj_step`` per substep, then ``mj_forward``.
+The first substep of a tick starts from the state the previous tick's ``mj_forward`` has just
+evaluated, so it runs only ``mj_step2`` (the stages that depend on the new torques, and the
+integration) unless the state was written in between.
 """
 
 from __future__ import annotations
 
 import math
 import os
-from typing import Optional, Union
+from typing import Optional, Sequence, Union
 
 import mujoco
 import numpy as np
 
-from ..lowlevel import NUM_LEGS, NUM_MOTORS, LowLevelError, LowState, MotorCommand, motor_law
+from ..lowlevel import (
+    MODE_SERVO,
+    NUM_LEGS,
+    NUM_MOTORS,
+    TORQUE_LIMITS,
+    LowLevelError,
+    LowState,
+    MotorCommand,
+    motor_law,
+)
 from .go1_model import POSES, build_model, pose_q
 from .model_index import Go1Indices
 from .placement import place_on_terrain
@@ -41,15 +58,30 @@ def _check_dt(name: str, value: float) -> float:
     return float(value)
 
 
-def _roll_pitch(quat: np.ndarray) -> tuple:
+def _roll_pitch(quat: Sequence[float]) -> tuple:
     w, x, y, z = quat
     roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
     pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
     return roll, pitch
 
 
-_DIVERGENCE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
-                        mujoco.mjtWarning.mjWARN_BADQACC)
+_DIVERGENCE_WARNINGS = tuple(int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS,
+                                              mujoco.mjtWarning.mjWARN_BADQVEL,
+                                              mujoco.mjtWarning.mjWARN_BADQACC))
+_SERVO_MODES = bytes([MODE_SERVO] * NUM_MOTORS)
+_FLOAT_FIELDS = ("tau", "q", "dq", "kp", "kd")
+
+
+def _span(indices: np.ndarray) -> Union[slice, np.ndarray]:
+    """A slice for consecutive increasing indices (numpy then returns views), else the indices."""
+    idx = np.asarray(indices)
+    if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
+        return slice(int(idx[0]), int(idx[0]) + idx.size)
+    return idx
+
+
+def _is_float12(a: object) -> bool:
+    return type(a) is np.ndarray and a.shape == (NUM_MOTORS,) and a.dtype == np.float64
 
 
 class SimulationDivergedError(RuntimeError):
@@ -99,7 +131,27 @@ class Go1Sim:
         self._applied_tau = np.zeros(NUM_MOTORS)
         self._wireless_remote = bytes(40)
         self._force6 = np.zeros(6)
+        self._init_tick_buffers()
         self.reset()
+
+    def _init_tick_buffers(self) -> None:
+        d, idx = self._data, self._idx
+        # views into MuJoCo's arrays (copies only where a foreign model's indices are scattered)
+        self._qpos_span, self._dof_span = _span(idx.qpos_adr), _span(idx.dof_adr)
+        self._act_span, self._sensor_span = _span(idx.actuator), _span(idx.sensor)
+        self._warnings = d.warning.number  # a view: MuJoCo's warning counters
+        # the command of the current tick: tau, q, dq, kp, kd (a validated copy)
+        self._cmd_rows = tuple(np.zeros((len(_FLOAT_FIELDS), NUM_MOTORS)))
+        self._cmd_all_servo = True
+        self._cmd_mode: Optional[np.ndarray] = None
+        self._law_a = np.empty(NUM_MOTORS)
+        self._law_b = np.empty(NUM_MOTORS)
+        self._tau_lo, self._tau_hi = -TORQUE_LIMITS, TORQUE_LIMITS.copy()
+        # contact classes for fell(): 1 fall geom, 2 terrain (never both); foot geom -> leg
+        self._geom_fall_code = (idx.geom_falls.astype(int) + 2 * idx.geom_is_terrain).tolist()
+        self._geom_terrain = idx.geom_is_terrain.tolist()
+        self._foot_leg = {int(g): leg for leg, g in enumerate(idx.foot_geom.tolist())}
+        self._evaluated: Optional[tuple] = None  # (qpos, qvel) bytes mj_forward last evaluated
 
     # ---- properties ---------------------------------------------------------------------------
     @property
@@ -169,6 +221,7 @@ class Go1Sim:
         x, y, yaw = self._scene.spawn
         place_on_terrain(self._model, self._data, self._idx, self._scene, pose_q(pose), x, y, yaw)
         mujoco.mj_forward(self._model, self._data)
+        self._remember_evaluated()
         self._sensors.reset(self._seed)
         self._applied_tau = np.zeros(NUM_MOTORS)
         self._terrain_below = (math.nan, math.nan, math.nan)
@@ -182,66 +235,145 @@ class Go1Sim:
         limits) at the current joint state. Raises :class:`SimulationDivergedError` if MuJoCo had to
         reset a diverged state (instead of returning readings of the reset state).
         """
-        cmd.validate()
-        m, d, idx = self._model, self._data, self._idx
-        tau = self._applied_tau
-        for _ in range(self._substeps):
-            tau = motor_law(cmd, d.qpos[idx.qpos_adr], d.qvel[idx.dof_adr])
-            d.ctrl[idx.actuator] = tau
+        self._load_command(cmd)
+        m, d = self._model, self._data
+        if self._evaluated == (d.qpos.tobytes(), d.qvel.tobytes()):
+            # mj_forward has just evaluated this state: mj_step = checks + mj_step1 + mj_step2,
+            # and mj_step1's results are already in d
+            mujoco.mj_checkPos(m, d)
+            mujoco.mj_checkVel(m, d)
+            self._apply_motor_law()
+            mujoco.mj_step2(m, d)
+        else:
+            self._apply_motor_law()
             mujoco.mj_step(m, d)
-        self._applied_tau = tau
+        for _ in range(self._substeps - 1):
+            self._apply_motor_law()
+            mujoco.mj_step(m, d)
+        self._applied_tau = d.ctrl[self._act_span].copy()
         mujoco.mj_forward(m, d)
-        if any(d.warning[w].number for w in _DIVERGENCE_WARNINGS):
+        w = self._warnings
+        if w[_DIVERGENCE_WARNINGS[0]] or w[_DIVERGENCE_WARNINGS[1]] or w[_DIVERGENCE_WARNINGS[2]]:
+            self._evaluated = None
             raise SimulationDivergedError(
                 f"physics diverged at t = {d.time:.4f} s (MuJoCo found a non-finite or huge "
                 "position, velocity or acceleration and reset the state); call reset()"
             )
+        self._remember_evaluated()
         return self._observe()
 
+    def _remember_evaluated(self) -> None:
+        d = self._data
+        self._evaluated = (d.qpos.tobytes(), d.qvel.tobytes())
+
+    def _load_command(self, cmd: MotorCommand) -> None:
+        """Validate ``cmd`` (as :meth:`MotorCommand.validate`) and hold a copy for the tick's
+        substeps. The fast path checks float64 (12,) arrays in servo mode with two reductions;
+        anything else goes through ``cmd.validate()``, which names a bad field."""
+        tau, q, dq, kp, kd, mode = cmd.tau, cmd.q, cmd.dq, cmd.kp, cmd.kd, cmd.mode
+        fast = (_is_float12(tau) and _is_float12(q) and _is_float12(dq) and _is_float12(kp)
+                and _is_float12(kd) and type(mode) is np.ndarray and mode.dtype == np.uint8
+                and mode.tobytes() == _SERVO_MODES)
+        if fast:
+            rows = np.array((tau, q, dq, kp, kd))
+            # a sum is finite only if every entry is (a huge finite sum takes the slow path)
+            fast = (math.isfinite(float(np.add.reduce(rows, axis=None)))
+                    and float(np.minimum.reduce(rows[3:], axis=None)) >= 0.0)
+        if not fast:
+            cmd.validate()
+            rows = np.array([getattr(cmd, name) for name in _FLOAT_FIELDS])
+        self._cmd_rows = tuple(rows)
+        self._cmd_all_servo = fast or bool(np.all(cmd.mode == MODE_SERVO))
+        self._cmd_mode = None if self._cmd_all_servo else np.array(cmd.mode, dtype=np.uint8)
+
+    def _apply_motor_law(self) -> None:
+        """d.ctrl = motor_law(command, q, dq), clamped to the torque limits, without allocating:
+        the same operations in the same order as :func:`~proprio_safe.lowlevel.motor_law`."""
+        d = self._data
+        q, dq = d.qpos[self._qpos_span], d.qvel[self._dof_span]
+        tau_ff, q_des, dq_des, kp, kd = self._cmd_rows
+        if not self._cmd_all_servo:
+            cmd = MotorCommand(tau=tau_ff, q=q_des, dq=dq_des, kp=kp, kd=kd, mode=self._cmd_mode)
+            d.ctrl[self._act_span] = motor_law(cmd, q, dq)
+            return
+        a, b = self._law_a, self._law_b
+        np.subtract(q_des, q, out=a)
+        np.multiply(kp, a, out=a)
+        np.add(tau_ff, a, out=a)
+        np.subtract(dq_des, dq, out=b)
+        np.multiply(kd, b, out=b)
+        np.add(a, b, out=a)
+        np.maximum(a, self._tau_lo, out=a)  # np.clip(x, lo, hi) is min(max(x, lo), hi)
+        if isinstance(self._act_span, slice):
+            np.minimum(a, self._tau_hi, out=d.ctrl[self._act_span])
+        else:
+            d.ctrl[self._act_span] = np.minimum(a, self._tau_hi)
+
     def _observe(self) -> LowState:
-        raw = self._data.sensordata[self._idx.sensor]
+        raw = self._data.sensordata[self._sensor_span]
         return self._sensors.observe(raw, self._applied_tau, self._data.time, self._wireless_remote)
 
     # ---- ground truth -------------------------------------------------------------------------
     def _foot_contacts(self) -> tuple:
         """(contact (4,) bool, force of the terrain on each foot, world frame (4, 3) N)."""
-        m, d, idx = self._model, self._data, self._idx
+        m, d = self._model, self._data
         contact = np.zeros(NUM_LEGS, dtype=bool)
         force = np.zeros((NUM_LEGS, 3))
         if d.ncon == 0:
             return contact, force
-        g1, g2 = d.contact.geom1, d.contact.geom2
-        leg1, leg2 = idx.geom_foot_leg[g1], idx.geom_foot_leg[g2]
-        terr1, terr2 = idx.geom_is_terrain[g1], idx.geom_is_terrain[g2]
-        for i in np.flatnonzero(((leg1 >= 0) & terr2) | ((leg2 >= 0) & terr1)):
-            foot_is_second = leg2[i] >= 0
-            leg = leg2[i] if foot_is_second else leg1[i]
-            mujoco.mj_contactForce(m, d, int(i), self._force6)
+        terrain, foot_leg = self._geom_terrain, self._foot_leg
+        frames = None
+        for i, (g1, g2) in enumerate(d.contact.geom.tolist()):
+            leg = foot_leg.get(g2)
+            foot_is_second = leg is not None and terrain[g1]
+            if not foot_is_second:
+                leg = foot_leg.get(g1)
+                if leg is None or not terrain[g2]:
+                    continue
+            if frames is None:
+                frames = d.contact.frame
+            mujoco.mj_contactForce(m, d, i, self._force6)
             # force in the contact frame acts on geom2 along +normal; rows of frame are the axes
-            f_world = d.contact.frame[i].reshape(3, 3).T @ self._force6[:3]
+            f_world = frames[i].reshape(3, 3).T @ self._force6[:3]
             force[leg] += f_world if foot_is_second else -f_world
             contact[leg] = True
         return contact, force
 
+    def base_truth(self) -> tuple:
+        """Exact trunk state now, without the contact and terrain parts of :meth:`truth`:
+        (position m (3,), quaternion (w, x, y, z) (4,), linear velocity world frame m/s (3,),
+        angular velocity body frame rad/s (3,)), the same values as the fields of
+        :meth:`truth` (fresh arrays; for scoring and tests only)."""
+        d, idx = self._data, self._idx
+        b, v = idx.base_qpos_adr, idx.base_dof_adr
+        pose = d.qpos[b:b + 7].copy()
+        twist = d.qvel[v:v + 6].copy()
+        return pose[:3], pose[3:], twist[:3], twist[3:]
+
     def truth(self) -> GroundTruth:
         """Exact state now (for scoring and tests only; never feed it to the controller)."""
         d, idx = self._data, self._idx
-        b, v = idx.base_qpos_adr, idx.base_dof_adr
-        base_pos = d.qpos[b:b + 3].copy()
+        base_pos, base_quat, lin_vel, ang_vel = self.base_truth()
         contact, force = self._foot_contacts()
         return GroundTruth(
             time_s=float(d.time),
             base_pos=base_pos,
-            base_quat=d.qpos[b + 3:b + 7].copy(),
-            base_lin_vel_world=d.qvel[v:v + 3].copy(),
-            base_ang_vel_body=d.qvel[v + 3:v + 6].copy(),
-            foot_pos_world=d.geom_xpos[idx.foot_geom].copy(),
+            base_quat=base_quat,
+            base_lin_vel_world=lin_vel,
+            base_ang_vel_body=ang_vel,
+            foot_pos_world=d.geom_xpos[idx.foot_geom],  # fancy indexing copies
             foot_contact=contact,
             foot_force_world=force,
-            terrain_height_under_base=float(self._scene.height_at(base_pos[0], base_pos[1])),
+            terrain_height_under_base=float(self._scene.height_at(float(base_pos[0]),
+                                                                  float(base_pos[1]))),
             applied_torque=self._applied_tau.copy(),
             pseudo_contact=self._sensors.pseudo_active.copy(),
         )
+
+    def max_abs_applied_torque(self) -> float:
+        """Largest |torque| of the last physics substep over the 12 motors, N m (no copy)."""
+        tau = self._applied_tau
+        return max(float(tau.max()), -float(tau.min()))
 
     def fell(self) -> bool:
         """True if a trunk, hip or thigh geom touches the terrain, |roll| or |pitch| exceeds
@@ -249,19 +381,18 @@ class Go1Sim:
         no terrain below it)."""
         d, idx = self._data, self._idx
         if d.ncon:
-            g1, g2 = d.contact.geom1, d.contact.geom2
-            hit = (idx.geom_falls[g1] & idx.geom_is_terrain[g2]) | (
-                idx.geom_falls[g2] & idx.geom_is_terrain[g1])
-            if hit.any():
-                return True
+            code = self._geom_fall_code  # a fall geom (1) touching a terrain geom (2): product 2
+            for g1, g2 in d.contact.geom.tolist():
+                if code[g1] * code[g2] == 2:
+                    return True
         b = idx.base_qpos_adr
-        roll, pitch = _roll_pitch(d.qpos[b + 3:b + 7])
+        roll, pitch = _roll_pitch(d.qpos[b + 3:b + 7].tolist())
         if abs(roll) > FALL_TILT_RAD or abs(pitch) > FALL_TILT_RAD:
             return True
-        x, y = float(d.qpos[b]), float(d.qpos[b + 1])
+        x, y, z = d.qpos[b:b + 3].tolist()
         cx, cy, ground = self._terrain_below
         if not math.hypot(x - cx, y - cy) < FALL_HEIGHT_REUSE_M:
             ground = float(self._scene.height_at(x, y))
             self._terrain_below = (x, y, ground)
-        height = d.qpos[b + 2] - ground
-        return not bool(height >= FALL_MIN_HEIGHT_M)  # a NaN height (no ground) is a fall
+        height = z - ground
+        return not height >= FALL_MIN_HEIGHT_M  # a NaN height (no ground) is a fall

@@ -37,6 +37,11 @@ _DEFAULT_FRICTION = (1.0, 0.005, 0.0001)
 ArrayLike = Union[float, np.ndarray]
 
 
+def _is_scalar(value: object) -> bool:
+    """A Python (or numpy float64) number: queried through the scalar path."""
+    return isinstance(value, (float, int))
+
+
 @dataclass
 class Scene:
     """A terrain scene.
@@ -78,17 +83,39 @@ class Scene:
         no_ground = ~np.isfinite(h) | np.isnan(xa) | np.isnan(ya)
         return np.where(no_ground, np.nan, h), gx, gy
 
+    def _top_surface_point(self, x: float, y: float) -> tuple[float, float, float]:
+        """:meth:`_top_surface` at one point with float arithmetic (the same numbers; the
+        simulator asks for one point per tick, where numpy's per-call cost would dominate)."""
+        h = 0.0 if self.floor_friction is not None else -math.inf
+        gx = gy = 0.0
+        for feature in self.features:
+            fh, fgx, fgy = feature.surface_point(x, y)
+            if fh > h:
+                h, gx, gy = fh, fgx, fgy
+        if not math.isfinite(h) or math.isnan(x) or math.isnan(y):
+            h = math.nan
+        return h, gx, gy
+
     def height_at(self, x: ArrayLike, y: ArrayLike) -> ArrayLike:
         """True terrain height (m) at world (x, y) (m); vectorised, broadcasting x and y.
 
         NaN where no ground exists (only possible when the scene removes the floor) and for NaN
         inputs. At a vertical face the height is that of the top surface of the higher side.
         """
+        if _is_scalar(x) and _is_scalar(y):
+            return self._top_surface_point(float(x), float(y))[0]
         h, _, _ = self._top_surface(x, y)
         return float(h) if h.ndim == 0 else h
 
     def normal_at(self, x: ArrayLike, y: ArrayLike) -> np.ndarray:
         """True unit surface normal (world frame, z > 0), shape (3,) or (..., 3)."""
+        if _is_scalar(x) and _is_scalar(y):
+            hp, gxp, gyp = self._top_surface_point(float(x), float(y))
+            n = np.array([-gxp, -gyp, 1.0])
+            n /= np.linalg.norm(n, axis=-1, keepdims=True)
+            if math.isnan(hp):
+                n[:] = np.nan
+            return n
         h, gx, gy = self._top_surface(x, y)
         n = np.stack([-gx, -gy, np.ones_like(gx)], axis=-1)
         n /= np.linalg.norm(n, axis=-1, keepdims=True)

@@ -37,10 +37,19 @@ RAW_DQ = slice(22, 34)
 RAW_FOOT = slice(34, 38)
 RAW_SIZE = 38
 
-# layout of the per-tick standard-normal draw
-_N_GYRO, _N_ACC = slice(0, 3), slice(3, 6)
-_N_Q, _N_DQ, _N_TAU = slice(6, 18), slice(18, 30), slice(30, 42)
-_N_FOOT = slice(42, 46)
+# The per-tick standard-normal draw: gyro (3), accelerometer (3), q, dq, tau_est (12 each),
+# foot force (4).
+_N_SIZE = 46
+
+# Layout of the one buffer a LowState's arrays are views of: quaternion, then the noisy readings
+# in the order of the draw above, so that one addition applies all the noise.
+_S_QUAT, _S_NOISY = slice(0, 4), slice(4, 50)
+_S_IMU = slice(4, 10)  # gyro, accelerometer (the biased readings)
+_S_GYRO, _S_ACC = slice(4, 7), slice(7, 10)
+_S_Q, _S_DQ, _S_JOINTS = slice(10, 22), slice(22, 34), slice(10, 34)
+_S_TAU, _S_FOOT = slice(34, 46), slice(46, 50)
+_S_SIZE = 50
+_RAW_IMU, _RAW_JOINTS = slice(4, 10), slice(10, 34)  # same order in the raw layout
 
 
 def _check_nonneg(name: str, value: float) -> None:
@@ -147,7 +156,12 @@ def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 class SensorModel:
-    """Stateful sensor model: per-episode biases, stance tracking and pseudo-contact windows."""
+    """Stateful sensor model: per-episode biases, stance tracking and pseudo-contact windows.
+
+    :meth:`observe` runs every control tick, so it works in preallocated buffers: the noise is
+    drawn into one, and each LowState's arrays are views of one fresh buffer (a LowState owns
+    its data, so a kept state never changes).
+    """
 
     def __init__(self, config: SensorConfig, seed: int) -> None:
         self.config = config
@@ -158,10 +172,13 @@ class SensorModel:
             np.full(NUM_MOTORS, c.joint_pos_noise_std), np.full(NUM_MOTORS, c.joint_vel_noise_std),
             np.full(NUM_MOTORS, c.tau_est_noise_std), np.full(NUM_LEGS, c.foot_force_noise_std),
         ])
+        self._noise = np.empty(_N_SIZE)
         windows = np.array(c.pseudo_contact_windows, dtype=float).reshape(-1, 3)
         self._win_leg = windows[:, 0].astype(int)
         self._win_t0 = windows[:, 1]
         self._win_t1 = windows[:, 2]
+        self._no_pseudo = c.pseudo_contact_prob == 0.0 and self._win_leg.size == 0
+        self._never_pseudo = np.zeros(NUM_LEGS, dtype=bool)
         self.reset(seed)
 
     def reset(self, seed: int) -> None:
@@ -170,12 +187,15 @@ class SensorModel:
         self._rng = np.random.default_rng(seed)
         self._gyro_bias = self._rng.normal(0.0, 1.0, 3) * c.gyro_bias_std
         self._acc_bias = self._rng.normal(0.0, 1.0, 3) * c.accel_bias_std
+        self._imu_bias = np.concatenate([self._gyro_bias, self._acc_bias])
         self._in_stance = np.zeros(NUM_LEGS, dtype=bool)
         self._rand_t0 = np.full(NUM_LEGS, np.inf)
         self._rand_t1 = np.full(NUM_LEGS, -np.inf)
         self.pseudo_active = np.zeros(NUM_LEGS, dtype=bool)
 
     def _update_pseudo(self, normal_force: np.ndarray, time_s: float) -> np.ndarray:
+        if self._no_pseudo:
+            return self._never_pseudo  # never written to; readers copy it
         c = self.config
         stance = normal_force > c.stance_force_threshold_n
         onset = stance & ~self._in_stance
@@ -198,25 +218,37 @@ class SensorModel:
         """A LowState from exact readings ``raw`` (layout ``RAW_*``; foot entries are normal
         forces in N), the applied torques (N m), the simulation time (s) and the remote bytes."""
         c = self.config
-        noise = self._rng.standard_normal(self._std.size) * self._std
-        quat = raw[RAW_QUAT]
+        noise = self._noise
+        self._rng.standard_normal(out=noise)
+        noise *= self._std
+        out = np.empty(_S_SIZE)
         if c.orientation_noise_std > 0.0:
             half = 0.5 * self._rng.standard_normal(3) * c.orientation_noise_std
             angle = float(np.linalg.norm(half))
             axis_part = half * (math.sin(angle) / angle) if angle > 0.0 else half
-            quat = _quat_mul(quat, np.concatenate([[math.cos(angle)], axis_part]))
+            out[_S_QUAT] = _quat_mul(raw[RAW_QUAT], np.concatenate([[math.cos(angle)], axis_part]))
+        else:
+            out[_S_QUAT] = raw[RAW_QUAT]
+        # each reading is (exact + bias) + noise, in that order of additions
+        np.add(raw[_RAW_IMU], self._imu_bias, out=out[_S_IMU])
+        out[_S_JOINTS] = raw[_RAW_JOINTS]
+        out[_S_TAU] = applied_tau
         normal_force = raw[RAW_FOOT]
-        foot = c.foot_force_scale * normal_force + c.foot_force_offset + noise[_N_FOOT]
-        self.pseudo_active = self._update_pseudo(normal_force, time_s)
-        foot = np.where(self.pseudo_active,
-                        np.minimum(c.pseudo_contact_gain * foot, c.pseudo_contact_ceiling), foot)
+        foot = out[_S_FOOT]
+        np.multiply(normal_force, c.foot_force_scale, out=foot)
+        foot += c.foot_force_offset
+        out[_S_NOISY] += noise
+        self.pseudo_active = active = self._update_pseudo(normal_force, time_s)
+        if active is not self._never_pseudo and active.any():
+            foot[active] = np.minimum(c.pseudo_contact_gain * foot[active],
+                                      c.pseudo_contact_ceiling)
         return LowState(
-            quaternion=quat.copy(),
-            gyroscope=raw[RAW_GYRO] + self._gyro_bias + noise[_N_GYRO],
-            accelerometer=raw[RAW_ACC] + self._acc_bias + noise[_N_ACC],
-            q=raw[RAW_Q] + noise[_N_Q],
-            dq=raw[RAW_DQ] + noise[_N_DQ],
-            tau_est=applied_tau + noise[_N_TAU],
+            quaternion=out[_S_QUAT],
+            gyroscope=out[_S_GYRO],
+            accelerometer=out[_S_ACC],
+            q=out[_S_Q],
+            dq=out[_S_DQ],
+            tau_est=out[_S_TAU],
             foot_force=foot,
             tick=int(round(time_s * 1000.0)) % (2**32),
             wireless_remote=wireless_remote,

@@ -2,12 +2,21 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 
 from .appearance import material_name
-from .feature import SOLID_DEPTH, Common, Feature, inside_rectangle, read_frame, rectangle_uv
+from .feature import (
+    SOLID_DEPTH,
+    Common,
+    Feature,
+    inside_rectangle,
+    inside_rectangle_point,
+    read_frame,
+    rectangle_uv,
+)
 from .fields import Fields
 from .frame import PlanarFrame
 from .geoms import add_box
@@ -59,6 +68,10 @@ class BoxFeature(Feature):
         inside = inside_rectangle(u, v, -self.half_length, self.half_length, self.half_width)
         h = np.where(inside, self.top, -np.inf)
         return h, np.zeros_like(h), np.zeros_like(h)
+
+    def surface_local_point(self, u: float, v: float) -> tuple[float, float, float]:
+        inside = inside_rectangle_point(u, v, -self.half_length, self.half_length, self.half_width)
+        return (self.top if inside else -math.inf), 0.0, 0.0
 
     def footprint_local(self) -> list[tuple[float, float]]:
         return rectangle_uv(-self.half_length, self.half_length, self.half_width)

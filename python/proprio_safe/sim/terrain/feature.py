@@ -114,12 +114,27 @@ class Feature(ABC):
     def add_geoms(self, spec: Any) -> None:
         """Add the feature's geoms (and their assets) to ``spec``, named ``common.name*``."""
 
+    def surface_local_point(self, u: float, v: float) -> tuple[float, float, float]:
+        """:meth:`surface_local` at one local point, as floats. Kinds override it with scalar
+        arithmetic that gives the same numbers bit for bit (the simulator queries one point per
+        tick, where numpy's per-call cost would dominate); this default evaluates the vectorised
+        version on 0-d arrays."""
+        h, gu, gv = self.surface_local(np.asarray(u, dtype=float), np.asarray(v, dtype=float))
+        return float(h), float(gu), float(gv)
+
     def surface(self, x: np.ndarray, y: np.ndarray) -> Surface:
         """True top surface at world points (m)."""
         u, v = self.frame.to_local(x, y)
         h, gu, gv = self.surface_local(u, v)
         gx, gy = self.frame.gradient_to_world(gu, gv)
         return Surface(h, gx, gy)
+
+    def surface_point(self, x: float, y: float) -> tuple[float, float, float]:
+        """:meth:`surface` at one world point (m): (height m, dh/dx, dh/dy) as floats."""
+        u, v = self.frame.to_local(x, y)
+        h, gu, gv = self.surface_local_point(u, v)
+        gx, gy = self.frame.gradient_to_world(gu, gv)
+        return h, gx, gy
 
     def footprint(self) -> list[tuple[float, float]]:
         """Footprint corners in world xy (m)."""
@@ -138,6 +153,11 @@ class Feature(ABC):
 def rectangle_uv(u0: float, u1: float, half_width: float) -> list[tuple[float, float]]:
     """Counter-clockwise corners of the local rectangle u in [u0, u1], |v| <= half_width."""
     return [(u0, -half_width), (u1, -half_width), (u1, half_width), (u0, half_width)]
+
+
+def inside_rectangle_point(u: float, v: float, u0: float, u1: float, half_width: float) -> bool:
+    """:func:`inside_rectangle` for one point."""
+    return u >= u0 and u <= u1 and abs(v) <= half_width
 
 
 def inside_rectangle(

@@ -39,8 +39,9 @@ class HeightGrid:
         du, dv = self.spacing
         fc = (u + self.half_u) / du
         fr = (v + self.half_v) / dv
-        c0 = np.clip(np.floor(fc), 0, ncol - 2).astype(np.intp)
-        r0 = np.clip(np.floor(fr), 0, nrow - 2).astype(np.intp)
+        # NaN points (outside anyway) get cell 0 instead of an invalid index
+        c0 = np.clip(np.nan_to_num(np.floor(fc), nan=0.0), 0, ncol - 2).astype(np.intp)
+        r0 = np.clip(np.nan_to_num(np.floor(fr), nan=0.0), 0, nrow - 2).astype(np.intp)
         inside = (np.abs(u) <= self.half_u) & (np.abs(v) <= self.half_v)
         return c0, r0, fc - c0, fr - r0, inside
 

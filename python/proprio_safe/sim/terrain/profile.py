@@ -8,13 +8,22 @@ pieces as ramps and flat ones as platforms.
 
 from __future__ import annotations
 
+import bisect
 import math
 from typing import Any
 
 import numpy as np
 
 from .appearance import material_name
-from .feature import SOLID_DEPTH, Common, Feature, inside_rectangle, read_frame, rectangle_uv
+from .feature import (
+    SOLID_DEPTH,
+    Common,
+    Feature,
+    inside_rectangle,
+    inside_rectangle_point,
+    read_frame,
+    rectangle_uv,
+)
 from .fields import Fields
 from .frame import PlanarFrame
 from .geoms import add_box, add_prism
@@ -48,6 +57,10 @@ class ProfileFeature(Feature):
         self.knots_u = np.concatenate([[0.0], np.cumsum(lengths)])
         self.knots_h = start_height + np.concatenate([[0.0], np.cumsum(lengths * self.slopes)])
         self.base = min(float(self.knots_h.min()), 0.0) - SOLID_DEPTH
+        # float lists for surface_local_point (scalar arithmetic, same operations as numpy's)
+        self._ku: list[float] = self.knots_u.tolist()
+        self._kh: list[float] = self.knots_h.tolist()
+        self._slopes: list[float] = self.slopes.tolist()
 
     @classmethod
     def parse(cls, fields: Fields, common: Common) -> ProfileFeature:
@@ -89,6 +102,17 @@ class ProfileFeature(Feature):
         seg = np.clip(np.searchsorted(self.knots_u, u, side="right") - 1, 0, len(self.slopes) - 1)
         gu = np.where(inside, self.slopes[seg], 0.0)
         return h, gu, np.zeros_like(h)
+
+    def surface_local_point(self, u: float, v: float) -> tuple[float, float, float]:
+        ku, kh = self._ku, self._kh
+        if not inside_rectangle_point(u, v, 0.0, ku[-1], self.half_width):
+            return -math.inf, 0.0, 0.0
+        j = bisect.bisect_right(ku, u) - 1  # ku[j] <= u < ku[j + 1], or u == ku[-1]
+        if j == len(ku) - 1 or ku[j] == u:
+            h = kh[j]  # np.interp returns the knot value exactly at a knot
+        else:
+            h = (kh[j + 1] - kh[j]) / (ku[j + 1] - ku[j]) * (u - ku[j]) + kh[j]
+        return h, self._slopes[min(max(j, 0), len(self._slopes) - 1)], 0.0
 
     def footprint_local(self) -> list[tuple[float, float]]:
         return rectangle_uv(0.0, self.length, self.half_width)

@@ -123,6 +123,11 @@ class RoughFeature(Feature):
         h, gu, gv, inside = self.grid.sample(u, v)
         return np.where(inside, h, -np.inf), np.where(inside, gu, 0.0), np.where(inside, gv, 0.0)
 
+    def surface_local_point(self, u: float, v: float) -> tuple[float, float, float]:
+        if not (abs(u) <= self.grid.half_u and abs(v) <= self.grid.half_v):
+            return -math.inf, 0.0, 0.0  # outside the grid (HeightGrid's inside mask)
+        return super().surface_local_point(u, v)
+
     def footprint_local(self) -> list[tuple[float, float]]:
         return rectangle_uv(-self.grid.half_u, self.grid.half_u, self.grid.half_v)
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -13,6 +14,7 @@ from .feature import (
     Feature,
     Segment,
     inside_rectangle,
+    inside_rectangle_point,
     read_frame,
     rectangle_uv,
 )
@@ -74,6 +76,12 @@ class StairsFeature(Feature):
         step = np.clip(np.floor(u / self.run), 0, self.steps - 1)
         h = np.where(inside, self.start_height + (step + 1.0) * self.rise, -np.inf)
         return h, np.zeros_like(h), np.zeros_like(h)
+
+    def surface_local_point(self, u: float, v: float) -> tuple[float, float, float]:
+        if not inside_rectangle_point(u, v, 0.0, self.length, self.half_width):
+            return -math.inf, 0.0, 0.0
+        step = min(max(float(math.floor(u / self.run)), 0.0), float(self.steps - 1))
+        return self.start_height + (step + 1.0) * self.rise, 0.0, 0.0
 
     def footprint_local(self) -> list[tuple[float, float]]:
         return rectangle_uv(0.0, self.length, self.half_width)
