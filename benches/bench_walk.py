@@ -1,58 +1,199 @@
-"""Closed-loop real-time factor of `walk`: MuJoCo simulation + the controller on one core.
+"""Closed-loop real-time factor of `walk` (MuJoCo simulation + the controller on one core) and
+where the wall time goes.
 
-Prints a table and writes JSON (``--json PATH``). Target: real-time factor >= 5x.
+Cases: flat ground on estimates, flat ground on truth, paper_slopes on estimates; each run with
+every MPC execution mode of ``--mpc`` (``sync``, ``async`` or both, the ``[mpc] execution``
+setting). Per run, the share of the walk's wall time spent in
+
+- ``mpc``: the MPC solves, from the controller's solve times (on the solver thread in
+  ``async`` mode, so it may overlap the rest and the shares then sum to more than 100 %);
+- ``ctrl``: the rest of ``Controller.step`` (estimator, gait, leg control, bindings);
+- ``mujoco``: ``mj_step`` / ``mj_step2`` / ``mj_forward``;
+- ``glue``: everything else (the simulator adapter's Python: motor law, sensor model, fall
+  check; truth sampling and scoring; the walk loop).
+
+Prints a table and writes JSON (``--json PATH``). Target: real-time factor >= 5x. The timers
+add two clock reads per timed call (< 1 us each), counted in the timed part.
+
+Run: ``python benches/bench_walk.py --seconds 20 --mpc sync,async --json walk.json``.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import platform
+import time
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Any, Iterator
+
+import mujoco
+import numpy as np
 
 from proprio_safe.config import ControllerConfig
-from proprio_safe.controller import Command
+from proprio_safe.controller import Command, Controller
+from proprio_safe.experiments import walk as walk_module
 from proprio_safe.experiments.walk import run_walk
+from proprio_safe.sim import go1sim as go1sim_module
 
 CASES = (
     ("flat", Command(vx=0.5), "estimate"),
     ("flat", Command(vx=0.5), "truth"),
     ("paper_slopes", Command(vx=0.4), "estimate"),
 )
+MPC_MODES = ("sync", "async")
+TIMED_MUJOCO = ("mj_step", "mj_step2", "mj_forward")
+
+
+class _Clock:
+    """Accumulated wall time of the timed calls of one run, s."""
+
+    def __init__(self) -> None:
+        self.controller_s = 0.0
+        self.mujoco_s = 0.0
+        self.controller: Any = None  # the walk's controller, for its solve times
+
+
+class _TimedMujoco:
+    """Stands in for the ``mujoco`` module inside the simulator adapter: the physics calls are
+    timed, everything else is MuJoCo's own."""
+
+    def __init__(self, clock: _Clock) -> None:
+        for name in TIMED_MUJOCO:
+            setattr(self, name, self._timed(getattr(mujoco, name), clock))
+
+    @staticmethod
+    def _timed(fn: Any, clock: _Clock) -> Any:
+        def call(*args: Any) -> Any:
+            t0 = time.perf_counter()
+            try:
+                return fn(*args)
+            finally:
+                clock.mujoco_s += time.perf_counter() - t0
+
+        return call
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(mujoco, name)
+
+
+def _timed_controller(clock: _Clock) -> type:
+    class TimedController(Controller):
+        def step(self, *args: Any, **kwargs: Any) -> Any:
+            clock.controller = self
+            t0 = time.perf_counter()
+            try:
+                return super().step(*args, **kwargs)
+            finally:
+                clock.controller_s += time.perf_counter() - t0
+
+    return TimedController
+
+
+@contextmanager
+def timed(clock: _Clock) -> Iterator[None]:
+    """Times Controller.step and MuJoCo's physics calls of the walks run inside."""
+    saved = (walk_module.Controller, go1sim_module.mujoco)
+    walk_module.Controller = _timed_controller(clock)  # type: ignore[misc]
+    go1sim_module.mujoco = _TimedMujoco(clock)  # type: ignore[assignment]
+    try:
+        yield
+    finally:
+        walk_module.Controller, go1sim_module.mujoco = saved  # type: ignore[misc]
+
+
+def config_for(source: str, mode: str) -> ControllerConfig:
+    """The controller configuration of a case: state source and MPC execution mode
+    (``[mpc] execution``; ``latency_ticks`` None: sync inline, async real time)."""
+    cfg = ControllerConfig(state_source=source)
+    mpc_fields = {f.name for f in dataclasses.fields(cfg.mpc)}
+    if "execution" not in mpc_fields:
+        if mode == "sync":
+            return cfg  # a build without the setting solves inline, which is "sync"
+        raise SystemExit(
+            f"--mpc {mode}: this build's MpcConfig has no 'execution' setting (only sync)"
+        )
+    return dataclasses.replace(
+        cfg, mpc=dataclasses.replace(cfg.mpc, execution=mode, latency_ticks=None)
+    )
+
+
+def run_case(scene: str, command: Command, source: str, mode: str, seconds: float
+             ) -> dict[str, Any]:
+    """One timed walk; the row of the table and the JSON."""
+    clock = _Clock()
+    with timed(clock):
+        t0 = time.perf_counter()
+        r = run_walk(scene, command=command, seconds=seconds,
+                     config=config_for(source, mode))
+        total = time.perf_counter() - t0
+    wall = r["sim_time_s"] / r["realtime_factor"]  # the tick loop's wall time
+    solves = r["mpc_solve_ms"]
+    mpc_s = 1e-3 * float(np.sum(clock.controller.solve_times_ms()))
+    inline_mpc = mpc_s if mode == "sync" else 0.0
+    shares = {
+        "mpc": mpc_s / wall,
+        "ctrl": max(clock.controller_s - inline_mpc, 0.0) / wall,
+        "mujoco": clock.mujoco_s / wall,
+        "glue": max(wall - clock.controller_s - clock.mujoco_s, 0.0) / wall,
+    }
+    return {
+        "scene": scene,
+        "state_source": source,
+        "mpc_execution": mode,
+        "sim_time_s": r["sim_time_s"],
+        "loop_wall_s": wall,
+        "setup_and_scoring_wall_s": total - wall,
+        "realtime_factor": r["realtime_factor"],
+        "wall_share": shares,
+        "mpc_solve_ms": solves,
+        "fell": r["fell"],
+    }
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--seconds", type=float, default=20.0)
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--seconds", type=float, default=20.0, help="simulated time per run, s")
+    parser.add_argument("--mpc", default="sync",
+                        help="comma-separated MPC execution modes to run: sync, async")
     parser.add_argument("--json", default="target/bench/walk.json")
     args = parser.parse_args()
+    modes = [m.strip() for m in args.mpc.split(",") if m.strip()]
+    bad = [m for m in modes if m not in MPC_MODES]
+    if not modes or bad:
+        parser.error(f"--mpc: {args.mpc!r} (expected a comma-separated list of {MPC_MODES})")
+    for mode in modes:
+        config_for("estimate", mode)  # refuse a mode this build lacks before running anything
     rows = []
     print(
-        f"{'scene':14s} {'state':9s} {'sim s':>6s} {'RTF':>6s} "
-        f"{'MPC med ms':>11s} {'MPC p99 ms':>11s}"
+        f"{'scene':13s} {'state':9s} {'mpc':6s} {'sim s':>6s} {'RTF':>6s} "
+        f"{'mpc%':>5s} {'ctrl%':>5s} {'mujo%':>5s} {'glue%':>5s} "
+        f"{'MPC med ms':>10s} {'p99 ms':>7s}"
     )
-    for scene, cmd, source in CASES:
-        r = run_walk(
-            scene, command=cmd, seconds=args.seconds, config=ControllerConfig(state_source=source)
-        )
-        row = {
-            "scene": scene,
-            "state_source": source,
-            "sim_time_s": r["sim_time_s"],
-            "realtime_factor": r["realtime_factor"],
-            "mpc_solve_ms": r["mpc_solve_ms"],
-            "fell": r["fell"],
-        }
-        rows.append(row)
-        print(
-            f"{scene:14s} {source:9s} {r['sim_time_s']:6.1f} {r['realtime_factor']:6.2f} "
-            f"{r['mpc_solve_ms']['median']:11.3f} {r['mpc_solve_ms']['p99']:11.3f}"
-        )
+    for mode in modes:
+        for scene, cmd, source in CASES:
+            row = run_case(scene, cmd, source, mode, args.seconds)
+            rows.append(row)
+            s = row["wall_share"]
+            print(
+                f"{scene:13s} {source:9s} {mode:6s} {row['sim_time_s']:6.1f} "
+                f"{row['realtime_factor']:6.2f} {100 * s['mpc']:5.1f} {100 * s['ctrl']:5.1f} "
+                f"{100 * s['mujoco']:5.1f} {100 * s['glue']:5.1f} "
+                f"{row['mpc_solve_ms']['median']:10.3f} {row['mpc_solve_ms']['p99']:7.3f}"
+                + ("  FELL" if row["fell"] else "")
+            )
     print("target: real-time factor >= 5x (one core; other load on the machine lowers it)")
     out = {
         "bench": "walk_realtime_factor",
-        "machine": {"cpus": os.cpu_count(), "python": platform.python_version()},
+        "seconds": args.seconds,
+        "machine": {
+            "cpus": os.cpu_count(),
+            "python": platform.python_version(),
+            "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
+        },
         "rows": rows,
     }
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
