@@ -148,7 +148,6 @@ def run_walk(
     n_ticks = int(round(seconds / sim.control_dt))
     vel_body: list[np.ndarray] = []
     heights: list[float] = []
-    max_tau = 0.0
     fell = False
     fell_at: Optional[float] = None
     wall0 = time.perf_counter()
@@ -158,15 +157,16 @@ def run_walk(
     # ticks; the controller on truth reads the trunk state every tick; the fall check runs every
     # tick.
     base_now = sim.base_truth()
+    torques = np.zeros((n_ticks, sim.applied_torque.size))  # the peak is taken at the end
+    ticks_run = 0
     for tick in range(n_ticks):
         t = tick * sim.control_dt
         cmd = route.command_at(t)
         base = _base_state(scene_obj, *base_now) if use_truth else None
         motor = controller.step(state, cmd, base)
         state = sim.step(motor)
-        peak = sim.max_abs_applied_torque()
-        if peak > max_tau:
-            max_tau = peak
+        torques[tick] = sim.applied_torque
+        ticks_run = tick + 1
         if tick % MAP_EVERY == MAP_EVERY - 1:
             scorer.maps.add(controller.map_arrays())
         if frame_callback is not None and tick % frame_every == 0:
@@ -200,6 +200,7 @@ def run_walk(
             fell_at = t
             break
     wall = time.perf_counter() - wall0
+    max_tau = float(np.max(np.abs(torques[:ticks_run]))) if ticks_run else 0.0
     truth = sim.truth()
     scorer.maps.add(controller.map_arrays())
     sim_time = sim.time

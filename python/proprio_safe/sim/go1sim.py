@@ -72,6 +72,10 @@ _SERVO_MODES = bytes([MODE_SERVO] * NUM_MOTORS)
 _FLOAT_FIELDS = ("tau", "q", "dq", "kp", "kd")
 
 
+def _view(array: np.ndarray, span: Union[slice, np.ndarray]) -> Optional[np.ndarray]:
+    return array[span] if isinstance(span, slice) else None
+
+
 def _span(indices: np.ndarray) -> Union[slice, np.ndarray]:
     """A slice for consecutive increasing indices (numpy then returns views), else the indices."""
     idx = np.asarray(indices)
@@ -80,8 +84,12 @@ def _span(indices: np.ndarray) -> Union[slice, np.ndarray]:
     return idx
 
 
+_F64 = np.dtype(np.float64)
+_SHAPE12 = (NUM_MOTORS,)
+
+
 def _is_float12(a: object) -> bool:
-    return type(a) is np.ndarray and a.shape == (NUM_MOTORS,) and a.dtype == np.float64
+    return type(a) is np.ndarray and a.shape == _SHAPE12 and a.dtype is _F64  # type: ignore
 
 
 class SimulationDivergedError(RuntimeError):
@@ -136,9 +144,16 @@ class Go1Sim:
 
     def _init_tick_buffers(self) -> None:
         d, idx = self._data, self._idx
-        # views into MuJoCo's arrays (copies only where a foreign model's indices are scattered)
+        # Views of MuJoCo's arrays (d keeps its buffers for its lifetime). The motor-order parts
+        # are views where the model's indices are consecutive (the Go1 written here), else
+        # they are gathered per use (None).
+        self._qpos, self._qvel, self._ctrl = d.qpos, d.qvel, d.ctrl
         self._qpos_span, self._dof_span = _span(idx.qpos_adr), _span(idx.dof_adr)
         self._act_span, self._sensor_span = _span(idx.actuator), _span(idx.sensor)
+        self._q_view = _view(self._qpos, self._qpos_span)
+        self._dq_view = _view(self._qvel, self._dof_span)
+        self._ctrl_view = _view(self._ctrl, self._act_span)
+        self._raw_view = _view(d.sensordata, self._sensor_span)
         self._warnings = d.warning.number  # a view: MuJoCo's warning counters
         # the command of the current tick: tau, q, dq, kp, kd (a validated copy)
         self._cmd_rows = tuple(np.zeros((len(_FLOAT_FIELDS), NUM_MOTORS)))
@@ -237,7 +252,7 @@ class Go1Sim:
         """
         self._load_command(cmd)
         m, d = self._model, self._data
-        if self._evaluated == (d.qpos.tobytes(), d.qvel.tobytes()):
+        if self._evaluated == (self._qpos.tobytes(), self._qvel.tobytes()):
             # mj_forward has just evaluated this state: mj_step = checks + mj_step1 + mj_step2,
             # and mj_step1's results are already in d
             mujoco.mj_checkPos(m, d)
@@ -250,7 +265,7 @@ class Go1Sim:
         for _ in range(self._substeps - 1):
             self._apply_motor_law()
             mujoco.mj_step(m, d)
-        self._applied_tau = d.ctrl[self._act_span].copy()
+        self._applied_tau = self._ctrl[self._act_span].copy()
         mujoco.mj_forward(m, d)
         w = self._warnings
         if w[_DIVERGENCE_WARNINGS[0]] or w[_DIVERGENCE_WARNINGS[1]] or w[_DIVERGENCE_WARNINGS[2]]:
@@ -263,8 +278,7 @@ class Go1Sim:
         return self._observe()
 
     def _remember_evaluated(self) -> None:
-        d = self._data
-        self._evaluated = (d.qpos.tobytes(), d.qvel.tobytes())
+        self._evaluated = (self._qpos.tobytes(), self._qvel.tobytes())
 
     def _load_command(self, cmd: MotorCommand) -> None:
         """Validate ``cmd`` (as :meth:`MotorCommand.validate`) and hold a copy for the tick's
@@ -287,14 +301,14 @@ class Go1Sim:
         self._cmd_mode = None if self._cmd_all_servo else np.array(cmd.mode, dtype=np.uint8)
 
     def _apply_motor_law(self) -> None:
-        """d.ctrl = motor_law(command, q, dq), clamped to the torque limits, without allocating:
+        """ctrl = motor_law(command, q, dq), clamped to the torque limits, without allocating:
         the same operations in the same order as :func:`~proprio_safe.lowlevel.motor_law`."""
-        d = self._data
-        q, dq = d.qpos[self._qpos_span], d.qvel[self._dof_span]
+        q = self._q_view if self._q_view is not None else self._qpos[self._qpos_span]
+        dq = self._dq_view if self._dq_view is not None else self._qvel[self._dof_span]
         tau_ff, q_des, dq_des, kp, kd = self._cmd_rows
         if not self._cmd_all_servo:
             cmd = MotorCommand(tau=tau_ff, q=q_des, dq=dq_des, kp=kp, kd=kd, mode=self._cmd_mode)
-            d.ctrl[self._act_span] = motor_law(cmd, q, dq)
+            self._ctrl[self._act_span] = motor_law(cmd, q, dq)
             return
         a, b = self._law_a, self._law_b
         np.subtract(q_des, q, out=a)
@@ -304,13 +318,14 @@ class Go1Sim:
         np.multiply(kd, b, out=b)
         np.add(a, b, out=a)
         np.maximum(a, self._tau_lo, out=a)  # np.clip(x, lo, hi) is min(max(x, lo), hi)
-        if isinstance(self._act_span, slice):
-            np.minimum(a, self._tau_hi, out=d.ctrl[self._act_span])
+        if self._ctrl_view is not None:
+            np.minimum(a, self._tau_hi, out=self._ctrl_view)
         else:
-            d.ctrl[self._act_span] = np.minimum(a, self._tau_hi)
+            self._ctrl[self._act_span] = np.minimum(a, self._tau_hi)
 
     def _observe(self) -> LowState:
-        raw = self._data.sensordata[self._sensor_span]
+        raw = self._raw_view if self._raw_view is not None else (
+            self._data.sensordata[self._sensor_span])
         return self._sensors.observe(raw, self._applied_tau, self._data.time, self._wireless_remote)
 
     # ---- ground truth -------------------------------------------------------------------------
@@ -370,11 +385,6 @@ class Go1Sim:
             pseudo_contact=self._sensors.pseudo_active.copy(),
         )
 
-    def max_abs_applied_torque(self) -> float:
-        """Largest |torque| of the last physics substep over the 12 motors, N m (no copy)."""
-        tau = self._applied_tau
-        return max(float(tau.max()), -float(tau.min()))
-
     def fell(self) -> bool:
         """True if a trunk, hip or thigh geom touches the terrain, |roll| or |pitch| exceeds
         60 deg, or the trunk origin is less than 0.12 m above the terrain below it (or there is
@@ -386,10 +396,11 @@ class Go1Sim:
                 if code[g1] * code[g2] == 2:
                     return True
         b = idx.base_qpos_adr
-        roll, pitch = _roll_pitch(d.qpos[b + 3:b + 7].tolist())
+        pose = self._qpos[b:b + 7].tolist()
+        roll, pitch = _roll_pitch(pose[3:])
         if abs(roll) > FALL_TILT_RAD or abs(pitch) > FALL_TILT_RAD:
             return True
-        x, y, z = d.qpos[b:b + 3].tolist()
+        x, y, z = pose[:3]
         cx, cy, ground = self._terrain_below
         if not math.hypot(x - cx, y - cy) < FALL_HEIGHT_REUSE_M:
             ground = float(self._scene.height_at(x, y))
