@@ -9,7 +9,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from proprio_safe.lowlevel import TORQUE_LIMITS, LowLevelError, LowState, MotorCommand
+from proprio_safe.lowlevel import (
+    TORQUE_LIMITS,
+    LowLevelError,
+    LowState,
+    MotorCommand,
+    motor_law,
+)
 from proprio_safe.sim.go1_model import build_model, go1_spec, pose_q
 from proprio_safe.sim.go1sim import Go1Sim, SimulationDivergedError
 from proprio_safe.sim.instrument import JOINT_NAMES_MODEL
@@ -409,3 +415,133 @@ def test_sensor_noise_has_the_configured_spread():
     assert np.std(err_tau) == pytest.approx(config.tau_est_noise_std, rel=0.1)
     # the rotation angle of 3-axis small-angle noise has rms sqrt(3) * std
     assert np.sqrt(np.mean(np.square(angle))) == pytest.approx(math.sqrt(3) * 0.01, rel=0.1)
+
+
+# ---- the lean tick reproduces the plain formulation --------------------------------------------
+def _random_command(rng: np.random.Generator) -> MotorCommand:
+    cmd = MotorCommand.zeros()
+    cmd.q[:] = pose_q("stand") + rng.normal(0.0, 0.3, 12)
+    cmd.dq[:] = rng.normal(0.0, 2.0, 12)
+    cmd.kp[:] = rng.uniform(0.0, 300.0, 12)  # large gains saturate some motors
+    cmd.kd[:] = rng.uniform(0.0, 5.0, 12)
+    cmd.tau[:] = rng.normal(0.0, 10.0, 12)
+    cmd.mode[rng.random(12) < 0.2] = 0x00  # some motors in damping mode
+    return cmd
+
+
+def test_motor_law_of_a_substep_equals_lowlevel_motor_law_bit_for_bit():
+    # one substep per tick: the applied torque is the law at the state before the step
+    sim = Go1Sim("flat", control_dt=0.002, physics_dt=0.002)
+    sim.reset()
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        q = sim.data.qpos[sim.indices.qpos_adr].copy()
+        dq = sim.data.qvel[sim.indices.dof_adr].copy()
+        cmd = _random_command(rng)
+        sim.step(cmd)
+        np.testing.assert_array_equal(sim.applied_torque, motor_law(cmd, q, dq))
+
+
+def _plain_tick(model: mujoco.MjModel, data: mujoco.MjData, sim: Go1Sim, cmd: MotorCommand,
+                substeps: int) -> None:
+    idx = sim.indices
+    for _ in range(substeps):
+        data.ctrl[idx.actuator] = motor_law(cmd, data.qpos[idx.qpos_adr], data.qvel[idx.dof_adr])
+        mujoco.mj_step(model, data)
+    mujoco.mj_forward(model, data)
+
+
+@pytest.mark.parametrize("write_state", [False, True])
+def test_tick_equals_motor_law_and_mj_step_per_substep_then_mj_forward(write_state):
+    # Go1Sim runs only mj_step2 for a tick's first substep after its own mj_forward, and the
+    # full mj_step when the state was written in between; both give the plain result exactly.
+    sim = Go1Sim("slope15", seed=2)
+    sim.reset()
+    rng = np.random.default_rng(4)
+    for k in range(40):
+        cmd = stand_cmd() if k % 2 else _random_command(rng)
+        if write_state and k % 10 == 5:
+            sim.data.qvel[sim.indices.dof_adr[0]] += 0.3
+            sim.data.qpos[sim.indices.qpos_adr[4]] += 0.01
+        plain = mujoco.MjData(sim.model)
+        for name in ("qpos", "qvel", "qacc_warmstart", "ctrl"):
+            getattr(plain, name)[:] = getattr(sim.data, name)
+        plain.time = sim.data.time
+        _plain_tick(sim.model, plain, sim, cmd, 2)
+        sim.step(cmd)
+        for name in ("qpos", "qvel", "sensordata"):
+            np.testing.assert_array_equal(getattr(sim.data, name), getattr(plain, name), name)
+
+
+def _open_loop_run(seconds: float = 1.0) -> tuple:
+    """A seeded run of the adapter alone (no controller): joint PD stepping in place on the
+    15 deg slope, a saturating gain burst, one leg in damping mode for 10 ticks, orientation
+    noise, random and explicit pseudo-contacts; truth sampled every 5th tick."""
+    sensors = SensorConfig(orientation_noise_std=0.002, pseudo_contact_prob=0.5,
+                           pseudo_contact_windows=((2, 0.2, 0.3),))
+    sim = Go1Sim("slope15", seed=11, sensors=sensors)
+    sim.reset()
+    stand = pose_q("stand")
+    phase = np.repeat([0.0, math.pi, math.pi, 0.0], 3)
+    states, truths, falls = [], [], 0
+    for k in range(int(round(seconds / sim.control_dt))):
+        t = k * sim.control_dt
+        cmd = MotorCommand.zeros()
+        cmd.q[:] = stand + np.tile([0.0, 0.1, -0.2], 4) * np.sin(2 * math.pi * 2.0 * t + phase)
+        cmd.kp[:] = 300.0 if 0.5 <= t < 0.51 else 80.0
+        cmd.kd[:] = 2.0
+        cmd.tau[:] = np.tile([0.0, 0.0, -2.0], 4)
+        if 0.7 <= t < 0.72:
+            cmd.mode[3:6] = 0x00
+        states.append(sim.step(cmd))
+        if k % 5 == 0:
+            truths.append(sim.truth())
+        falls += sim.fell()
+    return sim, states, truths, falls
+
+
+def test_seeded_one_second_run_reproduces_the_trajectory_recorded_before_the_lean_tick():
+    # Recorded with the plain formulation of the adapter (motor law and mj_step per substep,
+    # mj_forward, allocating sensor model), before the per-tick work was made lean. On the
+    # machine that recorded them the values match exactly; the tolerance only absorbs
+    # floating-point differences between platforms.
+    sim, states, truths, falls = _open_loop_run()
+    sums = {name: float(np.sum([getattr(s, name) for s in states]))
+            for name in ("quaternion", "gyroscope", "accelerometer", "q", "dq", "tau_est",
+                         "foot_force")}
+    recorded = {
+        "quaternion": 342.91618447631635, "gyroscope": -143.23442813842675,
+        "accelerometer": 6616.809678745291, "q": -2043.3469683550156,
+        "dq": -215.66620257964317, "tau_est": 16214.848436523296,
+        "foot_force": 39372.332769817105,
+    }
+    for name, value in recorded.items():
+        assert sums[name] == pytest.approx(value, rel=1e-10, abs=1e-10), name
+    assert falls == 0
+    assert sum(int(t.foot_contact.sum()) for t in truths) == 181
+    assert sum(int(t.pseudo_contact.sum()) for t in truths) == 50
+    for got, want in (
+        (sum(float(t.foot_force_world.sum()) for t in truths), 7970.68117418053),
+        (sum(t.terrain_height_under_base for t in truths), 102.27484877041752),
+        (sum(float(t.applied_torque.sum()) for t in truths), 3227.2842552956663),
+        (sum(float(t.foot_pos_world.sum()) for t in truths), 432.8720658379703),
+    ):
+        assert got == pytest.approx(want, rel=1e-10, abs=1e-10)
+    final_qpos = [
+        -0.3144214552032949, 0.014853448878142321, 1.306737243791532, 0.9289799681078106,
+        0.013986882394208153, -0.365100949785534, 0.05917670522260436, 0.01669961107483684,
+        0.8644404243156343, -1.7554340935578792, 0.0012829787832085325, 0.9401636145483203,
+        -1.887913964159207, 0.014446967062783733, 0.9508189985729354, -1.998589409486444,
+        -0.04363032120950731, 0.6306122573223951, -1.7700085644222365,
+    ]
+    np.testing.assert_allclose(sim.data.qpos, final_qpos, rtol=1e-10, atol=1e-10)
+
+
+def test_lowstates_own_their_data_across_ticks():
+    # each LowState's arrays are views of one fresh buffer per tick: a kept state never changes
+    sim = Go1Sim("flat", seed=1)
+    first = sim.reset()
+    kept = as_vector(first).copy()
+    for _ in range(5):
+        sim.step(stand_cmd())
+    np.testing.assert_array_equal(as_vector(first), kept)

@@ -166,6 +166,32 @@ def test_height_at_is_vectorised_and_returns_float_for_scalars():
     assert np.all(np.isnan(scene.normal_at(0.0, float("nan"))))
 
 
+@pytest.mark.parametrize("name", list_scenes())
+def test_point_queries_equal_the_vectorised_ones_bit_for_bit(name):
+    # height_at / normal_at of one float point take a scalar path (the simulator's per-tick
+    # queries); it must give exactly the vectorised numbers, at random points, footprint corners,
+    # profile knots and stair noses, and NaN for NaN input.
+    scene = load_scene(name)
+    rng = np.random.default_rng(0)
+    xmin, xmax, ymin, ymax = scene.bounds()
+    pts = list(zip(rng.uniform(xmin - 1, xmax + 1, 400), rng.uniform(ymin - 1, ymax + 1, 400)))
+    for feature in scene.features:
+        for x, y in feature.footprint():
+            pts += [(x, y), (x + 1e-12, y), (x - 1e-12, y), (x, y + 1e-12)]
+        for u in getattr(feature, "knots_u", []):
+            pts.append(feature.frame.to_world(float(u), 0.0))
+        if hasattr(feature, "run"):  # stairs
+            pts += [feature.frame.to_world(i * feature.run, 0.1) for i in range(feature.steps + 1)]
+    pts += [(math.nan, 0.0), (0.0, math.nan)]
+    xs, ys = np.array(pts).T
+    heights, normals = scene.height_at(xs, ys), scene.normal_at(xs, ys)
+    for i, (x, y) in enumerate(pts):
+        h = scene.height_at(float(x), float(y))
+        assert isinstance(h, float)
+        assert np.array(h).tobytes() == heights[i].tobytes(), (x, y, h, heights[i])
+        assert scene.normal_at(float(x), float(y)).tobytes() == normals[i].tobytes(), (x, y)
+
+
 def test_ramp_scenes_have_over_3m_of_slope_at_their_angle():
     for name, angle in (("ramp10", 10.0), ("ramp15", 15.0), ("ramp20", 20.0)):
         scene = load_scene(name)
