@@ -1,6 +1,7 @@
 """Offline replay of a recorded LowState stream equals the controller's online estimates."""
 
 import numpy as np
+import pytest
 
 from proprio_safe.config import ControllerConfig
 from proprio_safe.controller import Command, Controller
@@ -44,20 +45,26 @@ def _flat_walk(seed, ticks, vx=0.4):
     return recorded, start, swing, sim
 
 
-def test_replay_without_the_schedule_differs_but_stays_close():
+@pytest.fixture(scope="module")
+def flat_walk():
+    """2 s of a 0.4 m/s trot on flat ground (seed 3), replayed by several tests."""
+    return _flat_walk(3, 1000)
+
+
+def test_replay_without_the_schedule_differs_but_stays_close(flat_walk):
     """The schedule only removes lifting legs from the odometry: without it the estimate is
     still sound (a log from another controller), just not identical."""
-    recorded, start, swing, _ = _flat_walk(3, 1000)
+    recorded, start, swing, _ = flat_walk
     with_schedule = replay(recorded, start, ControllerConfig(), swing)
     without = replay(recorded, start, ControllerConfig())
     gap = np.abs(with_schedule["position"] - without["position"]).max()
     assert 0.0 < gap < 0.05, gap
 
 
-def test_touchdown_ramp_setting_reaches_the_estimator():
+def test_touchdown_ramp_setting_reaches_the_estimator(flat_walk):
     from proprio_safe.config import EstimatorConfig
 
-    recorded, start, swing, _ = _flat_walk(4, 600)
+    recorded, start, swing, _ = flat_walk
     ramped = replay(recorded, start, ControllerConfig(), swing)
     at_once = replay(
         recorded, start, ControllerConfig(estimator=EstimatorConfig(touchdown_ramp_s=0.0)), swing

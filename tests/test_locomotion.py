@@ -77,9 +77,15 @@ def test_walks_up_and_down_a_ramp_at_0_4_mps(scene):
     assert _close(result["mean_velocity"]["vx"], 0.4 * math.cos(math.radians(10)))
 
 
-@pytest.mark.parametrize("scene", ["paper_slopes", "unstructured"])
-def test_crosses_uneven_scenes_at_0_4_mps(scene):
-    result = run_walk(scene, command=Command(vx=0.4), seconds=20.0, seed=4)
+def test_crosses_paper_slopes_at_0_4_mps(paper_slopes_walk):
+    # the session's 22 s walk (seed 4); its first 20 s are this test's 20 s walk, tick for tick
+    result = paper_slopes_walk
+    assert not result["fell"], f"fell at {result['fell_at_s']} s"
+    assert result["x_after_20_s"] > 6.0, result["x_after_20_s"]
+
+
+def test_crosses_unstructured_terrain_at_0_4_mps():
+    result = run_walk("unstructured", command=Command(vx=0.4), seconds=20.0, seed=4)
     assert not result["fell"], f"fell at {result['fell_at_s']} s"
     assert result["final_position"][0] > 6.0, result["final_position"]
 

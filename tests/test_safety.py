@@ -106,9 +106,14 @@ def _walk_config(cbf: bool) -> ControllerConfig:
 
 
 @pytest.mark.parametrize("scene, seconds, min_x", [("flat", 8.0, 2.5), ("paper_slopes", 22.0, 8.6)])
-def test_no_hazard_is_invented_on_walkable_terrain(scene, seconds, min_x):
-    with_cbf = run_walk(scene, command=Command(vx=0.4), seconds=seconds, seed=4,
-                        config=_walk_config(True))
+def test_no_hazard_is_invented_on_walkable_terrain(scene, seconds, min_x, paper_slopes_walk):
+    if scene == "paper_slopes":
+        # the session's walk is exactly this run: seed 4, 22 s, the default (CBFs on) config
+        assert _walk_config(True) == ControllerConfig()
+        with_cbf = paper_slopes_walk
+    else:
+        with_cbf = run_walk(scene, command=Command(vx=0.4), seconds=seconds, seed=4,
+                            config=_walk_config(True))
     without_cbf = run_walk(scene, command=Command(vx=0.4), seconds=seconds, seed=4,
                            config=_walk_config(False))
     assert not with_cbf["fell"] and not without_cbf["fell"]
