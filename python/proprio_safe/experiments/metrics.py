@@ -45,8 +45,8 @@ class MapArchive:
         ix0 = int(round(float(arrays["x0"]) / res))
         iy0 = int(round(float(arrays["y0"]) / res))
         rows, cols = np.nonzero(known)
-        for r, c in zip(rows.tolist(), cols.tolist()):
-            self.cells[(ix0 + c, iy0 + r)] = float(heights[r, c])
+        keys = zip((ix0 + cols).tolist(), (iy0 + rows).tolist())
+        self.cells.update(zip(keys, heights[rows, cols].astype(float).tolist()))
 
     def score(self, scene: Scene, path_xy: np.ndarray) -> dict[str, float]:
         """RMSE against ``scene.height_at`` and coverage over cells within PATH_BAND_M of the
@@ -54,15 +54,18 @@ class MapArchive:
         if self.resolution is None or len(path_xy) == 0:
             return {"map_rmse_m": math.nan, "map_coverage": 0.0, "map_cells_scored": 0}
         res = self.resolution
-        band = set()
+        # cells whose centre lies within the band of some path point, in the order point, dx, dy
         reach = int(math.ceil(PATH_BAND_M / res))
-        for x, y in path_xy[:: max(1, len(path_xy) // 2000)]:
-            ix, iy = int(math.floor(x / res)), int(math.floor(y / res))
-            for dx in range(-reach, reach + 1):
-                for dy in range(-reach, reach + 1):
-                    cx, cy = (ix + dx + 0.5) * res, (iy + dy + 0.5) * res
-                    if (cx - x) ** 2 + (cy - y) ** 2 <= PATH_BAND_M**2:
-                        band.add((ix + dx, iy + dy))
+        pts = np.asarray(path_xy, dtype=float)[:: max(1, len(path_xy) // 2000)]
+        offsets = np.arange(-reach, reach + 1)
+        dx = np.repeat(offsets, offsets.size)[None, :]
+        dy = np.tile(offsets, offsets.size)[None, :]
+        kx = np.floor(pts[:, :1] / res).astype(int) + dx
+        ky = np.floor(pts[:, 1:2] / res).astype(int) + dy
+        near = ((kx + 0.5) * res - pts[:, :1]) ** 2 + ((ky + 0.5) * res - pts[:, 1:2]) ** 2 <= (
+            PATH_BAND_M**2
+        )
+        band = set(zip(kx[near].tolist(), ky[near].tolist()))
         if not band:
             return {"map_rmse_m": math.nan, "map_coverage": 0.0, "map_cells_scored": 0}
         known = [(k, self.cells[k]) for k in band if k in self.cells]
