@@ -249,6 +249,10 @@ class Go1Sim:
         applied. Each physics substep applies ``motor_law(cmd, q, dq)`` (clamped to the torque
         limits) at the current joint state. Raises :class:`SimulationDivergedError` if MuJoCo had to
         reset a diverged state (instead of returning readings of the reset state).
+
+        Writing ``data.qpos`` / ``data.qvel`` between ticks is detected (the tick then starts
+        with a full ``mj_step``); after changing the *model* between ticks, call
+        ``mujoco.mj_forward`` before the next step.
         """
         self._load_command(cmd)
         m, d = self._model, self._data
