@@ -16,15 +16,16 @@ from ..sim.scene import Scene
 PATH_BAND_M = 0.15
 
 
-def _rotation(q: np.ndarray) -> np.ndarray:
-    w, x, y, z = q
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+def _body_z(q: np.ndarray) -> np.ndarray:
+    """Body z axis in the world of a unit quaternion (w, x, y, z), body to world: the third
+    column of its rotation matrix."""
+    w, x, y, z = np.asarray(q, dtype=float).tolist()
+    return np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
+
+
+def _clip_unit(c: float) -> float:
+    """``float(np.clip(c, -1, 1))`` for a float (NaN stays NaN)."""
+    return min(max(c, -1.0), 1.0)
 
 
 class MapArchive:
@@ -44,8 +45,8 @@ class MapArchive:
         ix0 = int(round(float(arrays["x0"]) / res))
         iy0 = int(round(float(arrays["y0"]) / res))
         rows, cols = np.nonzero(known)
-        for r, c in zip(rows.tolist(), cols.tolist()):
-            self.cells[(ix0 + c, iy0 + r)] = float(heights[r, c])
+        keys = zip((ix0 + cols).tolist(), (iy0 + rows).tolist())
+        self.cells.update(zip(keys, heights[rows, cols].astype(float).tolist()))
 
     def score(self, scene: Scene, path_xy: np.ndarray) -> dict[str, float]:
         """RMSE against ``scene.height_at`` and coverage over cells within PATH_BAND_M of the
@@ -53,15 +54,18 @@ class MapArchive:
         if self.resolution is None or len(path_xy) == 0:
             return {"map_rmse_m": math.nan, "map_coverage": 0.0, "map_cells_scored": 0}
         res = self.resolution
-        band = set()
+        # cells whose centre lies within the band of some path point, in the order point, dx, dy
         reach = int(math.ceil(PATH_BAND_M / res))
-        for x, y in path_xy[:: max(1, len(path_xy) // 2000)]:
-            ix, iy = int(math.floor(x / res)), int(math.floor(y / res))
-            for dx in range(-reach, reach + 1):
-                for dy in range(-reach, reach + 1):
-                    cx, cy = (ix + dx + 0.5) * res, (iy + dy + 0.5) * res
-                    if (cx - x) ** 2 + (cy - y) ** 2 <= PATH_BAND_M**2:
-                        band.add((ix + dx, iy + dy))
+        pts = np.asarray(path_xy, dtype=float)[:: max(1, len(path_xy) // 2000)]
+        offsets = np.arange(-reach, reach + 1)
+        dx = np.repeat(offsets, offsets.size)[None, :]
+        dy = np.tile(offsets, offsets.size)[None, :]
+        kx = np.floor(pts[:, :1] / res).astype(int) + dx
+        ky = np.floor(pts[:, 1:2] / res).astype(int) + dy
+        near = ((kx + 0.5) * res - pts[:, :1]) ** 2 + ((ky + 0.5) * res - pts[:, 1:2]) ** 2 <= (
+            PATH_BAND_M**2
+        )
+        band = set(zip(kx[near].tolist(), ky[near].tolist()))
         if not band:
             return {"map_rmse_m": math.nan, "map_coverage": 0.0, "map_cells_scored": 0}
         known = [(k, self.cells[k]) for k in band if k in self.cells]
@@ -105,9 +109,9 @@ class WalkScorer:
         self.vel_err.append(
             np.abs(np.asarray(status["estimate_velocity"]) - np.asarray(truth.base_lin_vel_world))
         )
-        n_true = np.asarray(self.scene.normal_at(p[0], p[1]), dtype=float)
+        n_true = np.asarray(self.scene.normal_at(float(p[0]), float(p[1])), dtype=float)
         n_est = np.asarray(status["estimate_plane_normal"], dtype=float)
-        cosang = float(np.clip(n_true @ n_est / np.linalg.norm(n_est), -1.0, 1.0))
+        cosang = _clip_unit(float(n_true @ n_est / np.linalg.norm(n_est)))
         self.plane_err_deg.append(math.degrees(math.acos(cosang)))
         est_c = np.asarray(status["contact_estimate"], dtype=bool)
         self.contact_hits += int(np.sum(est_c == np.asarray(truth.foot_contact, dtype=bool)))
@@ -119,10 +123,8 @@ class WalkScorer:
             if margin is not None:
                 self.margins.append(margin)
         # Body attitude vs the true slope seen with the body's heading.
-        r = _rotation(np.asarray(truth.base_quat))
-        body_z = r[:, 2]
         self.attitude_err_deg.append(
-            math.degrees(math.acos(float(np.clip(body_z @ n_true, -1.0, 1.0))))
+            math.degrees(math.acos(_clip_unit(float(_body_z(truth.base_quat) @ n_true))))
         )
 
     def _edge_sides(self) -> list[tuple[np.ndarray, np.ndarray, float]]:
