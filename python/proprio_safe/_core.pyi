@@ -282,7 +282,10 @@ class Controller:
     """The Go1 locomotion controller: one 0.002 s tick per :meth:`step`.
 
     ``config`` is the nested dict of :meth:`proprio_safe.config.ControllerConfig.to_dict`
-    (absent keys keep the defaults). Raises ValueError naming the key for a bad value.
+    (absent keys keep the defaults; ``mpc.execution`` "sync" | "async" and
+    ``mpc.latency_ticks`` int | None choose where and when the MPC is solved). Raises
+    ValueError naming the key for a bad value. With ``mpc.execution = "async"`` the controller
+    owns a solver thread, stopped and joined when the object is freed.
     """
 
     def __init__(self, config: Optional[dict[str, Any]] = None) -> None: ...
@@ -312,7 +315,8 @@ class Controller:
         pitch offset rad, roll offset rad). ``base`` = (position, quaternion, velocity (world),
         omega (body), plane normal, plane d) is required when the state source is "truth".
         Returns (tau N m, q rad, dq rad/s, kp, kd), each (12,), finite and within the torque
-        limits. Raises ValueError naming the field for a non-finite or mis-shaped input."""
+        limits. Raises ValueError naming the field for a non-finite or mis-shaped input.
+        Releases the GIL while the tick runs (the inputs are copied first)."""
     def mpc_stats(self) -> dict[str, Any]:
         """``solves``, ``last_solve_time_s``, ``last_iterations``, ``qp_relaxed_count``."""
     def scheduled_swing(self) -> Tuple[bool, bool, bool, bool]:
@@ -322,7 +326,11 @@ class Controller:
         N), MPC counters and the last initial state / reference / prediction, disturbance
         estimates, estimator outputs (position, velocity, plane, contact probabilities and
         decisions, plane cells), the hazard found (``s``, ``s_prime``, ``distance``) or None,
-        ``hazard_solves`` and ``torque_saturations``."""
+        ``hazard_solves`` and ``torque_saturations``; the MPC execution: ``mpc_execution``
+        ("sync" | "async"), ``mpc_latency_ticks`` (int | None), ``mpc_problems``,
+        ``mpc_dropped_problems``, ``mpc_stale_count``, ``mpc_fallback_count``,
+        ``mpc_applied_step`` (int | None), ``mpc_fallback`` (None | "last_good" |
+        "equal_load"), ``mpc_solution_age_s`` (s | None) and ``mpc_wait_time_s`` (s)."""
     def map_arrays(self) -> dict[str, Any]:
         """The estimator's terrain map window (see :meth:`Estimator.map_arrays`)."""
 

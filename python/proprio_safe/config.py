@@ -154,6 +154,15 @@ class MpcConfig:
         max_iter: solver iteration limit (-).
         solve_every_ticks: control ticks (0.002 s) between re-solves, besides the re-solve at
             every contact switch; at most dt / 0.002.
+        execution: ``"sync"`` (solve inline in the tick, the default) or ``"async"`` (solve on
+            a solver thread owned by the controller; the tick only hands problems over and
+            applies the newest solution's force plan at the horizon step of its age).
+        latency_ticks: control ticks d from the tick a problem is built at to the first tick
+            applying its solution, or None. ``"sync"``: the inline solution is held back d
+            ticks (None = 0). ``"async"``: tick k + d waits for the solution of tick k, which
+            makes simulations bit-reproducible; None = real time (never wait; the onboard
+            runner's mode). At most ``round(dt / 0.002) * horizon``; see
+            :func:`proprio_safe.controller.latency_ticks_for`.
     """
 
     horizon: int = 10
@@ -170,6 +179,8 @@ class MpcConfig:
     tol: float = 1e-7
     max_iter: int = 100
     solve_every_ticks: int = 8
+    execution: str = "sync"
+    latency_ticks: int | None = None
 
     def validate(self, prefix: str = "mpc") -> None:
         if not isinstance(self.horizon, int) or not 1 <= self.horizon <= 50:
@@ -195,6 +206,17 @@ class MpcConfig:
                 f"{prefix}.solve_every_ticks: {self.solve_every_ticks!r} is not an integer "
                 f"in [1, {per_step}]"
             )
+        if self.execution not in ("sync", "async"):
+            raise ConfigError(
+                f"{prefix}.execution: {self.execution!r} is not one of 'sync', 'async'"
+            )
+        d = self.latency_ticks
+        if d is not None:
+            max_d = per_step * self.horizon
+            if isinstance(d, bool) or not isinstance(d, int) or not 0 <= d <= max_d:
+                raise ConfigError(
+                    f"{prefix}.latency_ticks: {d!r} is not None or an integer in [0, {max_d}]"
+                )
 
 
 @dataclass(frozen=True)
@@ -347,6 +369,10 @@ def _to_plain(value: Any) -> Any:
     return value
 
 
+# Fields whose default None means "not set" (TOML cannot write None: leave the key out).
+_OPTIONAL_KEYS = frozenset({"mass", "latency_ticks"})
+
+
 def build_dataclass(
     cls: type, data: Mapping[str, Any], prefix: str, exclude: frozenset[str] = frozenset()
 ) -> Any:
@@ -359,8 +385,8 @@ def build_dataclass(
     kwargs: dict[str, Any] = {}
     for key, value in data.items():
         path = f"{prefix}{key}"
-        if value is None and key == "mass":
-            continue  # None keeps the computed default
+        if value is None and key in _OPTIONAL_KEYS:
+            continue  # None keeps the default (computed mass, no latency)
         if key not in known:
             raise ConfigError(f"{path}: unknown key (expected one of {', '.join(sorted(known))})")
         default = getattr(cls(), key)
@@ -373,6 +399,10 @@ def build_dataclass(
                 raise ConfigError(f"{path}: expected true or false, got {value!r}")
             kwargs[key] = value
         elif isinstance(default, int) and not isinstance(default, bool):
+            if not isinstance(value, int) or isinstance(value, bool):
+                raise ConfigError(f"{path}: expected an integer, got {value!r}")
+            kwargs[key] = value
+        elif default is None and key == "latency_ticks":
             if not isinstance(value, int) or isinstance(value, bool):
                 raise ConfigError(f"{path}: expected an integer, got {value!r}")
             kwargs[key] = value

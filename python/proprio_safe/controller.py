@@ -2,7 +2,9 @@
 
 A thin wrapper over the Rust ``_core.Controller``, which runs one 500 Hz tick: leg kinematics,
 state source (the estimator, or a supplied base state), gait, footholds and swing, the CBF-MPC
-(re-solved every MPC step and at every contact switch), and stance/swing leg torques.
+(a problem every MPC step and at every contact switch, solved inline or on the controller's
+solver thread: ``config.mpc.execution`` and ``config.mpc.latency_ticks``, docs/async_mpc.md),
+and stance/swing leg torques. :meth:`Controller.step` releases the GIL while the tick runs.
 """
 
 from __future__ import annotations
@@ -18,6 +20,27 @@ from .config import ControllerConfig
 from .lowlevel import LowState, MotorCommand
 
 GAITS = ("stand", "trot", "walk", "pace", "bound")
+
+
+def latency_ticks_for(solve_time_s: float, dt: float = 0.002) -> int:
+    """The MPC latency in control ticks that covers a measured solve time: ceil(solve / dt).
+
+    Use it for ``ControllerConfig().mpc.latency_ticks`` so that a simulation applies each MPC
+    solution as late as the robot would (e.g. a 6.5 ms solve at dt = 0.002 s gives 4 ticks).
+
+    Args:
+        solve_time_s: solve wall time, s (e.g. a p99 from ``Controller.solve_times_ms()``).
+        dt: control period, s.
+
+    Raises:
+        ValueError: a non-finite or negative solve time, or a non-positive period.
+    """
+    if not (math.isfinite(solve_time_s) and solve_time_s >= 0.0):
+        raise ValueError(f"solve_time_s: {solve_time_s!r} is not a finite time >= 0")
+    if not (math.isfinite(dt) and dt > 0.0):
+        raise ValueError(f"dt: {dt!r} is not a finite period > 0")
+    # The tolerance keeps an exact multiple (0.006 s / 0.002 s) from rounding up a tick.
+    return max(0, math.ceil(solve_time_s / dt - 1e-9))
 
 
 @dataclass(frozen=True)
@@ -191,5 +214,11 @@ class Controller:
         return dict(self._core.map_arrays())
 
     def status(self) -> dict[str, Any]:
-        """Diagnostics of the last tick: state source, base estimate, plane, MPC counters."""
+        """Diagnostics of the last tick: state source, base estimate, plane, MPC counters;
+        among them the MPC execution (``mpc_execution``, ``mpc_latency_ticks``), problems built
+        (``mpc_problems``) and superseded unsolved (``mpc_dropped_problems``), ticks on a
+        fallback (``mpc_fallback_count``; ``mpc_fallback`` of this tick: None, "last_good" or
+        "equal_load") and past the horizon (``mpc_stale_count``), the applied horizon step
+        (``mpc_applied_step``), the applied solution's age (``mpc_solution_age_s``, s) and the
+        time the tick waited for the solver thread (``mpc_wait_time_s``, s)."""
         return dict(self._core.status())

@@ -5,14 +5,28 @@
 mod standing_robot;
 
 use nalgebra::Vector3;
-use proprio_safe::controller::{Controller, ControllerConfig};
+use proprio_safe::controller::{Controller, ControllerConfig, MpcExecution};
 
 /// Allocations clarabel 0.11.1 makes per solve() (its timer tree).
 const CLARABEL_ALLOCATIONS_PER_SOLVE: u64 = 1;
 
 #[test]
 fn controller_tick_allocates_only_clarabels_fixed_amount_per_solve() {
-    let mut c = Controller::new(ControllerConfig::default()).unwrap();
+    check_allocations(ControllerConfig::default());
+}
+
+#[test]
+fn sync_tick_with_latency_allocates_only_clarabels_fixed_amount_per_solve() {
+    // Solutions held back 20 ticks wait in the preallocated ring (two or three at a time).
+    check_allocations(ControllerConfig {
+        mpc_execution: MpcExecution::Sync,
+        mpc_latency_ticks: Some(20),
+        ..ControllerConfig::default()
+    });
+}
+
+fn check_allocations(cfg: ControllerConfig) {
+    let mut c = Controller::new(cfg).unwrap();
     let s0 = standing_robot::sensors(0);
     c.reset(Vector3::new(0.0, 0.0, 0.285), s0.quaternion, &s0.q)
         .unwrap();

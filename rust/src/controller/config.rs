@@ -33,6 +33,27 @@ impl StateSource {
     }
 }
 
+/// Where the MPC is solved (docs/async_mpc.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum MpcExecution {
+    /// Inline in the tick that builds the problem (the tick takes as long as the solve).
+    #[default]
+    Sync,
+    /// On a solver thread owned by the controller; the tick only hands problems over and
+    /// applies the newest solution at the horizon step of its age.
+    Async,
+}
+
+impl MpcExecution {
+    /// "sync" or "async".
+    pub fn name(self) -> &'static str {
+        match self {
+            MpcExecution::Sync => "sync",
+            MpcExecution::Async => "async",
+        }
+    }
+}
+
 /// Gait timing per gait family.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GaitTable {
@@ -80,6 +101,14 @@ pub struct ControllerConfig {
     /// with force-controlled legs is smaller than the composite one the model uses (at one
     /// solve per 0.034 s the roll/pitch rates oscillated and grew at 1 m/s and in fast turns).
     pub solve_every_ticks: u64,
+    /// Inline or threaded MPC solves.
+    pub mpc_execution: MpcExecution,
+    /// Control ticks between the tick whose state a problem is built from and the first tick
+    /// that applies its solution. `Sync`: the solve is inline and its result held back `d`
+    /// ticks (None = 0, the solution applies at once). `Async`: tick k + d waits for the
+    /// solution of tick k (deterministic, for simulation); None = real time (never wait, apply
+    /// the newest finished solution). At most `ticks_per_mpc_step() * mpc.horizon`.
+    pub mpc_latency_ticks: Option<u32>,
     /// Whole-robot centre of mass relative to the trunk origin, trunk frame, m.
     pub com_offset: Vector3<f64>,
     /// Gait timing.
@@ -123,6 +152,8 @@ impl Default for ControllerConfig {
             state_source: StateSource::Estimate,
             mpc,
             solve_every_ticks: 8,
+            mpc_execution: MpcExecution::Sync,
+            mpc_latency_ticks: None,
             com_offset: body.com,
             gaits: GaitTable::default(),
             raibert: RaibertParams::default(),
@@ -196,6 +227,17 @@ impl ControllerConfig {
                 min: 1.0,
                 max: self.ticks_per_mpc_step() as f64,
             });
+        }
+        let max_latency = self.ticks_per_mpc_step() * self.mpc.horizon as u64;
+        if let Some(d) = self.mpc_latency_ticks {
+            if u64::from(d) > max_latency {
+                return Err(Error::OutOfRange {
+                    field: "mpc.latency_ticks",
+                    value: f64::from(d),
+                    min: 0.0,
+                    max: max_latency as f64,
+                });
+            }
         }
         self.estimator.validate()?;
         self.hazard.validate()?;

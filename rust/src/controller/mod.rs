@@ -1,13 +1,18 @@
 //! One control tick (DESIGN.md section 3): sensors -> base state -> gait -> reference ->
-//! CBF-MPC (every MPC step and at every contact switch) -> stance and swing leg commands.
+//! CBF-MPC problem (every MPC step and at every contact switch), solved inline or on the
+//! controller's solver thread ([`MpcExecution`], docs/async_mpc.md) -> the newest solution's
+//! force plan at the step of its age -> stance and swing leg commands.
 //!
-//! The tick makes no heap allocation after construction: every buffer (MPC input, contact
-//! plan) is sized in [`Controller::new`].
+//! The tick makes no heap allocation after construction: every buffer (MPC input, solutions,
+//! contact plan) is sized in [`Controller::new`].
 
 pub mod config;
 pub mod disturbance;
+mod execution;
 pub mod io;
 pub mod legs;
+mod mpc_worker;
+pub mod plan;
 pub mod proprioception;
 pub mod reference;
 mod status;
@@ -17,19 +22,21 @@ use nalgebra::{Matrix3, Rotation3, SVector, Vector2, Vector3};
 use crate::error::{Error, Result};
 use crate::estimator::StateEstimator;
 use crate::gait::{GaitKind, GaitScheduler};
-use crate::mpc::{GlobalCbfInput, LocalCbfInput, Mpc};
+use crate::mpc::{GlobalCbfInput, LocalCbfInput, Mpc, MpcInput};
 use crate::plane::Plane;
 use crate::robot::{leg_gravity_compensation, Leg, NUM_LEGS, TORQUE_LIMITS};
 use crate::swing::{BaseMotion, FootholdPlanner, SwingTrajectory};
 use crate::terrain::find_hazard_within;
 
-pub use config::{ControllerConfig, GaitTable, StateSource};
+pub use config::{ControllerConfig, GaitTable, MpcExecution, StateSource};
 pub use io::{MotorOutput, SensorInput, SuppliedBaseState, UserCommand};
 pub use legs::SwingGains;
 pub use status::ControllerStatus;
 
 use disturbance::{DisturbanceObserver, ModelTick};
+use execution::MpcExecutor;
 use legs::{leg_kinematics, stance_torque, swing_command, BaseKinematics, LegKinematics};
+use plan::{Applied, PlanRules};
 use proprioception::Proprioception;
 use reference::{CommandRamp, ReferenceTracker};
 
@@ -49,7 +56,11 @@ pub struct Controller {
     cfg: ControllerConfig,
     gait: GaitScheduler,
     requested_gait: GaitKind,
-    mpc: Mpc,
+    /// The MPC, inline or on its thread, and the solution being applied.
+    mpc: MpcExecutor,
+    /// The problem of the tick being built (copied to the solver).
+    problem: MpcInput,
+    rules: PlanRules,
     proprio: Proprioception,
     planner: FootholdPlanner,
     observer: DisturbanceObserver,
@@ -73,7 +84,11 @@ impl Controller {
     /// Builds the controller (and its MPC solver) once.
     pub fn new(cfg: ControllerConfig) -> Result<Self> {
         cfg.validate()?;
-        let mpc = Mpc::new(cfg.mpc.clone())?;
+        let mpc = MpcExecutor::new(
+            Mpc::new(cfg.mpc.clone())?,
+            cfg.mpc_execution,
+            cfg.mpc_latency_ticks,
+        )?;
         let proprio = Proprioception::new(cfg.estimator, cfg.dt)?;
         let planner = FootholdPlanner::new(cfg.raibert)?;
         let n = cfg.mpc.horizon;
@@ -88,6 +103,7 @@ impl Controller {
             field: "mpc.inertia",
             reason: "is singular (expected a positive-definite inertia)",
         })?;
+        let rules = PlanRules::new(cfg.dt, &cfg.mpc);
         Ok(Self {
             ticks_per_mpc: cfg.solve_every_ticks,
             reference: ReferenceTracker::new(Vector2::zeros(), 0.0, cfg.xy_clamp, cfg.yaw_clamp),
@@ -96,6 +112,8 @@ impl Controller {
             gait: GaitScheduler::new(),
             requested_gait: GaitKind::Stand,
             mpc,
+            problem: MpcInput::new(n),
+            rules,
             proprio,
             planner,
             observer,
@@ -155,6 +173,7 @@ impl Controller {
         self.ramp = CommandRamp::new(self.cfg.max_accel, self.cfg.max_yaw_accel);
         self.tick = 0;
         self.last_solve_tick = None;
+        self.mpc.reset();
         self.status = ControllerStatus::new(self.cfg.state_source);
         Ok(())
     }
@@ -241,9 +260,13 @@ impl Controller {
         };
         if due || switched {
             let hazard = self.hazard_input(&base, &v_des)?;
-            self.solve_mpc(cmd, &base, &footholds, hazard)?;
+            self.build_mpc_problem(cmd, &base, &footholds, hazard)?;
+            self.mpc
+                .submit(&self.problem, self.tick, &mut self.status)?;
             self.last_solve_tick = Some(self.tick);
         }
+        self.mpc.collect(self.tick, &mut self.status)?;
+        self.apply_mpc_forces(&base);
 
         self.command_legs(sensors, &base, &footholds)?;
         self.output.check_finite()?;
@@ -376,7 +399,38 @@ impl Controller {
         }))
     }
 
-    fn solve_mpc(
+    /// This tick's ground forces from the newest due solution (see [`plan`]), and counters.
+    fn apply_mpc_forces(&mut self, base: &BaseState) {
+        let current = self.mpc.current();
+        let applied = self.rules.select(
+            Some(current),
+            self.tick,
+            &self.gait.contacts(),
+            &base.plane,
+            &mut self.forces,
+        );
+        let st = &mut self.status;
+        st.mpc_solution_age_s = current
+            .usable()
+            .then(|| self.tick.saturating_sub(current.built_tick) as f64 * self.cfg.dt);
+        match applied {
+            Applied::Step(k) => {
+                st.mpc_applied_step = Some(k);
+                st.mpc_fallback = None;
+            }
+            Applied::Fallback { fallback, stale } => {
+                st.mpc_applied_step = None;
+                st.mpc_fallback = Some(fallback);
+                st.mpc_fallback_count += 1;
+                if stale {
+                    st.mpc_stale_count += 1;
+                }
+            }
+        }
+    }
+
+    /// Writes the MPC problem of this tick into `self.problem`.
+    fn build_mpc_problem(
         &mut self,
         cmd: &UserCommand,
         base: &BaseState,
@@ -395,7 +449,7 @@ impl Controller {
         } else {
             None
         };
-        let input = self.mpc.input_mut();
+        let input = &mut self.problem;
         input.x0 = SVector::<f64, 12>::from_column_slice(&[
             base.rpy.x,
             base.rpy.y,
@@ -449,19 +503,6 @@ impl Controller {
         input.slope = slope;
         self.status.mpc_x0 = input.x0;
         self.status.mpc_x_ref0 = input.x_ref[0];
-        let out = self.mpc.solve()?;
-        self.forces = out.forces;
-        self.status.mpc_x_pred0 = out.predicted[0];
-        self.status.mpc_solves += 1;
-        self.status.last_solve_time_s = out.solve_time_s;
-        self.status.last_iterations = out.iterations;
-        self.status.last_mpc_status = out.status;
-        if out.relaxed {
-            self.status.qp_relaxed_count += 1;
-        }
-        if !out.status.is_solution() {
-            self.status.mpc_failures += 1;
-        }
         Ok(())
     }
 
@@ -539,3 +580,6 @@ pub fn rpy_of(r: &Matrix3<f64>) -> Vector3<f64> {
     let (roll, pitch, yaw) = Rotation3::from_matrix_unchecked(*r).euler_angles();
     Vector3::new(roll, pitch, yaw)
 }
+
+#[cfg(test)]
+mod tests;

@@ -2,7 +2,7 @@
 
 use nalgebra::{SVector, Vector3};
 
-use crate::mpc::MpcStatus;
+use crate::mpc::{Fallback, MpcStatus};
 use crate::plane::Plane;
 use crate::robot::NUM_LEGS;
 use crate::terrain::Hazard;
@@ -29,7 +29,8 @@ pub struct ControllerStatus {
     /// Legs the estimator was told the controller swings in this tick (the previous tick's
     /// schedule); a replay of the LowState stream needs them to reproduce the estimates.
     pub scheduled_swing: [bool; NUM_LEGS],
-    /// Ground reaction forces held from the last MPC solve, world, N.
+    /// Ground reaction forces the tick applied (from the MPC's force plan or a fallback),
+    /// world, N.
     pub forces: [Vector3<f64>; NUM_LEGS],
     /// MPC solves since reset.
     pub mpc_solves: u64,
@@ -71,6 +72,25 @@ pub struct ControllerStatus {
     pub hazard_solves: u64,
     /// Motor torques that exceeded the motor limit and were saturated to it, count.
     pub torque_saturations: u64,
+    /// MPC problems built (solved inline, or handed to the solver thread).
+    pub mpc_problems: u64,
+    /// Problems whose solution was never applied because a newer one superseded it first
+    /// (replaced before the solver thread started it, or its result overwritten before a tick
+    /// took it). Real-time asynchronous mode only.
+    pub mpc_dropped_problems: u64,
+    /// Ticks whose newest solution was older than its horizon (k >= N).
+    pub mpc_stale_count: u64,
+    /// Ticks whose forces came from a fallback instead of the newest solution's step k.
+    pub mpc_fallback_count: u64,
+    /// Horizon step k the tick applied (None: a fallback).
+    pub mpc_applied_step: Option<usize>,
+    /// The fallback the tick used (None: step k of the newest solution).
+    pub mpc_fallback: Option<Fallback>,
+    /// Age of the applied solution: time since the state it was computed from, s (None: no
+    /// solution applied, the equal-load fallback).
+    pub mpc_solution_age_s: Option<f64>,
+    /// Time the tick waited for the solver thread (deterministic latency mode), s.
+    pub mpc_wait_time_s: f64,
 }
 
 impl ControllerStatus {
@@ -106,6 +126,14 @@ impl ControllerStatus {
             hazard: None,
             hazard_solves: 0,
             torque_saturations: 0,
+            mpc_problems: 0,
+            mpc_dropped_problems: 0,
+            mpc_stale_count: 0,
+            mpc_fallback_count: 0,
+            mpc_applied_step: None,
+            mpc_fallback: None,
+            mpc_solution_age_s: None,
+            mpc_wait_time_s: 0.0,
         }
     }
 }

@@ -25,7 +25,7 @@ pub use input::{GlobalCbfInput, LocalCbfInput, MpcInput};
 pub use output::{CscParts, Fallback, MpcOutput, MpcStatus, QpData};
 
 use crate::error::{Error, Result};
-use layout::{Layout, LEGS, NX};
+use layout::{Layout, NX};
 use qp::Qp;
 
 /// Slack above which a CBF row counts as relaxed.
@@ -135,10 +135,19 @@ impl Mpc {
         out.max_slack = max_slack;
         out.relaxed = max_slack > RELAXED_THRESHOLD;
         if usable && finite {
-            for leg in 0..LEGS {
-                let i = self.layout.var_u(0, leg, 0);
-                out.forces[leg] = Vector3::new(x[i], x[i + 1], x[i + 2]);
+            for (k, step) in out.force_plan.iter_mut().enumerate() {
+                let stance = self.input.contact[k];
+                for (leg, f) in step.iter_mut().enumerate() {
+                    let i = self.layout.var_u(k, leg, 0);
+                    // The QP holds swing forces at zero only to its tolerance: make it exact.
+                    *f = if stance[leg] {
+                        Vector3::new(x[i], x[i + 1], x[i + 2])
+                    } else {
+                        Vector3::zeros()
+                    };
+                }
             }
+            out.forces = out.force_plan[0];
             let shift = assemble::origin_shift(&self.input);
             for (k, pred) in out.predicted.iter_mut().enumerate() {
                 let i = self.layout.var_x(k + 1, 0);

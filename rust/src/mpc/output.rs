@@ -72,6 +72,10 @@ pub struct MpcOutput {
     pub solve_time_s: f64,
     /// Predicted states x_1..x_N of the last good solution (x0 repeated before the first one).
     pub predicted: Vec<SVector<f64, 12>>,
+    /// World-frame forces of every leg at every horizon step k = 0..N-1 of the last usable
+    /// solve, N (zero for a leg in swing at that step; all zero before the first one). A
+    /// failed solve leaves it unchanged; `forces == force_plan[0]` after a usable solve.
+    pub force_plan: Vec<[Vector3<f64>; 4]>,
 }
 
 impl MpcOutput {
@@ -84,6 +88,7 @@ impl MpcOutput {
             iterations: 0,
             solve_time_s: 0.0,
             predicted: vec![SVector::zeros(); n],
+            force_plan: vec![[Vector3::zeros(); 4]; n],
         }
     }
 }

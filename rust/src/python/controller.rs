@@ -11,11 +11,12 @@ use crate::contact::ContactSource;
 use crate::controller::legs::leg_kinematics;
 use crate::controller::proprioception::Proprioception;
 use crate::controller::{
-    Controller, ControllerConfig, SensorInput, StateSource, SuppliedBaseState, UserCommand,
+    Controller, ControllerConfig, MpcExecution, SensorInput, StateSource, SuppliedBaseState,
+    UserCommand,
 };
 use crate::estimator::EstimatorMode;
 use crate::gait::{GaitKind, GaitParams};
-use crate::mpc::MpcStatus;
+use crate::mpc::{Fallback, MpcStatus};
 use crate::robot::NUM_LEGS;
 use crate::terrain::MapMethod;
 use crate::Plane;
@@ -116,6 +117,16 @@ fn config_from_dict(d: &Bound<'_, PyDict>) -> PyResult<ControllerConfig> {
     cfg.mpc.tol = get(d, m, "tol", cfg.mpc.tol)?;
     cfg.mpc.max_iter = get(d, m, "max_iter", cfg.mpc.max_iter)?;
     cfg.solve_every_ticks = get(d, m, "solve_every_ticks", cfg.solve_every_ticks)?;
+    cfg.mpc_execution = match get(d, m, "execution", "sync".to_string())?.as_str() {
+        "sync" => MpcExecution::Sync,
+        "async" => MpcExecution::Async,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "mpc.execution: {other:?} is not one of 'sync', 'async'"
+            )))
+        }
+    };
+    cfg.mpc_latency_ticks = get(d, m, "latency_ticks", cfg.mpc_latency_ticks)?;
     let s = Some("safety");
     let cbf = &mut cfg.mpc.cbf;
     cbf.global_enabled = get(d, s, "global_cbf", cbf.global_enabled)?;
@@ -242,6 +253,13 @@ fn status_name(s: &MpcStatus) -> String {
         MpcStatus::Solved => "solved".into(),
         MpcStatus::AlmostSolved => "almost_solved".into(),
         MpcStatus::Failed { solver, .. } => format!("failed:{solver}"),
+    }
+}
+
+fn fallback_name(f: Fallback) -> &'static str {
+    match f {
+        Fallback::LastGood => "last_good",
+        Fallback::EqualLoad => "equal_load",
     }
 }
 
@@ -421,6 +439,17 @@ impl PyController {
         d.set_item("mpc_x0", s.mpc_x0.as_slice().to_vec())?;
         d.set_item("mpc_x_ref0", s.mpc_x_ref0.as_slice().to_vec())?;
         d.set_item("mpc_x_pred0", s.mpc_x_pred0.as_slice().to_vec())?;
+        let cfg = self.inner.config();
+        d.set_item("mpc_execution", cfg.mpc_execution.name())?;
+        d.set_item("mpc_latency_ticks", cfg.mpc_latency_ticks)?;
+        d.set_item("mpc_problems", s.mpc_problems)?;
+        d.set_item("mpc_dropped_problems", s.mpc_dropped_problems)?;
+        d.set_item("mpc_stale_count", s.mpc_stale_count)?;
+        d.set_item("mpc_fallback_count", s.mpc_fallback_count)?;
+        d.set_item("mpc_applied_step", s.mpc_applied_step)?;
+        d.set_item("mpc_fallback", s.mpc_fallback.map(fallback_name))?;
+        d.set_item("mpc_solution_age_s", s.mpc_solution_age_s)?;
+        d.set_item("mpc_wait_time_s", s.mpc_wait_time_s)?;
         Ok(d)
     }
 }
