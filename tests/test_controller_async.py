@@ -84,11 +84,12 @@ def _motor_commands(cfg: ControllerConfig, ticks: int) -> np.ndarray:
     for _ in range(ticks):
         m = controller.step(state, Command(vx=0.3))
         out.append(np.concatenate([m.tau, m.q, m.dq, m.kp, m.kd]))
+        state = sim.step(m)
     return np.array(out)
 
 
 def test_async_with_latency_gives_identical_motor_commands_for_identical_inputs():
-    # Open loop: the same LowState every tick, so any difference would come from thread timing.
+    # Closed loop in the seeded simulator: identical runs unless thread timing leaks in.
     cfg = _mode("async", 3)
     a = _motor_commands(cfg, 400)
     b = _motor_commands(cfg, 400)
@@ -103,7 +104,7 @@ def test_async_status_reports_the_execution_counters():
     controller = Controller(cfg)
     controller.reset(state, position=sim.truth().base_pos)
     for _ in range(100):
-        controller.step(state, Command(vx=0.3))
+        state = sim.step(controller.step(state, Command(vx=0.3)))
     st = controller.status()
     assert st["mpc_problems"] == st["mpc_solves"] >= 12
     assert st["mpc_dropped_problems"] == 0

@@ -63,9 +63,8 @@ fn sync_without_latency_applies_step_zero_of_the_newest_solve_every_tick() {
         assert!(sol.usable(), "tick {k}");
         assert!(k - sol.built_tick < c.cfg.solve_every_ticks, "tick {k}");
         assert_eq!(c.status.mpc_applied_step, Some(0), "tick {k}");
-        let stance = c.gait.contacts();
-        for i in 0..NUM_LEGS {
-            if stance[i] {
+        for (i, &down) in c.gait.contacts().iter().enumerate() {
+            if down {
                 assert_eq!(c.status.forces[i], sol.force_plan[0][i], "tick {k} leg {i}");
             }
         }
