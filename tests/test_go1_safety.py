@@ -194,12 +194,6 @@ def test_torque_guard_judges_a_command_at_the_state_it_was_computed_from_not_a_n
         guard.check(cmd, moved)  # the same command is 0.5 N m over at the newer state
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="rust/src/controller/mod.rs command_legs clamps tau_ff a second time after "
-    "subtracting the damping kd (dq_des - dq); when |damping| > 2 x limit (a fast swing "
-    "joint) the motor-law torque leaves the limit (issue #9). Remove the mark with the fix.",
-)
 def test_controller_commands_stay_within_the_motor_limits_at_the_state_they_were_computed_from():
     controller = Controller()
     stand = make_state(q=STAND_Q.copy())

@@ -545,8 +545,19 @@ impl Controller {
                 let m = 3 * i + j;
                 let limit = TORQUE_LIMITS[j];
                 // Keep the whole motor-law torque at the measured state within the limit, not
-                // only the feed-forward part: tau_ff + kd (dq_des - dq).
-                let damping = kd * (dq_des[j] - sensors.dq[m]);
+                // only the feed-forward part: tau_ff + kd (dq_des - dq). With T = clamp(total)
+                // and tau_ff = clamp(T - damping), the motor law tau_ff + damping stays within
+                // the limit only while |damping| <= limit (else the outer clamp pins tau_ff and
+                // tau_ff + damping leaves it: a fast swing joint, |dq_des - dq| > 2 limit / kd).
+                // So the velocity target is first brought within limit / kd of the measured
+                // velocity; the runner's torque guard then never sees a command over the limit.
+                let dq_cmd = if kd > 0.0 {
+                    let reach = limit / kd;
+                    sensors.dq[m] + (dq_des[j] - sensors.dq[m]).clamp(-reach, reach)
+                } else {
+                    dq_des[j]
+                };
+                let damping = kd * (dq_cmd - sensors.dq[m]);
                 let total = tau[j] + hold[j] + damping;
                 if total.abs() > limit {
                     self.status.torque_saturations += 1;
@@ -554,7 +565,7 @@ impl Controller {
                 tau_out[j] = (total.clamp(-limit, limit) - damping).clamp(-limit, limit);
                 self.output.tau[m] = tau_out[j];
                 self.output.q[m] = sensors.q[m];
-                self.output.dq[m] = dq_des[j];
+                self.output.dq[m] = dq_cmd;
                 self.output.kp[m] = 0.0;
                 self.output.kd[m] = kd;
             }

@@ -1,4 +1,5 @@
-//! Tick-level tests of the MPC execution modes (open loop on standing-robot readings).
+//! Tick-level tests of the MPC execution modes and of the motor-law torque limit (open loop on
+//! standing-robot readings).
 
 use std::time::{Duration, Instant};
 
@@ -222,4 +223,35 @@ fn a_latency_beyond_the_horizon_is_rejected_naming_the_field() {
         ..ControllerConfig::default()
     };
     assert!(ok.validate().is_ok());
+}
+
+#[test]
+fn a_fast_swing_joint_keeps_the_motor_law_torque_within_the_limit_at_the_measured_state() {
+    // A swing thigh measured at 60 rad/s (a stumble, a kick): the velocity error times the swing
+    // kd exceeds twice the thigh limit, the case in which a clamp of the feed-forward torque
+    // alone left tau_ff + kd (dq_des - dq) past the limit (the runner's guard then damped the
+    // robot mid-walk).
+    let mut c = controller(MpcExecution::Sync, None);
+    let mut checked = 0;
+    for k in 0..400 {
+        let mut s = sensors(k);
+        let swinging = c.gait.contacts().map(|down| !down);
+        for (leg, &swing) in swinging.iter().enumerate() {
+            if swing {
+                s.dq[3 * leg + 1] = 60.0;
+            }
+        }
+        let out = *c.step(&s, &trot(), None).unwrap();
+        for m in 0..12 {
+            let law =
+                out.tau[m] + out.kp[m] * (out.q[m] - s.q[m]) + out.kd[m] * (out.dq[m] - s.dq[m]);
+            let limit = TORQUE_LIMITS[m % 3];
+            assert!(
+                law.abs() <= limit * (1.0 + 1e-12),
+                "tick {k} motor {m}: motor-law torque {law} beyond {limit}"
+            );
+        }
+        checked += swinging.iter().filter(|&&s| s).count();
+    }
+    assert!(checked > 100, "only {checked} swing-leg ticks checked");
 }
