@@ -34,6 +34,24 @@ pub fn origin_shift(input: &MpcInput) -> Vec12 {
     s
 }
 
+/// Discrete model of the transition k -> k+1 (heading [`model_yaw`], the step's lever arms, the
+/// input's disturbance added to the continuous affine term).
+pub fn discrete_model(
+    cfg: &MpcConfig,
+    inv_inertia_body: &Matrix3<f64>,
+    input: &MpcInput,
+    k: usize,
+) -> srb::Discrete {
+    let mut continuous = srb::continuous(
+        model_yaw(input, k),
+        &input.foot_lever[k],
+        inv_inertia_body,
+        cfg.mass,
+    );
+    continuous.c += input.disturbance;
+    srb::discretise(&continuous, cfg.dt)
+}
+
 /// Writes q (cost), the updatable nzval entries of A and all of b for `input`, in the shifted
 /// coordinates of [`origin_shift`]. `input` must have been validated for `layout.n` steps.
 pub fn write(
@@ -50,14 +68,7 @@ pub fn write(
     write_cost(layout, cfg, input, &shift, q);
     let plane_rows = friction::rows(&input.plane.rotation(), cfg.mu);
     for k in 0..n {
-        let mut continuous = srb::continuous(
-            model_yaw(input, k),
-            &input.foot_lever[k],
-            inv_inertia_body,
-            cfg.mass,
-        );
-        continuous.c += input.disturbance;
-        let model = srb::discretise(&continuous, cfg.dt);
+        let model = discrete_model(cfg, inv_inertia_body, input, k);
         if k >= 1 {
             for (e, &(r, c)) in layout.a_entries.iter().enumerate() {
                 a_nz[layout.nz_dyn_a(k, e)] = -model.a[(r, c)];

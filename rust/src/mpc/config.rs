@@ -41,6 +41,47 @@ impl Default for CbfConfig {
     }
 }
 
+/// Which QP the MPC solves; both give the same forces (up to the solver tolerance).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum MpcFormulation {
+    /// Sparse QP over all states and all twelve force components of every step, with equality
+    /// rows pinning the swing forces and zero-coefficient inactive CBF rows: one fixed pattern,
+    /// set up once (`mpc::layout`). Kept for comparison.
+    Full,
+    /// States eliminated (the predicted states are affine in the forces), only the forces of
+    /// stance legs and only the active CBF rows with their slacks: a dense Hessian over the
+    /// stance forces. The pattern depends on the horizon's contact pattern and on which CBF rows
+    /// are active; one solver per pattern is kept in a bounded cache (`mpc::condensed`,
+    /// `mpc::pattern`).
+    #[default]
+    Condensed,
+}
+
+impl MpcFormulation {
+    /// Lower-case name ("full", "condensed").
+    pub fn name(self) -> &'static str {
+        match self {
+            MpcFormulation::Full => "full",
+            MpcFormulation::Condensed => "condensed",
+        }
+    }
+
+    /// Parses [`MpcFormulation::name`].
+    pub fn from_name(name: &str) -> Result<Self> {
+        match name {
+            "full" => Ok(MpcFormulation::Full),
+            "condensed" => Ok(MpcFormulation::Condensed),
+            _ => Err(Error::InvalidConfig {
+                field: "mpc.formulation",
+                reason: "expected \"full\" or \"condensed\"",
+            }),
+        }
+    }
+}
+
+/// Largest horizon of the condensed formulation: its Hessian is dense over up to 12 N forces.
+pub const CONDENSED_MAX_HORIZON: usize = 50;
+
 /// Parameters of the single-rigid-body MPC. Fixed after [`crate::mpc::Mpc::new`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct MpcConfig {
@@ -75,6 +116,9 @@ pub struct MpcConfig {
     pub tol: f64,
     /// Clarabel iteration limit. Default 50.
     pub max_iter: u32,
+    /// QP formulation. Default [`MpcFormulation::Condensed`]; `Full` needs horizon <= 200,
+    /// `Condensed` horizon <= [`CONDENSED_MAX_HORIZON`].
+    pub formulation: MpcFormulation,
 }
 
 /// Go1 composite inertia about the whole-robot COM at the home pose, body frame, kg m^2.
@@ -102,6 +146,7 @@ impl Default for MpcConfig {
             slack_quadratic: 1e6,
             tol: 1e-7,
             max_iter: 50,
+            formulation: MpcFormulation::default(),
         }
     }
 }
@@ -141,6 +186,14 @@ impl MpcConfig {
                 value: self.horizon as f64,
                 min: 1.0,
                 max: 200.0,
+            });
+        }
+        if self.formulation == MpcFormulation::Condensed && self.horizon > CONDENSED_MAX_HORIZON {
+            return Err(Error::OutOfRange {
+                field: "mpc.horizon",
+                value: self.horizon as f64,
+                min: 1.0,
+                max: CONDENSED_MAX_HORIZON as f64,
             });
         }
         positive("mpc.dt", self.dt, 1.0)?;
@@ -223,6 +276,29 @@ mod tests {
             .unwrap_err()
             .to_string()
             .starts_with("mpc.f_min"));
+    }
+
+    #[test]
+    fn condensed_formulation_limits_the_horizon() {
+        let long = MpcConfig {
+            horizon: 80,
+            ..MpcConfig::default()
+        };
+        let e = long.validate().unwrap_err().to_string();
+        assert!(e.starts_with("mpc.horizon"), "{e}");
+        let full = MpcConfig {
+            formulation: MpcFormulation::Full,
+            ..long
+        };
+        full.validate().unwrap();
+        assert_eq!(
+            MpcFormulation::from_name("full").unwrap(),
+            MpcFormulation::Full
+        );
+        assert!(MpcFormulation::from_name("dense")
+            .unwrap_err()
+            .to_string()
+            .starts_with("mpc.formulation"));
     }
 
     #[test]

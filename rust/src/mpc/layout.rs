@@ -33,7 +33,7 @@ pub const SLACKS_PER_STEP: usize = 1 + LOCAL_ROWS;
 /// State components the global CBF row touches: (vx, vy, px, py).
 pub const GLOBAL_STATE: [usize; 4] = [VEL, VEL + 1, POS, POS + 1];
 /// State components a local CBF row touches: (wx, wy, the angle: pitch or roll).
-pub fn local_state(row: usize) -> [usize; 3] {
+pub const fn local_state(row: usize) -> [usize; 3] {
     let angle = if row < 2 { 1 } else { 0 };
     [OMEGA, OMEGA + 1, angle]
 }
@@ -261,19 +261,19 @@ fn mask_entries(mask: fn(usize, usize) -> bool) -> Vec<(usize, usize)> {
 /// Triplet collector: every entry is a slot; `into_csc` sorts them into CSC order and returns the
 /// nzval index of each slot.
 #[derive(Default)]
-struct Triplets {
+pub(crate) struct Triplets {
     entries: Vec<(usize, usize, f64)>, // (row, col, initial value)
 }
 
 impl Triplets {
-    fn slot(&mut self, row: usize, col: usize) -> usize {
+    pub(crate) fn slot(&mut self, row: usize, col: usize) -> usize {
         self.entries.push((row, col, 0.0));
         self.entries.len() - 1
     }
-    fn fixed(&mut self, row: usize, col: usize, value: f64) {
+    pub(crate) fn fixed(&mut self, row: usize, col: usize, value: f64) {
         self.entries.push((row, col, value));
     }
-    fn into_csc(self, m: usize, n: usize) -> (CscMatrix<f64>, Vec<usize>) {
+    pub(crate) fn into_csc(self, m: usize, n: usize) -> (CscMatrix<f64>, Vec<usize>) {
         let mut order: Vec<usize> = (0..self.entries.len()).collect();
         order.sort_by_key(|&i| (self.entries[i].1, self.entries[i].0));
         let mut colptr = vec![0usize; n + 1];

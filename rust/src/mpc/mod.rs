@@ -1,49 +1,103 @@
 //! Convex single-rigid-body MPC over ground reaction forces with global and local CBF rows
-//! (paper Sec. IV, eq. MPC), solved by clarabel. The QP has a fixed sparsity pattern: it is set
-//! up once in [`Mpc::new`] and every [`Mpc::solve`] only rewrites values in place.
+//! (paper Sec. IV, eq. MPC), solved by clarabel. Every [`Mpc::solve`] only rewrites values of a
+//! QP whose solver was set up before; nothing is allocated in steady state.
+//!
+//! Two formulations of the same problem ([`MpcFormulation`]):
+//! - condensed (default): states eliminated ([`prediction`]), variables only for stance forces
+//!   and active CBF rows ([`condensed`]); its pattern follows the horizon's contact pattern, so
+//!   one solver per pattern is built on first use and kept in a bounded cache ([`pattern`]);
+//! - full: the sparse (x, u) QP with one fixed pattern, set up once in [`Mpc::new`] ([`layout`],
+//!   [`assemble`]).
 //!
 //! Modules: [`config`] parameters, [`input`] per-solve inputs, [`srb`] model and discretisation,
-//! [`layout`] index maps and pattern, [`cbf`] barrier rows, [`friction`] pyramid rows,
-//! [`assemble`] value writing, [`qp`] clarabel, [`output`] results.
+//! [`cbf`] barrier rows, [`friction`] pyramid rows, [`qp`] clarabel, [`output`] results.
 
 pub mod assemble;
 pub mod cbf;
+pub mod condensed;
 pub mod config;
 pub mod friction;
 pub mod input;
 pub mod layout;
 pub mod output;
+pub mod pattern;
+pub mod prediction;
 pub mod qp;
 pub mod srb;
 
 use std::time::Instant;
 
+use clarabel::solver::SolverStatus;
 use nalgebra::{Matrix3, SVector, Vector2, Vector3};
 
-pub use config::{CbfConfig, MpcConfig, GRAVITY};
+pub use config::{CbfConfig, MpcConfig, MpcFormulation, GRAVITY};
 pub use input::{GlobalCbfInput, LocalCbfInput, MpcInput};
 pub use output::{CscParts, Fallback, MpcOutput, MpcStatus, QpData};
+pub use pattern::CacheStats;
 
 use crate::error::{Error, Result};
+use condensed::CondensedQp;
 use layout::{Layout, LEGS, NX};
+use pattern::PatternCache;
+use prediction::Prediction;
 use qp::Qp;
+use srb::Vec12;
 
 /// Slack above which a CBF row counts as relaxed.
 pub const RELAXED_THRESHOLD: f64 = 1e-6;
 
-/// The MPC: configuration, the preallocated input and output, and the solver.
+/// Solvers kept by the condensed formulation (one per contact/CBF pattern). A trot, walk, pace or
+/// bound visits about ten patterns per CBF combination; 64 leaves room for gait transitions and
+/// early or late touchdowns before the least recently used solver is dropped.
+pub const PATTERN_CACHE_CAPACITY: usize = 64;
+
+/// The MPC: configuration, the preallocated input and output, and the solver(s).
 pub struct Mpc {
     cfg: MpcConfig,
     inv_inertia_body: Matrix3<f64>,
-    layout: Layout,
-    qp: Qp,
+    backend: Backend,
     input: MpcInput,
     output: MpcOutput,
     last_good: Option<[Vector3<f64>; 4]>,
 }
 
+enum Backend {
+    Full { layout: Layout, qp: Qp },
+    Condensed(CondensedBackend),
+}
+
+struct CondensedBackend {
+    pred: Prediction,
+    cache: PatternCache<CondensedQp>,
+    /// Cache index of the pattern of the last update.
+    current: usize,
+    /// Scratch: the 12 force components of every step of the last solution.
+    u: Vec<Vec12>,
+}
+
+impl CondensedBackend {
+    fn update(
+        &mut self,
+        cfg: &MpcConfig,
+        inv_inertia: &Matrix3<f64>,
+        input: &MpcInput,
+    ) -> Result<()> {
+        self.pred.compute(cfg, inv_inertia, input);
+        let global = input.hazard.is_some() && cfg.cbf.global_enabled;
+        let local = input.slope.is_some() && cfg.cbf.local_enabled;
+        let pred = &self.pred;
+        self.current = self
+            .cache
+            .get_or_build(&input.contact, global, local, |key| {
+                CondensedQp::build(key, cfg, pred, input)
+            })?;
+        self.cache.get_mut(self.current).update(cfg, pred, input)
+    }
+}
+
 impl Mpc {
-    /// Validates `cfg`, builds the pattern and sets clarabel up once on a nominal instance.
+    /// Validates `cfg` and sets clarabel up on a nominal instance (the full formulation's only
+    /// solver; for the condensed one, the solver of the all-stance pattern with both CBF rows).
     pub fn new(cfg: MpcConfig) -> Result<Self> {
         cfg.validate()?;
         let inv_inertia_body = cfg.inertia.try_inverse().ok_or(Error::InvalidConfig {
@@ -51,30 +105,45 @@ impl Mpc {
             reason: "inertia must be invertible",
         })?;
         let n = cfg.horizon;
-        let layout = Layout::new(n);
-        let p = layout.cost_matrix(&cfg.q_weights, cfg.r_weight, cfg.slack_quadratic);
-        let mut a = layout.a_pattern.clone();
-        let mut q = vec![0.0; layout.n_var()];
-        let mut b = vec![0.0; layout.n_rows()];
-        let nominal = nominal_input(n);
-        assemble::write(
-            &layout,
-            &cfg,
-            &inv_inertia_body,
-            &nominal,
-            &mut q,
-            &mut a.nzval,
-            &mut b,
-        );
-        let qp = Qp::new(&layout, &cfg, p, a, q, b)?;
-        let mut output = MpcOutput::new(n);
         let input = MpcInput::new(n);
+        let mut nominal = nominal_input(n);
+        let backend = match cfg.formulation {
+            MpcFormulation::Full => {
+                let layout = Layout::new(n);
+                let p = layout.cost_matrix(&cfg.q_weights, cfg.r_weight, cfg.slack_quadratic);
+                let mut a = layout.a_pattern.clone();
+                let mut q = vec![0.0; layout.n_var()];
+                let mut b = vec![0.0; layout.n_rows()];
+                assemble::write(
+                    &layout,
+                    &cfg,
+                    &inv_inertia_body,
+                    &nominal,
+                    &mut q,
+                    &mut a.nzval,
+                    &mut b,
+                );
+                let qp = Qp::new(&cfg, p, a, q, b, layout.n_eq(), layout.n_ineq())?;
+                Backend::Full { layout, qp }
+            }
+            MpcFormulation::Condensed => {
+                let mut c = CondensedBackend {
+                    pred: Prediction::new(n),
+                    cache: PatternCache::new(PATTERN_CACHE_CAPACITY),
+                    current: 0,
+                    u: vec![Vec12::zeros(); n],
+                };
+                nominal.contact.fill([true; 4]);
+                c.update(&cfg, &inv_inertia_body, &nominal)?;
+                Backend::Condensed(c)
+            }
+        };
+        let mut output = MpcOutput::new(n);
         output.predicted.fill(input.x0);
         Ok(Self {
             cfg,
             inv_inertia_body,
-            layout,
-            qp,
+            backend,
             input,
             output,
             last_good: None,
@@ -100,19 +169,33 @@ impl Mpc {
         &self.output
     }
 
-    /// Validates the input and writes it into the solver without solving. No heap allocation.
+    /// Counters of the condensed formulation's solver cache (`None` for the full formulation).
+    pub fn cache_stats(&self) -> Option<CacheStats> {
+        match &self.backend {
+            Backend::Full { .. } => None,
+            Backend::Condensed(c) => Some(c.cache.stats()),
+        }
+    }
+
+    /// Validates the input and writes it into the solver without solving. No heap allocation,
+    /// except that the condensed formulation builds the solver of a pattern on its first use.
     pub fn update(&mut self) -> Result<()> {
-        self.input.validate(self.layout.n)?;
-        assemble::write(
-            &self.layout,
-            &self.cfg,
-            &self.inv_inertia_body,
-            &self.input,
-            &mut self.qp.q,
-            &mut self.qp.a.nzval,
-            &mut self.qp.b,
-        );
-        self.qp.push_update()
+        self.input.validate(self.cfg.horizon)?;
+        match &mut self.backend {
+            Backend::Full { layout, qp } => {
+                assemble::write(
+                    layout,
+                    &self.cfg,
+                    &self.inv_inertia_body,
+                    &self.input,
+                    &mut qp.q,
+                    &mut qp.a.nzval,
+                    &mut qp.b,
+                );
+                qp.push_update(false)
+            }
+            Backend::Condensed(c) => c.update(&self.cfg, &self.inv_inertia_body, &self.input),
+        }
     }
 
     /// Validates the input, updates the QP in place and solves it. A solver failure is not an
@@ -120,47 +203,94 @@ impl Mpc {
     pub fn solve(&mut self) -> Result<&MpcOutput> {
         let start = Instant::now();
         self.update()?;
-        let (status, iterations) = self.qp.solve();
-        let solver_name = qp::status_name(status);
-        let usable = matches!(
-            status,
-            clarabel::solver::SolverStatus::Solved | clarabel::solver::SolverStatus::AlmostSolved
-        );
-        let x = self.qp.x();
-        let finite = x.iter().all(|v| v.is_finite());
-        let slack = &x[self.layout.first_slack()..];
-        let max_slack = slack.iter().copied().fold(0.0, f64::max);
+        let (status, iterations) = match &mut self.backend {
+            Backend::Full { qp, .. } => qp.solve(),
+            Backend::Condensed(c) => c.cache.get_mut(c.current).solve(),
+        };
+        let usable = matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved);
+        let read = if usable { self.read_solution() } else { None };
         let out = &mut self.output;
         out.iterations = iterations;
-        out.max_slack = max_slack;
-        out.relaxed = max_slack > RELAXED_THRESHOLD;
-        if usable && finite {
-            for leg in 0..LEGS {
-                let i = self.layout.var_u(0, leg, 0);
-                out.forces[leg] = Vector3::new(x[i], x[i + 1], x[i + 2]);
-            }
-            let shift = assemble::origin_shift(&self.input);
-            for (k, pred) in out.predicted.iter_mut().enumerate() {
-                let i = self.layout.var_x(k + 1, 0);
-                *pred = SVector::<f64, NX>::from_column_slice(&x[i..i + NX]) + shift;
-            }
-            out.status = if status == clarabel::solver::SolverStatus::Solved {
+        if let Some(max_slack) = read {
+            out.max_slack = max_slack;
+            out.relaxed = max_slack > RELAXED_THRESHOLD;
+            out.forces = out.force_plan[0];
+            out.status = if status == SolverStatus::Solved {
                 MpcStatus::Solved
             } else {
                 MpcStatus::AlmostSolved
             };
             self.last_good = Some(out.forces);
         } else {
+            let max_slack = self.last_iterate_max_slack();
+            self.output.max_slack = max_slack;
+            self.output.relaxed = self.output.max_slack > RELAXED_THRESHOLD;
             let solver = if usable {
                 "NonFiniteSolution"
             } else {
-                solver_name
+                qp::status_name(status)
             };
             let fallback = self.apply_fallback();
             self.output.status = MpcStatus::Failed { solver, fallback };
         }
         self.output.solve_time_s = start.elapsed().as_secs_f64();
         Ok(&self.output)
+    }
+
+    /// Writes force_plan and predicted from a finite solution and returns its largest slack;
+    /// `None` (output untouched) if the solution is not finite.
+    fn read_solution(&mut self) -> Option<f64> {
+        let out = &mut self.output;
+        let contact = &self.input.contact;
+        match &mut self.backend {
+            Backend::Full { layout, qp } => {
+                let x = qp.x();
+                if !x.iter().all(|v| v.is_finite()) {
+                    return None;
+                }
+                for (k, plan) in out.force_plan.iter_mut().enumerate() {
+                    for leg in 0..LEGS {
+                        let i = layout.var_u(k, leg, 0);
+                        // Swing forces are pinned to zero by equality rows; report exact zeros.
+                        plan[leg] = if contact[k][leg] {
+                            Vector3::new(x[i], x[i + 1], x[i + 2])
+                        } else {
+                            Vector3::zeros()
+                        };
+                    }
+                }
+                let shift = assemble::origin_shift(&self.input);
+                for (k, pred) in out.predicted.iter_mut().enumerate() {
+                    let i = layout.var_x(k + 1, 0);
+                    *pred = SVector::<f64, NX>::from_column_slice(&x[i..i + NX]) + shift;
+                }
+                Some(
+                    x[layout.first_slack()..]
+                        .iter()
+                        .copied()
+                        .fold(0.0, f64::max),
+                )
+            }
+            Backend::Condensed(c) => {
+                let qp = c.cache.get(c.current);
+                let max_slack = qp.read_solution(&mut out.force_plan, &mut c.u)?;
+                for (k, pred) in out.predicted.iter_mut().enumerate() {
+                    *pred = c.pred.state(k + 1, &c.u) + c.pred.shift;
+                }
+                Some(max_slack)
+            }
+        }
+    }
+
+    /// Largest slack of the solver's last iterate (for diagnosis after a failure).
+    fn last_iterate_max_slack(&self) -> f64 {
+        match &self.backend {
+            Backend::Full { layout, qp } => qp.x()[layout.first_slack()..]
+                .iter()
+                .copied()
+                .fold(0.0, f64::max),
+            Backend::Condensed(c) => c.cache.get(c.current).last_max_slack(),
+        }
     }
 
     /// Writes fallback forces into the output (see [`Fallback`]).
@@ -189,8 +319,9 @@ impl Mpc {
         Fallback::EqualLoad
     }
 
-    /// The QP of the last solve (P upper-triangular CSC, q, A, b and the cone sizes), for
-    /// comparison with a reference implementation. Allocates.
+    /// The QP of the last solve or update (P upper-triangular CSC, q, A, b and the cone sizes):
+    /// for the condensed formulation the reduced QP of the current pattern. For comparison with
+    /// a reference implementation. Allocates.
     pub fn qp_data(&self) -> QpData {
         let parts = |m: &clarabel::algebra::CscMatrix<f64>| CscParts {
             nrows: m.m,
@@ -199,13 +330,54 @@ impl Mpc {
             rowval: m.rowval.clone(),
             nzval: m.nzval.clone(),
         };
-        QpData {
-            p: parts(&self.qp.p),
-            q: self.qp.q.clone(),
-            a: parts(&self.qp.a),
-            b: self.qp.b.clone(),
-            zero_cone: self.layout.n_eq(),
-            nonneg_cone: self.layout.n_ineq(),
+        match &self.backend {
+            Backend::Full { layout, qp } => QpData {
+                p: parts(&qp.p),
+                q: qp.q.clone(),
+                a: parts(&qp.a),
+                b: qp.b.clone(),
+                zero_cone: layout.n_eq(),
+                nonneg_cone: layout.n_ineq(),
+            },
+            Backend::Condensed(c) => match c.cache.get(c.current).qp() {
+                Some(qp) => QpData {
+                    p: parts(&qp.p),
+                    q: qp.q.clone(),
+                    a: parts(&qp.a),
+                    b: qp.b.clone(),
+                    zero_cone: 0,
+                    nonneg_cone: qp.b.len(),
+                },
+                None => {
+                    let empty = clarabel::algebra::CscMatrix::zeros((0, 0));
+                    QpData {
+                        p: parts(&empty),
+                        q: Vec::new(),
+                        a: parts(&empty),
+                        b: Vec::new(),
+                        zero_cone: 0,
+                        nonneg_cone: 0,
+                    }
+                }
+            },
+        }
+    }
+}
+
+#[cfg(test)]
+impl Mpc {
+    /// Sets the iteration limit of every built solver and of later builds (to provoke failures).
+    fn set_max_iter_for_test(&mut self, max_iter: u32) {
+        self.cfg.max_iter = max_iter;
+        match &mut self.backend {
+            Backend::Full { qp, .. } => qp.set_settings_for_test(&self.cfg),
+            Backend::Condensed(c) => {
+                for q in c.cache.values_mut() {
+                    if let Some(qp) = q.qp_mut() {
+                        qp.set_settings_for_test(&self.cfg);
+                    }
+                }
+            }
         }
     }
 }

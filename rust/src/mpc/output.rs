@@ -72,6 +72,10 @@ pub struct MpcOutput {
     pub solve_time_s: f64,
     /// Predicted states x_1..x_N of the last good solution (x0 repeated before the first one).
     pub predicted: Vec<SVector<f64, 12>>,
+    /// World-frame force of every leg at every step k = 0..N-1 of the last usable solve (zero
+    /// for a leg in swing at that step, and zero before the first usable solve), N; after a
+    /// usable solve `forces == force_plan[0]`.
+    pub force_plan: Vec<[Vector3<f64>; 4]>,
 }
 
 impl MpcOutput {
@@ -84,6 +88,7 @@ impl MpcOutput {
             iterations: 0,
             solve_time_s: 0.0,
             predicted: vec![SVector::zeros(); n],
+            force_plan: vec![[Vector3::zeros(); 4]; n],
         }
     }
 }
@@ -98,9 +103,10 @@ pub struct CscParts {
     pub nzval: Vec<f64>,
 }
 
-/// The QP of the last `solve()` (or the nominal set-up instance before the first):
+/// The QP of the last `solve()` or `update()` (or the nominal set-up instance before the first):
 /// minimise 1/2 z'Pz + q'z subject to A z + s = b, s in {0}^zero_cone x R+^nonneg_cone.
-/// The variable and row order is documented in `mpc::layout`; yaw and position of the QP's
+/// The variable and row order is documented in `mpc::layout` (full formulation) and
+/// `mpc::condensed` (condensed formulation, no equality rows); yaw and position of the QP's
 /// states are relative to those of x0 (`mpc::assemble::origin_shift`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct QpData {

@@ -6,7 +6,6 @@ use clarabel::solver::{
 };
 
 use super::config::MpcConfig;
-use super::layout::Layout;
 use crate::error::{Error, Result};
 
 /// Static KKT regularisation. Clarabel's default 1e-8 is of the order of the force curvature 2R
@@ -49,20 +48,25 @@ pub struct Qp {
 }
 
 impl Qp {
-    /// Sets the solver up once. `a` holds the full pattern with nominal values in every
-    /// updatable entry (so the equilibration fits all later instances); `q`, `b` likewise.
+    /// Sets the solver up once on the pattern of `p` and `a`, whose rows are `n_eq` equalities
+    /// followed by `n_ineq` inequalities. The values given are those the equilibration is
+    /// computed from (once: later updates reuse it), so they should be typical of later instances.
     pub fn new(
-        layout: &Layout,
         cfg: &MpcConfig,
         p: CscMatrix<f64>,
         a: CscMatrix<f64>,
         q: Vec<f64>,
         b: Vec<f64>,
+        n_eq: usize,
+        n_ineq: usize,
     ) -> Result<Self> {
-        let cones = [
-            SupportedConeT::ZeroConeT(layout.n_eq()),
-            SupportedConeT::NonnegativeConeT(layout.n_ineq()),
-        ];
+        let mut cones = Vec::with_capacity(2);
+        if n_eq > 0 {
+            cones.push(SupportedConeT::ZeroConeT(n_eq));
+        }
+        if n_ineq > 0 {
+            cones.push(SupportedConeT::NonnegativeConeT(n_ineq));
+        }
         let solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings(cfg)?).map_err(|e| {
             Error::Solver {
                 stage: "setup",
@@ -78,12 +82,15 @@ impl Qp {
         Ok(Self { p, a, q, b, solver })
     }
 
-    /// Copies q, A and b (same pattern) into the solver. P is constant and set at setup.
-    pub fn push_update(&mut self) -> Result<()> {
+    /// Copies q, A and b (same pattern) into the solver, and P too when `with_p`.
+    pub fn push_update(&mut self, with_p: bool) -> Result<()> {
         let err = |e: clarabel::solver::DataUpdateError| Error::Solver {
             stage: "update",
             detail: e.to_string(),
         };
+        if with_p {
+            self.solver.update_P(&self.p.nzval).map_err(err)?;
+        }
         self.solver.update_q(&self.q).map_err(err)?;
         self.solver.update_A(&self.a.nzval).map_err(err)?;
         self.solver.update_b(&self.b).map_err(err)?;
@@ -122,14 +129,9 @@ pub fn status_name(s: SolverStatus) -> &'static str {
 
 #[cfg(test)]
 impl Qp {
-    /// Lowers the iteration limit of the built solver (to provoke failures in tests).
-    pub fn set_max_iter_for_test(&mut self, cfg: &MpcConfig, max_iter: u32) {
-        let cfg = MpcConfig {
-            max_iter,
-            ..cfg.clone()
-        };
-        self.solver
-            .update_settings(settings(&cfg).unwrap())
-            .unwrap();
+    /// Replaces the settings of the built solver by those of `cfg` (to provoke failures in
+    /// tests).
+    pub fn set_settings_for_test(&mut self, cfg: &MpcConfig) {
+        self.solver.update_settings(settings(cfg).unwrap()).unwrap();
     }
 }

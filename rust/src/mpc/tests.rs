@@ -227,8 +227,8 @@ fn iteration_limit_falls_back_to_equal_load_then_to_last_good() {
     // A good solve, then a failing one: the last good forces are reused, swing legs zeroed.
     let mut good = standing_mpc(MpcConfig::default());
     let forces = good.solve().unwrap().forces;
-    let cfg = good.config().clone();
-    good.qp.set_max_iter_for_test(&cfg, 1);
+
+    good.set_max_iter_for_test(1);
     good.input_mut().contact[0] = [false, true, true, true];
     let out = good.solve().unwrap();
     assert_eq!(
@@ -281,4 +281,284 @@ fn in_place_updates_match_a_freshly_built_solver() {
         );
     }
     assert_eq!(reused.qp_data(), fresh.qp_data());
+}
+
+// ---- condensed formulation against the full one ----
+
+/// SplitMix64 for seeded instances.
+struct Rng(u64);
+
+impl Rng {
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        lo + (hi - lo) * (z >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Gait {
+    Trot,
+    Walk,
+    Pace,
+    Bound,
+    Stand,
+}
+
+/// Contacts of `gait` at step k with phase offset `phase` (FR, FL, RR, RL).
+fn gait_contact(gait: Gait, k: usize, phase: usize) -> [bool; 4] {
+    let first = ((k + phase) / 5) % 2 == 0;
+    match gait {
+        Gait::Trot => [first, !first, !first, first],
+        Gait::Pace => [first, !first, first, !first],
+        Gait::Bound => [first, first, !first, !first],
+        // One leg in swing at a time, 2-3 steps each: RL, FR, RR, FL.
+        Gait::Walk => {
+            let swing = [3, 0, 2, 1][((k + phase) / 3) % 4];
+            let mut c = [true; 4];
+            c[swing] = false;
+            c
+        }
+        Gait::Stand => [true; 4],
+    }
+}
+
+/// A varied instance on a plane tilted up to 20 deg; `hazard_ahead` is the distance of the hazard
+/// (None: no hazard), `slope`: whether the slope rows are given.
+fn random_instance(
+    seed: u64,
+    gait: Gait,
+    hazard_ahead: Option<f64>,
+    slope: bool,
+    input: &mut MpcInput,
+) {
+    let mut rng = Rng(seed);
+    let dt = MpcConfig::default().dt;
+    let tilt = rng.uniform(0.0, 20f64.to_radians());
+    let az = rng.uniform(-3.1, 3.1);
+    let normal = Vector3::new(tilt.sin() * az.cos(), tilt.sin() * az.sin(), tilt.cos());
+    input.plane = Plane::through_point(&Vector3::zeros(), &normal).unwrap();
+    let yaw = rng.uniform(-3.1, 3.1);
+    let (pitch, roll) = input.plane.pitch_roll_at_yaw(yaw);
+    let (px, py) = (rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0));
+    let cmd = Vector2::new(yaw.cos(), yaw.sin()) * rng.uniform(0.1, 1.0);
+    let yaw_rate = rng.uniform(-0.8, 0.8);
+    let x0 = &mut input.x0;
+    *x0 = SVector::zeros();
+    x0[0] = roll + rng.uniform(-0.05, 0.05);
+    x0[1] = pitch + rng.uniform(-0.05, 0.05);
+    x0[2] = yaw;
+    x0[3] = px;
+    x0[4] = py;
+    x0[5] = input.plane.height_at(px, py) + 0.29;
+    for j in 6..9 {
+        x0[j] = rng.uniform(-0.3, 0.3);
+    }
+    x0[9] = cmd.x + rng.uniform(-0.2, 0.2);
+    x0[10] = cmd.y + rng.uniform(-0.2, 0.2);
+    let phase = rng.uniform(0.0, 10.0) as usize;
+    for k in 0..input.x_ref.len() {
+        let t = dt * (k + 1) as f64;
+        let p = Vector2::new(px, py) + cmd * t;
+        let x = &mut input.x_ref[k];
+        *x = SVector::zeros();
+        x[0] = roll;
+        x[1] = pitch;
+        x[2] = yaw + yaw_rate * t;
+        x[3] = p.x;
+        x[4] = p.y;
+        x[5] = input.plane.height_at(p.x, p.y) + 0.29;
+        x[8] = yaw_rate;
+        x[9] = cmd.x;
+        x[10] = cmd.y;
+        let (s, c) = (yaw + yaw_rate * dt * k as f64).sin_cos();
+        for (leg, l) in levers().iter().enumerate() {
+            let (bx, by) = (
+                l.x + rng.uniform(-0.04, 0.04),
+                l.y + rng.uniform(-0.03, 0.03),
+            );
+            input.foot_lever[k][leg] = Vector3::new(c * bx - s * by, s * bx + c * by, -0.29);
+        }
+        input.contact[k] = gait_contact(gait, k, phase);
+    }
+    input.hazard = hazard_ahead.map(|ahead| {
+        let d = cmd.normalize();
+        GlobalCbfInput {
+            direction_xy: d,
+            boundary_point_xy: Vector2::new(px, py) + d * ahead,
+        }
+    });
+    input.slope = slope.then_some(LocalCbfInput { pitch, roll });
+}
+
+fn tight(formulation: MpcFormulation) -> MpcConfig {
+    MpcConfig {
+        tol: 1e-10,
+        max_iter: 200,
+        formulation,
+        ..MpcConfig::default()
+    }
+}
+
+/// Relative force difference normalised by max(|f|, 1 N) over the whole plan.
+fn plan_diff(a: &[[Vector3<f64>; 4]], b: &[[Vector3<f64>; 4]]) -> f64 {
+    let (mut d, mut n) = (0.0f64, 0.0f64);
+    for (pa, pb) in a.iter().zip(b) {
+        for (fa, fb) in pa.iter().zip(pb) {
+            d += (fa - fb).norm_squared();
+            n += fb.norm_squared();
+        }
+    }
+    d.sqrt() / n.sqrt().max(1.0)
+}
+
+#[test]
+fn condensed_forces_equal_full_forces_on_random_instances() {
+    let mut full = Mpc::new(tight(MpcFormulation::Full)).unwrap();
+    let mut cond = Mpc::new(tight(MpcFormulation::Condensed)).unwrap();
+    let gaits = [Gait::Trot, Gait::Walk, Gait::Pace, Gait::Bound, Gait::Stand];
+    let (mut worst, mut worst_x, mut count, mut relaxed) = (0.0f64, 0.0f64, 0, 0);
+    for seed in 0..60u64 {
+        let gait = gaits[seed as usize % gaits.len()];
+        // Hazard near (often active or relaxed), far, or absent; slope rows on or off.
+        let hazard = match seed % 3 {
+            0 => Some(0.2 + 0.1 * (seed % 5) as f64),
+            1 => Some(1.5),
+            _ => None,
+        };
+        let slope = seed % 4 != 3;
+        random_instance(seed, gait, hazard, slope, full.input_mut());
+        *cond.input_mut() = full.input().clone();
+        let a = full.solve().unwrap().clone();
+        let b = cond.solve().unwrap().clone();
+        assert!(
+            a.status.is_solution() && b.status.is_solution(),
+            "seed {seed}: {} {}",
+            a.status,
+            b.status
+        );
+        let d = plan_diff(&b.force_plan, &a.force_plan);
+        assert!(d < 1e-5, "seed {seed} ({gait:?}): plan differs by {d:.2e}");
+        assert!(
+            (b.max_slack - a.max_slack).abs() < 1e-6 * a.max_slack.max(1.0),
+            "seed {seed}"
+        );
+        assert_eq!(a.relaxed, b.relaxed, "seed {seed}");
+        for (xa, xb) in a.predicted.iter().zip(&b.predicted) {
+            let e = (xa - xb).amax();
+            worst_x = worst_x.max(e);
+            assert!(
+                e < 1e-4,
+                "seed {seed}: predicted differs by {e:.2e}\n{xa}\n{xb}"
+            );
+        }
+        worst = worst.max(d);
+        count += 1;
+        relaxed += usize::from(a.relaxed);
+    }
+    println!(
+        "condensed vs full: {count} instances ({relaxed} relaxed), max plan difference \
+         {worst:.2e}, max predicted-state difference {worst_x:.2e}"
+    );
+    assert!(relaxed > 0, "the set must include relaxed barrier rows");
+}
+
+#[test]
+fn condensed_qp_has_only_stance_forces_and_active_rows() {
+    let mut mpc = Mpc::new(MpcConfig::default()).unwrap();
+    random_instance(3, Gait::Pace, Some(1.0), true, mpc.input_mut());
+    mpc.solve().unwrap();
+    let qp = mpc.qp_data();
+    let n = mpc.config().horizon;
+    let stance: usize = mpc.input().contact.iter().flatten().filter(|&&s| s).count();
+    // Pace: every support is one side, so only the pitch rows stay (2 per step) + 1 global.
+    let cbf_rows = n * (1 + 2);
+    assert_eq!(qp.p.ncols, 3 * stance + cbf_rows);
+    assert_eq!(qp.zero_cone, 0);
+    assert_eq!(qp.nonneg_cone, 6 * stance + 2 * cbf_rows);
+    // Without hazard and slope, only the forces and their friction rows remain.
+    mpc.input_mut().hazard = None;
+    mpc.input_mut().slope = None;
+    mpc.solve().unwrap();
+    let qp = mpc.qp_data();
+    assert_eq!((qp.p.ncols, qp.nonneg_cone), (3 * stance, 6 * stance));
+}
+
+#[test]
+fn second_solve_of_a_pattern_reuses_its_solver() {
+    let mut mpc = Mpc::new(MpcConfig::default()).unwrap();
+    let built = mpc.cache_stats().unwrap().builds;
+    assert_eq!(built, 1, "Mpc::new sets up the nominal pattern");
+    random_instance(1, Gait::Trot, Some(1.0), true, mpc.input_mut());
+    mpc.solve().unwrap();
+    assert_eq!(mpc.cache_stats().unwrap().builds, 2);
+    // Same contact pattern and rows, other values: no build.
+    let contact = mpc.input().contact.clone();
+    random_instance(2, Gait::Trot, Some(0.6), true, mpc.input_mut());
+    mpc.input_mut().contact.clone_from(&contact);
+    let out = mpc.solve().unwrap();
+    assert!(out.status.is_solution());
+    let stats = mpc.cache_stats().unwrap();
+    assert_eq!((stats.builds, stats.evictions), (2, 0));
+    assert!(stats.hits >= 1);
+    assert!(Mpc::new(tight(MpcFormulation::Full))
+        .unwrap()
+        .cache_stats()
+        .is_none());
+}
+
+#[test]
+fn force_plan_is_filled_and_zero_for_swing_legs() {
+    for formulation in [MpcFormulation::Full, MpcFormulation::Condensed] {
+        let mut mpc = Mpc::new(MpcConfig {
+            formulation,
+            ..MpcConfig::default()
+        })
+        .unwrap();
+        random_instance(5, Gait::Walk, None, true, mpc.input_mut());
+        let contact = mpc.input().contact.clone();
+        let out = mpc.solve().unwrap();
+        assert!(out.status.is_solution());
+        assert_eq!(out.force_plan.len(), contact.len());
+        assert_eq!(out.forces, out.force_plan[0]);
+        for (k, plan) in out.force_plan.iter().enumerate() {
+            let fz: f64 = plan.iter().map(|f| f.z).sum();
+            assert!(fz > 50.0, "{formulation:?} step {k}: total fz {fz}");
+            for leg in 0..4 {
+                if !contact[k][leg] {
+                    assert_eq!(
+                        plan[leg],
+                        Vector3::zeros(),
+                        "{formulation:?} step {k} leg {leg}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn flight_phase_without_rows_solves_trivially() {
+    let mut mpc = standing_mpc(MpcConfig::default());
+    mpc.input_mut().contact.fill([false; 4]);
+    let out = mpc.solve().unwrap();
+    assert_eq!(out.status, MpcStatus::Solved);
+    assert_eq!(out.iterations, 0);
+    assert!(out
+        .force_plan
+        .iter()
+        .flatten()
+        .all(|f| *f == Vector3::zeros()));
+    // Ballistic prediction: falling under gravity.
+    let last = out.predicted.last().unwrap();
+    assert!(last[11] < -0.3, "vz {}", last[11]);
+}
+
+#[test]
+fn mpc_is_send() {
+    fn assert_send<T: Send>() {}
+    assert_send::<Mpc>();
 }
