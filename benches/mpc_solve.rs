@@ -1,11 +1,18 @@
-//! Benchmark: MPC update + solve (N = 10, all CBF rows active) over varied seeded instances.
-//! Prints a table and writes JSON (default target/bench/mpc_solve.json, or `--json PATH`).
-//! Options: `--instances K` (default 2000). Settings: the default config, tol 1e-6, max_iter 25.
+//! Benchmark: MPC update + solve (N = 10) of the full and the condensed formulation side by side
+//! on the same seeded instances (each instance is solved by both, alternately, so machine load
+//! hits both alike). Prints a table and writes JSON (default target/bench/mpc_solve.json, or
+//! `--json PATH`).
+//!
+//! Options: `--instances K` (default 2000). `--callgrind FORMULATION` ("full" or "condensed"):
+//! solve K instances once to build every pattern, then K more through `measured_solve` only
+//! (for `benches/callgrind_mpc.sh`, which counts the instructions of that function).
 
 #[path = "common/mpc_instances.rs"]
 mod mpc_instances;
 
 use std::time::Instant;
+
+use proprio_safe::mpc::{Mpc, MpcConfig, MpcFormulation};
 
 /// `struct timespec` of Linux x86-64 / aarch64.
 #[repr(C)]
@@ -32,11 +39,16 @@ fn thread_cpu_time() -> f64 {
     ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
 }
 
-use proprio_safe::mpc::{Mpc, MpcConfig};
+/// The one solve callgrind counts (not inlined, so that its name survives).
+#[inline(never)]
+fn measured_solve(mpc: &mut Mpc) -> u32 {
+    mpc.solve().expect("valid instance").iterations
+}
 
 /// Percentiles of one timing series, ms.
 struct Timing {
     median: f64,
+    p90: f64,
     p99: f64,
     max: f64,
 }
@@ -47,62 +59,271 @@ impl Timing {
         let at = |p: f64| samples[((samples.len() - 1) as f64 * p).round() as usize];
         Timing {
             median: at(0.5),
+            p90: at(0.9),
             p99: at(0.99),
             max: at(1.0),
         }
     }
     fn json(&self) -> String {
         format!(
-            "{{\"median_ms\": {:.6}, \"p99_ms\": {:.6}, \"max_ms\": {:.6}}}",
-            self.median, self.p99, self.max
+            "{{\"median_ms\": {:.6}, \"p90_ms\": {:.6}, \"p99_ms\": {:.6}, \"max_ms\": {:.6}}}",
+            self.median, self.p90, self.p99, self.max
         )
     }
 }
 
-struct Stats {
-    label: String,
+/// One benchmarked configuration.
+struct Case {
+    label: &'static str,
     cfg: MpcConfig,
-    instances: usize,
-    wall: Timing,
-    cpu: Timing,
-    mean_iterations: f64,
-    max_iterations: u32,
+    mpc: Mpc,
+    wall: Vec<f64>,
+    cpu: Vec<f64>,
+    iterations: Vec<u32>,
+    vars: Vec<usize>,
+    rows: Vec<usize>,
     failed: usize,
     relaxed: usize,
+    /// Wall time of solves that built a pattern's solver (condensed only), ms.
+    setup: Vec<f64>,
+    /// Largest force difference to the first case, normalised by max(|f|, 1 N).
+    max_force_diff: f64,
 }
 
-fn run(label: &str, cfg: MpcConfig, instances: usize) -> Stats {
-    let mut mpc = Mpc::new(cfg.clone()).expect("valid config");
-    let dt = mpc.config().dt;
-    let (mut wall, mut cpu) = (Vec::with_capacity(instances), Vec::with_capacity(instances));
-    let (mut iters, mut max_iter, mut failed, mut relaxed) = (0u64, 0u32, 0usize, 0usize);
-    // Warm-up (page faults, timer tree creation) outside the measurement.
-    for seed in 0..20 {
-        mpc_instances::fill_instance(1_000_000 + seed, mpc.input_mut(), dt);
-        mpc.solve().expect("valid instance");
+impl Case {
+    fn new(label: &'static str, cfg: MpcConfig) -> Self {
+        Self {
+            label,
+            mpc: Mpc::new(cfg.clone()).expect("valid config"),
+            cfg,
+            wall: Vec::new(),
+            cpu: Vec::new(),
+            iterations: Vec::new(),
+            vars: Vec::new(),
+            rows: Vec::new(),
+            failed: 0,
+            relaxed: 0,
+            setup: Vec::new(),
+            max_force_diff: 0.0,
+        }
+    }
+
+    fn builds(&self) -> u64 {
+        self.mpc.cache_stats().map_or(0, |s| s.builds)
+    }
+
+    /// Solves the instance in `input`; the first solve of a new pattern is timed as setup.
+    fn solve(&mut self, seed: u64, no_cbf: bool, record: bool) {
+        let dt = self.cfg.dt;
+        mpc_instances::fill_instance(seed, self.mpc.input_mut(), dt);
+        if no_cbf {
+            self.mpc.input_mut().hazard = None;
+            self.mpc.input_mut().slope = None;
+        }
+        let builds = self.builds();
+        let (t0, c0) = (Instant::now(), thread_cpu_time());
+        let out = self.mpc.solve().expect("valid instance");
+        let (cpu, wall) = (
+            (thread_cpu_time() - c0) * 1e3,
+            t0.elapsed().as_secs_f64() * 1e3,
+        );
+        let (iterations, failed, relaxed) =
+            (out.iterations, !out.status.is_solution(), out.relaxed);
+        if self.builds() > builds {
+            self.setup.push(wall);
+            return;
+        }
+        if record {
+            self.wall.push(wall);
+            self.cpu.push(cpu);
+            self.iterations.push(iterations);
+            self.failed += usize::from(failed);
+            self.relaxed += usize::from(relaxed);
+            let qp = self.mpc.qp_data();
+            self.vars.push(qp.p.ncols);
+            self.rows.push(qp.a.nrows);
+        }
+    }
+}
+
+fn mean(v: &[usize]) -> f64 {
+    v.iter().sum::<usize>() as f64 / v.len().max(1) as f64
+}
+
+fn force_diff(a: &Mpc, b: &Mpc) -> f64 {
+    let (fa, fb) = (&a.output().forces, &b.output().forces);
+    let d: f64 = fa.iter().zip(fb).map(|(x, y)| (x - y).norm_squared()).sum();
+    let n: f64 = fa.iter().map(|x| x.norm_squared()).sum();
+    d.sqrt() / n.sqrt().max(1.0)
+}
+
+/// Runs every case on the same instances (alternating) and returns them.
+fn run(cases: Vec<Case>, instances: usize, no_cbf: bool) -> Vec<Case> {
+    let mut cases = cases;
+    // Warm-up (page faults, timer trees) outside the measurement; for the condensed cases this
+    // also builds the solvers of the patterns the instances use.
+    for seed in 0..instances.min(200) as u64 {
+        for c in &mut cases {
+            c.solve(1_000_000 + seed, no_cbf, false);
+        }
     }
     for seed in 0..instances as u64 {
+        for i in 0..cases.len() {
+            cases[i].solve(seed, no_cbf, true);
+            if i > 0 {
+                let d = force_diff(&cases[0].mpc, &cases[i].mpc);
+                cases[i].max_force_diff = cases[i].max_force_diff.max(d);
+            }
+        }
+    }
+    cases
+}
+
+fn callgrind(formulation: MpcFormulation, instances: usize) {
+    let mut mpc = Mpc::new(MpcConfig {
+        formulation,
+        ..MpcConfig::default()
+    })
+    .expect("valid config");
+    let dt = mpc.config().dt;
+    for seed in 0..instances as u64 {
         mpc_instances::fill_instance(seed, mpc.input_mut(), dt);
-        let (t0, c0) = (Instant::now(), thread_cpu_time());
-        let out = mpc.solve().expect("valid instance");
-        cpu.push((thread_cpu_time() - c0) * 1e3);
-        wall.push(t0.elapsed().as_secs_f64() * 1e3);
-        iters += u64::from(out.iterations);
-        max_iter = max_iter.max(out.iterations);
-        failed += usize::from(!out.status.is_solution());
-        relaxed += usize::from(out.relaxed);
+        mpc.solve().expect("valid instance");
     }
-    Stats {
-        label: label.to_string(),
-        cfg,
-        instances,
-        wall: Timing::of(wall),
-        cpu: Timing::of(cpu),
-        mean_iterations: iters as f64 / instances as f64,
-        max_iterations: max_iter,
-        failed,
-        relaxed,
+    let mut iterations = 0;
+    for seed in 0..instances as u64 {
+        mpc_instances::fill_instance(seed, mpc.input_mut(), dt);
+        iterations += measured_solve(&mut mpc);
     }
+    println!(
+        "{}: {instances} measured solves, {iterations} iterations",
+        formulation.name()
+    );
+}
+
+fn print_table(title: &str, cases: &[Case]) {
+    println!("{title}");
+    println!(
+        "{:<22} {:>10} {:>8} {:>8} {:>8} {:>8} {:>8} {:>6} {:>6} {:>7} {:>7} {:>9} {:>6} {:>6}",
+        "case",
+        "vars x rows",
+        "cpu med",
+        "cpu p90",
+        "cpu p99",
+        "wall med",
+        "wall p99",
+        "iter",
+        "max it",
+        "speedup",
+        "failed",
+        "max |df|",
+        "builds",
+        "setup"
+    );
+    let base = Timing::of(cases[0].cpu.clone()).median;
+    for c in cases {
+        let (cpu, wall) = (Timing::of(c.cpu.clone()), Timing::of(c.wall.clone()));
+        let it: Vec<usize> = c.iterations.iter().map(|&i| i as usize).collect();
+        let setup = if c.setup.is_empty() {
+            "-".to_string()
+        } else {
+            format!("{:.2}", Timing::of(c.setup.clone()).median)
+        };
+        println!(
+            "{:<22} {:>4.0} x {:<4.0} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>6.2} {:>6} {:>7.2} {:>7} {:>9.1e} {:>6} {:>6}",
+            c.label,
+            mean(&c.vars),
+            mean(&c.rows),
+            cpu.median,
+            cpu.p90,
+            cpu.p99,
+            wall.median,
+            wall.p99,
+            mean(&it),
+            it.iter().max().unwrap_or(&0),
+            base / cpu.median,
+            c.failed,
+            c.max_force_diff,
+            c.builds(),
+            setup
+        );
+    }
+}
+
+fn json_rows(set: &str, cases: &[Case]) -> Vec<String> {
+    let base = Timing::of(cases[0].cpu.clone()).median;
+    cases
+        .iter()
+        .map(|c| {
+            let cpu = Timing::of(c.cpu.clone());
+            let it: Vec<usize> = c.iterations.iter().map(|&i| i as usize).collect();
+            let setup = if c.setup.is_empty() {
+                "null".to_string()
+            } else {
+                Timing::of(c.setup.clone()).json()
+            };
+            format!(
+                "    {{\"instances\": \"{set}\", \"case\": \"{}\", \"formulation\": \"{}\", \
+                 \"tol\": {:e}, \"max_iter\": {}, \"solves\": {}, \"mean_vars\": {:.1}, \
+                 \"mean_rows\": {:.1}, \"wall\": {}, \"cpu\": {}, \"mean_iterations\": {:.3}, \
+                 \"max_iterations\": {}, \"speedup_cpu_median\": {:.3}, \"failed\": {}, \
+                 \"relaxed\": {}, \"max_force_diff_to_first\": {:e}, \"pattern_builds\": {}, \
+                 \"setup_solve\": {}}}",
+                c.label,
+                c.cfg.formulation.name(),
+                c.cfg.tol,
+                c.cfg.max_iter,
+                c.cpu.len(),
+                mean(&c.vars),
+                mean(&c.rows),
+                Timing::of(c.wall.clone()).json(),
+                cpu.json(),
+                mean(&it),
+                it.iter().max().unwrap_or(&0),
+                base / cpu.median,
+                c.failed,
+                c.relaxed,
+                c.max_force_diff,
+                c.builds(),
+                setup
+            )
+        })
+        .collect()
+}
+
+fn cases() -> Vec<Case> {
+    let full = MpcConfig {
+        formulation: MpcFormulation::Full,
+        ..MpcConfig::default()
+    };
+    let condensed = MpcConfig::default();
+    vec![
+        Case::new("full (today)", full.clone()),
+        Case::new("full tol 1e-6", MpcConfig { tol: 1e-6, ..full }),
+        Case::new(
+            "sparse",
+            MpcConfig {
+                formulation: MpcFormulation::Sparse,
+                ..condensed.clone()
+            },
+        ),
+        Case::new(
+            "sparse tol 1e-6",
+            MpcConfig {
+                formulation: MpcFormulation::Sparse,
+                tol: 1e-6,
+                ..condensed.clone()
+            },
+        ),
+        Case::new("condensed (default)", condensed.clone()),
+        Case::new(
+            "condensed tol 1e-6",
+            MpcConfig {
+                tol: 1e-6,
+                ..condensed
+            },
+        ),
+    ]
 }
 
 fn main() {
@@ -112,85 +333,36 @@ fn main() {
             .position(|a| a == name)
             .and_then(|i| args.get(i + 1).cloned())
     };
-    let json_path = arg("--json").unwrap_or_else(|| "target/bench/mpc_solve.json".to_string());
     let instances: usize = arg("--instances").map_or(2000, |s| s.parse().expect("--instances"));
-    let base = MpcConfig::default();
-    let settings = [
-        ("default", base.clone()),
-        (
-            "tol 1e-6",
-            MpcConfig {
-                tol: 1e-6,
-                ..base.clone()
-            },
-        ),
-        (
-            "max_iter 25",
-            MpcConfig {
-                max_iter: 25,
-                ..base.clone()
-            },
-        ),
-    ];
-    let results: Vec<Stats> = settings
-        .into_iter()
-        .map(|(label, cfg)| run(label, cfg, instances))
-        .collect();
-
-    println!("MPC update + solve, N = 10, 290 variables, 580 rows, all CBF rows active");
-    println!("(wall and thread-CPU time per solve, ms; {instances} seeded instances)");
-    println!(
-        "{:<12} {:>7} {:>9} {:>8} {:>8} {:>9} {:>8} {:>8} {:>9} {:>8} {:>7} {:>8}",
-        "setting",
-        "tol",
-        "wall med",
-        "wall p99",
-        "wall max",
-        "cpu med",
-        "cpu p99",
-        "cpu max",
-        "mean iter",
-        "max iter",
-        "failed",
-        "relaxed"
-    );
-    for s in &results {
-        println!(
-            "{:<12} {:>7.0e} {:>9.3} {:>8.3} {:>8.3} {:>9.3} {:>8.3} {:>8.3} {:>9.2} {:>8} {:>7} {:>8}",
-            s.label,
-            s.cfg.tol,
-            s.wall.median,
-            s.wall.p99,
-            s.wall.max,
-            s.cpu.median,
-            s.cpu.p99,
-            s.cpu.max,
-            s.mean_iterations,
-            s.max_iterations,
-            s.failed,
-            s.relaxed
-        );
+    if let Some(f) = arg("--callgrind") {
+        let formulation = MpcFormulation::from_name(&f).expect("--callgrind full|condensed");
+        callgrind(formulation, instances);
+        return;
     }
-    let rows: Vec<String> = results
-        .iter()
-        .map(|s| {
-            format!(
-                "    {{\"setting\": \"{}\", \"tol\": {:e}, \"max_iter\": {}, \"instances\": {}, \
-                 \"wall\": {}, \"cpu\": {}, \"mean_iterations\": {:.3}, \
-                 \"max_iterations\": {}, \"failed\": {}, \"relaxed\": {}}}",
-                s.label,
-                s.cfg.tol,
-                s.cfg.max_iter,
-                s.instances,
-                s.wall.json(),
-                s.cpu.json(),
-                s.mean_iterations,
-                s.max_iterations,
-                s.failed,
-                s.relaxed
-            )
-        })
-        .collect();
+    let json_path = arg("--json").unwrap_or_else(|| "target/bench/mpc_solve.json".to_string());
+    let with_cbf = run(cases(), instances, false);
+    let no_cbf = run(cases(), instances / 2, true);
+    println!("MPC update + solve, N = 10, full vs condensed on the same seeded instances");
+    println!(
+        "(thread-CPU and wall time per solve, ms; speedup = full cpu median / case cpu median;"
+    );
+    println!(
+        " max |df| = largest force difference to \"full (today)\"; setup = median wall time of"
+    );
+    println!(" a solve that built a pattern's solver, ms)");
+    print_table(
+        &format!("\n{instances} instances, trot 80 % / stand 20 %, hazard and slope rows given:"),
+        &with_cbf,
+    );
+    print_table(
+        &format!(
+            "\n{} instances, same, no hazard and no slope:",
+            instances / 2
+        ),
+        &no_cbf,
+    );
+    let mut rows = json_rows("cbf", &with_cbf);
+    rows.extend(json_rows("no_cbf", &no_cbf));
     let json = format!(
         "{{\n  \"benchmark\": \"mpc_solve\",\n  \"horizon\": 10,\n  \"results\": [\n{}\n  ]\n}}\n",
         rows.join(",\n")

@@ -1,11 +1,12 @@
 //! Heap allocations of the MPC hot path, counted with a counting global allocator.
 //! Our update path (validation + value writing + clarabel update_*) must not allocate; clarabel's
 //! solve() allocates a fixed small amount for its timers, independent of the iteration count.
+//! The reduced formulations allocate when they build a pattern's solver (first use) only.
 
 #[path = "../../benches/common/mpc_instances.rs"]
 mod mpc_instances;
 
-use proprio_safe::mpc::{Mpc, MpcConfig};
+use proprio_safe::mpc::{Mpc, MpcConfig, MpcFormulation};
 
 /// Allocations clarabel 0.11.1 makes per solve() (its timer tree), measured on this code.
 const CLARABEL_ALLOCATIONS_PER_SOLVE: u64 = 1;
@@ -48,4 +49,49 @@ fn solve_allocates_a_constant_amount_independent_of_iterations() {
     println!("allocations per solve: {CLARABEL_ALLOCATIONS_PER_SOLVE}, iterations {lo:?}..{hi:?}");
     // The instances must exercise different iteration counts for the claim to mean anything.
     assert!(lo < hi);
+}
+
+/// The reduced formulations build one solver per contact/CBF pattern on first use; after a
+/// warm-up over the instances' patterns, update and solve allocate exactly as the full one.
+#[test]
+fn reduced_formulations_allocate_nothing_after_warm_up_over_the_patterns() {
+    for formulation in [MpcFormulation::Sparse, MpcFormulation::Condensed] {
+        let mut mpc = Mpc::new(MpcConfig {
+            formulation,
+            ..MpcConfig::default()
+        })
+        .unwrap();
+        let dt = mpc.config().dt;
+        for seed in 0..100 {
+            mpc_instances::fill_instance(seed, mpc.input_mut(), dt);
+            mpc.solve().unwrap();
+        }
+        let builds = mpc.cache_stats().unwrap().builds;
+        for seed in 0..100 {
+            mpc_instances::fill_instance(seed, mpc.input_mut(), dt);
+            let info = allocation_counter::measure(|| {
+                mpc.update().unwrap();
+            });
+            assert_eq!(
+                info.count_total, 0,
+                "{formulation:?} update, instance {seed}"
+            );
+            let info = allocation_counter::measure(|| {
+                mpc.solve().unwrap();
+            });
+            assert_eq!(
+                info.count_total, CLARABEL_ALLOCATIONS_PER_SOLVE,
+                "{formulation:?} solve, instance {seed}"
+            );
+            assert_eq!(
+                info.count_current, 0,
+                "{formulation:?} instance {seed} leaked"
+            );
+        }
+        assert_eq!(
+            mpc.cache_stats().unwrap().builds,
+            builds,
+            "{formulation:?} rebuilt"
+        );
+    }
 }

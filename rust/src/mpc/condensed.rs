@@ -34,9 +34,9 @@ use super::qp::Qp;
 use super::srb::{Vec12, POS};
 use crate::error::Result;
 
-/// One CBF row of the condensed QP.
+/// One CBF row of a reduced QP.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum CbfRow {
+pub(crate) enum CbfRow {
     /// Global row of x_k.
     Global { k: usize },
     /// Local row `r` (see [`cbf::local_rows`]) of x_k.
@@ -44,11 +44,38 @@ enum CbfRow {
 }
 
 impl CbfRow {
-    fn step(self) -> usize {
+    pub(crate) fn step(self) -> usize {
         match self {
             CbfRow::Global { k } | CbfRow::Local { k, .. } => k,
         }
     }
+}
+
+/// The stance blocks (step, leg) in variable order and the CBF rows in row order of `key`.
+pub(crate) fn cbf_rows_of(key: &PatternKey) -> (Vec<(usize, usize)>, Vec<CbfRow>) {
+    let mut blocks = Vec::new();
+    for (k, c) in key.contact.iter().enumerate() {
+        for (leg, &stance) in c.iter().enumerate() {
+            if stance {
+                blocks.push((k, leg));
+            }
+        }
+    }
+    let mut rows = Vec::new();
+    if key.global {
+        rows.extend((1..=key.contact.len()).map(|k| CbfRow::Global { k }));
+    }
+    if key.local {
+        for k in 1..=key.contact.len() {
+            let (pitch, roll) = cbf::supported_axes(&key.contact[k - 1]);
+            for r in 0..LOCAL_ROWS {
+                if (r < 2 && pitch) || (r >= 2 && roll) {
+                    rows.push(CbfRow::Local { k, r });
+                }
+            }
+        }
+    }
+    (blocks, rows)
 }
 
 /// Force components a CBF row touches: the global row sees positions and velocities in x and y,
@@ -90,28 +117,7 @@ impl CondensedQp {
         input: &MpcInput,
     ) -> Result<Self> {
         let n = key.contact.len();
-        let mut blocks = Vec::new();
-        for (k, c) in key.contact.iter().enumerate() {
-            for (leg, &stance) in c.iter().enumerate() {
-                if stance {
-                    blocks.push((k, leg));
-                }
-            }
-        }
-        let mut rows = Vec::new();
-        if key.global {
-            rows.extend((1..=n).map(|k| CbfRow::Global { k }));
-        }
-        if key.local {
-            for k in 1..=n {
-                let (pitch, roll) = cbf::supported_axes(&key.contact[k - 1]);
-                for r in 0..LOCAL_ROWS {
-                    if (r < 2 && pitch) || (r >= 2 && roll) {
-                        rows.push(CbfRow::Local { k, r });
-                    }
-                }
-            }
-        }
+        let (blocks, rows) = cbf_rows_of(key);
         let mut me = Self {
             n,
             blocks,
@@ -330,14 +336,24 @@ impl CondensedQp {
 
 /// A CBF row on x_k: coefficients on the components `states`, and its bound.
 #[derive(Debug, Clone, Copy, Default)]
-struct RowOnState {
-    coeffs: [f64; 4],
-    states: StateSel,
-    b: f64,
+pub(crate) struct RowOnState {
+    pub(crate) coeffs: [f64; 4],
+    pub(crate) states: StateSel,
+    pub(crate) b: f64,
+}
+
+impl RowOnState {
+    /// The state components `row` reads.
+    pub(crate) fn states_of(row: CbfRow) -> StateSel {
+        match row {
+            CbfRow::Global { .. } => StateSel::Global,
+            CbfRow::Local { r, .. } => StateSel::Local(r),
+        }
+    }
 }
 
 /// The row `row` of this instance (global row given, local rows with the release rule).
-fn row_on_state(
+pub(crate) fn row_on_state(
     cfg: &MpcConfig,
     input: &MpcInput,
     global: &cbf::Row<4>,
@@ -367,14 +383,14 @@ fn row_on_state(
 
 /// Which state components a CBF row reads.
 #[derive(Debug, Clone, Copy, Default)]
-enum StateSel {
+pub(crate) enum StateSel {
     #[default]
     Global,
     Local(usize),
 }
 
 impl StateSel {
-    fn len(self) -> usize {
+    pub(crate) fn len(self) -> usize {
         match self {
             StateSel::Global => GLOBAL_STATE.len(),
             StateSel::Local(_) => 3,

@@ -47,13 +47,17 @@ pub enum MpcFormulation {
     /// Sparse QP over all states and all twelve force components of every step, with equality
     /// rows pinning the swing forces and zero-coefficient inactive CBF rows: one fixed pattern,
     /// set up once (`mpc::layout`). Kept for comparison.
+    #[default]
     Full,
+    /// The full formulation's sparse (x, u) QP without the variables and rows of swing legs and
+    /// without inactive CBF rows and their slacks (`mpc::sparse`); its pattern depends on the
+    /// contact pattern and the active rows, cached like `Condensed`.
+    Sparse,
     /// States eliminated (the predicted states are affine in the forces), only the forces of
     /// stance legs and only the active CBF rows with their slacks: a dense Hessian over the
     /// stance forces. The pattern depends on the horizon's contact pattern and on which CBF rows
     /// are active; one solver per pattern is kept in a bounded cache (`mpc::condensed`,
     /// `mpc::pattern`).
-    #[default]
     Condensed,
 }
 
@@ -62,6 +66,7 @@ impl MpcFormulation {
     pub fn name(self) -> &'static str {
         match self {
             MpcFormulation::Full => "full",
+            MpcFormulation::Sparse => "sparse",
             MpcFormulation::Condensed => "condensed",
         }
     }
@@ -70,10 +75,11 @@ impl MpcFormulation {
     pub fn from_name(name: &str) -> Result<Self> {
         match name {
             "full" => Ok(MpcFormulation::Full),
+            "sparse" => Ok(MpcFormulation::Sparse),
             "condensed" => Ok(MpcFormulation::Condensed),
             _ => Err(Error::InvalidConfig {
                 field: "mpc.formulation",
-                reason: "expected \"full\" or \"condensed\"",
+                reason: "expected \"full\", \"sparse\" or \"condensed\"",
             }),
         }
     }
@@ -116,8 +122,9 @@ pub struct MpcConfig {
     pub tol: f64,
     /// Clarabel iteration limit. Default 50.
     pub max_iter: u32,
-    /// QP formulation. Default [`MpcFormulation::Condensed`]; `Full` needs horizon <= 200,
-    /// `Condensed` horizon <= [`CONDENSED_MAX_HORIZON`].
+    /// QP formulation. Default [`MpcFormulation::Full`] (the reduced ones did not measure faster
+    /// with the CBF rows active, see docs/mpc_qp.md); `Condensed` needs horizon <=
+    /// [`CONDENSED_MAX_HORIZON`].
     pub formulation: MpcFormulation,
 }
 
@@ -282,6 +289,7 @@ mod tests {
     fn condensed_formulation_limits_the_horizon() {
         let long = MpcConfig {
             horizon: 80,
+            formulation: MpcFormulation::Condensed,
             ..MpcConfig::default()
         };
         let e = long.validate().unwrap_err().to_string();

@@ -2,12 +2,16 @@
 //! (paper Sec. IV, eq. MPC), solved by clarabel. Every [`Mpc::solve`] only rewrites values of a
 //! QP whose solver was set up before; nothing is allocated in steady state.
 //!
-//! Two formulations of the same problem ([`MpcFormulation`]):
-//! - condensed (default): states eliminated ([`prediction`]), variables only for stance forces
-//!   and active CBF rows ([`condensed`]); its pattern follows the horizon's contact pattern, so
-//!   one solver per pattern is built on first use and kept in a bounded cache ([`pattern`]);
-//! - full: the sparse (x, u) QP with one fixed pattern, set up once in [`Mpc::new`] ([`layout`],
-//!   [`assemble`]).
+//! Three formulations of the same problem ([`MpcFormulation`]):
+//! - full (default): the sparse (x, u) QP with one fixed pattern, set up once in [`Mpc::new`]
+//!   ([`layout`], [`assemble`]);
+//! - sparse: the same without swing-leg forces and rows and without inactive CBF rows
+//!   ([`sparse`]);
+//! - condensed: states eliminated ([`prediction`]), variables only for stance forces and active
+//!   CBF rows ([`condensed`]).
+//!
+//! The patterns of the last two follow the horizon's contact pattern, so one solver per pattern
+//! is built on first use and kept in a bounded cache ([`pattern`]).
 //!
 //! Modules: [`config`] parameters, [`input`] per-solve inputs, [`srb`] model and discretisation,
 //! [`cbf`] barrier rows, [`friction`] pyramid rows, [`qp`] clarabel, [`output`] results.
@@ -23,6 +27,7 @@ pub mod output;
 pub mod pattern;
 pub mod prediction;
 pub mod qp;
+pub mod sparse;
 pub mod srb;
 
 use std::time::Instant;
@@ -41,6 +46,7 @@ use layout::{Layout, LEGS, NX};
 use pattern::PatternCache;
 use prediction::Prediction;
 use qp::Qp;
+use sparse::SparseQp;
 use srb::Vec12;
 
 /// Slack above which a CBF row counts as relaxed.
@@ -62,34 +68,87 @@ pub struct Mpc {
 }
 
 enum Backend {
-    Full { layout: Layout, qp: Qp },
-    Condensed(CondensedBackend),
+    Full {
+        layout: Layout,
+        qp: Qp,
+    },
+    /// Sparse or condensed: one solver per pattern.
+    Pattern(PatternBackend),
 }
 
-struct CondensedBackend {
+/// The solver of one pattern, in the sparse or the condensed formulation.
+enum PatternQp {
+    Sparse(SparseQp),
+    Condensed(CondensedQp),
+}
+
+impl PatternQp {
+    fn update(&mut self, cfg: &MpcConfig, pred: &Prediction, input: &MpcInput) -> Result<()> {
+        match self {
+            PatternQp::Sparse(q) => q.update(cfg, pred, input),
+            PatternQp::Condensed(q) => q.update(cfg, pred, input),
+        }
+    }
+    fn solve(&mut self) -> (SolverStatus, u32) {
+        match self {
+            PatternQp::Sparse(q) => q.solve(),
+            PatternQp::Condensed(q) => q.solve(),
+        }
+    }
+    fn last_max_slack(&self) -> f64 {
+        match self {
+            PatternQp::Sparse(q) => q.last_max_slack(),
+            PatternQp::Condensed(q) => q.last_max_slack(),
+        }
+    }
+    fn qp(&self) -> Option<&Qp> {
+        match self {
+            PatternQp::Sparse(q) => Some(q.qp()),
+            PatternQp::Condensed(q) => q.qp(),
+        }
+    }
+    #[cfg(test)]
+    fn qp_mut(&mut self) -> Option<&mut Qp> {
+        match self {
+            PatternQp::Sparse(q) => Some(q.qp_mut()),
+            PatternQp::Condensed(q) => q.qp_mut(),
+        }
+    }
+}
+
+struct PatternBackend {
+    condense: bool,
     pred: Prediction,
-    cache: PatternCache<CondensedQp>,
+    cache: PatternCache<PatternQp>,
     /// Cache index of the pattern of the last update.
     current: usize,
     /// Scratch: the 12 force components of every step of the last solution.
     u: Vec<Vec12>,
 }
 
-impl CondensedBackend {
+impl PatternBackend {
     fn update(
         &mut self,
         cfg: &MpcConfig,
         inv_inertia: &Matrix3<f64>,
         input: &MpcInput,
     ) -> Result<()> {
-        self.pred.compute(cfg, inv_inertia, input);
+        if self.condense {
+            self.pred.compute(cfg, inv_inertia, input);
+        } else {
+            self.pred.compute_models(cfg, inv_inertia, input);
+        }
         let global = input.hazard.is_some() && cfg.cbf.global_enabled;
         let local = input.slope.is_some() && cfg.cbf.local_enabled;
-        let pred = &self.pred;
+        let (pred, condense) = (&self.pred, self.condense);
         self.current = self
             .cache
             .get_or_build(&input.contact, global, local, |key| {
-                CondensedQp::build(key, cfg, pred, input)
+                Ok::<_, Error>(if condense {
+                    PatternQp::Condensed(CondensedQp::build(key, cfg, pred, input)?)
+                } else {
+                    PatternQp::Sparse(SparseQp::build(key, cfg, pred, input)?)
+                })
             })?;
         self.cache.get_mut(self.current).update(cfg, pred, input)
     }
@@ -97,7 +156,7 @@ impl CondensedBackend {
 
 impl Mpc {
     /// Validates `cfg` and sets clarabel up on a nominal instance (the full formulation's only
-    /// solver; for the condensed one, the solver of the all-stance pattern with both CBF rows).
+    /// solver; for the reduced ones, the solver of the all-stance pattern with both CBF rows).
     pub fn new(cfg: MpcConfig) -> Result<Self> {
         cfg.validate()?;
         let inv_inertia_body = cfg.inertia.try_inverse().ok_or(Error::InvalidConfig {
@@ -126,8 +185,9 @@ impl Mpc {
                 let qp = Qp::new(&cfg, p, a, q, b, layout.n_eq(), layout.n_ineq())?;
                 Backend::Full { layout, qp }
             }
-            MpcFormulation::Condensed => {
-                let mut c = CondensedBackend {
+            MpcFormulation::Sparse | MpcFormulation::Condensed => {
+                let mut c = PatternBackend {
+                    condense: cfg.formulation == MpcFormulation::Condensed,
                     pred: Prediction::new(n),
                     cache: PatternCache::new(PATTERN_CACHE_CAPACITY),
                     current: 0,
@@ -135,7 +195,7 @@ impl Mpc {
                 };
                 nominal.contact.fill([true; 4]);
                 c.update(&cfg, &inv_inertia_body, &nominal)?;
-                Backend::Condensed(c)
+                Backend::Pattern(c)
             }
         };
         let mut output = MpcOutput::new(n);
@@ -173,7 +233,7 @@ impl Mpc {
     pub fn cache_stats(&self) -> Option<CacheStats> {
         match &self.backend {
             Backend::Full { .. } => None,
-            Backend::Condensed(c) => Some(c.cache.stats()),
+            Backend::Pattern(c) => Some(c.cache.stats()),
         }
     }
 
@@ -194,7 +254,7 @@ impl Mpc {
                 );
                 qp.push_update(false)
             }
-            Backend::Condensed(c) => c.update(&self.cfg, &self.inv_inertia_body, &self.input),
+            Backend::Pattern(c) => c.update(&self.cfg, &self.inv_inertia_body, &self.input),
         }
     }
 
@@ -205,7 +265,7 @@ impl Mpc {
         self.update()?;
         let (status, iterations) = match &mut self.backend {
             Backend::Full { qp, .. } => qp.solve(),
-            Backend::Condensed(c) => c.cache.get_mut(c.current).solve(),
+            Backend::Pattern(c) => c.cache.get_mut(c.current).solve(),
         };
         let usable = matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved);
         let read = if usable { self.read_solution() } else { None };
@@ -271,14 +331,20 @@ impl Mpc {
                         .fold(0.0, f64::max),
                 )
             }
-            Backend::Condensed(c) => {
-                let qp = c.cache.get(c.current);
-                let max_slack = qp.read_solution(&mut out.force_plan, &mut c.u)?;
-                for (k, pred) in out.predicted.iter_mut().enumerate() {
-                    *pred = c.pred.state(k + 1, &c.u) + c.pred.shift;
+            Backend::Pattern(c) => match c.cache.get(c.current) {
+                PatternQp::Condensed(qp) => {
+                    let max_slack = qp.read_solution(&mut out.force_plan, &mut c.u)?;
+                    for (k, pred) in out.predicted.iter_mut().enumerate() {
+                        *pred = c.pred.state(k + 1, &c.u) + c.pred.shift;
+                    }
+                    Some(max_slack)
                 }
-                Some(max_slack)
-            }
+                PatternQp::Sparse(qp) => {
+                    let max_slack = qp.read_solution(&mut out.force_plan, &mut out.predicted)?;
+                    out.predicted.iter_mut().for_each(|x| *x += c.pred.shift);
+                    Some(max_slack)
+                }
+            },
         }
     }
 
@@ -289,7 +355,7 @@ impl Mpc {
                 .iter()
                 .copied()
                 .fold(0.0, f64::max),
-            Backend::Condensed(c) => c.cache.get(c.current).last_max_slack(),
+            Backend::Pattern(c) => c.cache.get(c.current).last_max_slack(),
         }
     }
 
@@ -339,15 +405,21 @@ impl Mpc {
                 zero_cone: layout.n_eq(),
                 nonneg_cone: layout.n_ineq(),
             },
-            Backend::Condensed(c) => match c.cache.get(c.current).qp() {
-                Some(qp) => QpData {
-                    p: parts(&qp.p),
-                    q: qp.q.clone(),
-                    a: parts(&qp.a),
-                    b: qp.b.clone(),
-                    zero_cone: 0,
-                    nonneg_cone: qp.b.len(),
-                },
+            Backend::Pattern(c) => match c.cache.get(c.current).qp() {
+                Some(qp) => {
+                    let zero_cone = match c.cache.get(c.current) {
+                        PatternQp::Sparse(_) => NX * self.cfg.horizon,
+                        PatternQp::Condensed(_) => 0,
+                    };
+                    QpData {
+                        p: parts(&qp.p),
+                        q: qp.q.clone(),
+                        a: parts(&qp.a),
+                        b: qp.b.clone(),
+                        zero_cone,
+                        nonneg_cone: qp.b.len() - zero_cone,
+                    }
+                }
                 None => {
                     let empty = clarabel::algebra::CscMatrix::zeros((0, 0));
                     QpData {
@@ -371,7 +443,7 @@ impl Mpc {
         self.cfg.max_iter = max_iter;
         match &mut self.backend {
             Backend::Full { qp, .. } => qp.set_settings_for_test(&self.cfg),
-            Backend::Condensed(c) => {
+            Backend::Pattern(c) => {
                 for q in c.cache.values_mut() {
                     if let Some(qp) = q.qp_mut() {
                         qp.set_settings_for_test(&self.cfg);

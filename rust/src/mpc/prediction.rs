@@ -92,13 +92,23 @@ impl Prediction {
         &self.hess[i * self.n + j]
     }
 
+    /// Computes only the shift and the transition models (all the sparse QP needs).
+    pub fn compute_models(
+        &mut self,
+        cfg: &MpcConfig,
+        inv_inertia_body: &Matrix3<f64>,
+        input: &MpcInput,
+    ) {
+        self.shift = assemble::origin_shift(input);
+        for k in 0..self.n {
+            self.model[k] = assemble::discrete_model(cfg, inv_inertia_body, input, k);
+        }
+    }
+
     /// Computes everything for `input` (validated for N steps). No allocation.
     pub fn compute(&mut self, cfg: &MpcConfig, inv_inertia_body: &Matrix3<f64>, input: &MpcInput) {
         let n = self.n;
-        self.shift = assemble::origin_shift(input);
-        for k in 0..n {
-            self.model[k] = assemble::discrete_model(cfg, inv_inertia_body, input, k);
-        }
+        self.compute_models(cfg, inv_inertia_body, input);
         let mut x = input.x0 - self.shift;
         for k in 0..n {
             x = a_mul(&self.model[k].a, &x) + self.model[k].c;

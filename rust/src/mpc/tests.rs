@@ -394,6 +394,13 @@ fn random_instance(
     input.slope = slope.then_some(LocalCbfInput { pitch, roll });
 }
 
+fn condensed() -> MpcConfig {
+    MpcConfig {
+        formulation: MpcFormulation::Condensed,
+        ..MpcConfig::default()
+    }
+}
+
 fn tight(formulation: MpcFormulation) -> MpcConfig {
     MpcConfig {
         tol: 1e-10,
@@ -416,11 +423,12 @@ fn plan_diff(a: &[[Vector3<f64>; 4]], b: &[[Vector3<f64>; 4]]) -> f64 {
 }
 
 #[test]
-fn condensed_forces_equal_full_forces_on_random_instances() {
+fn reduced_formulations_give_the_full_formulations_forces_on_random_instances() {
     let mut full = Mpc::new(tight(MpcFormulation::Full)).unwrap();
-    let mut cond = Mpc::new(tight(MpcFormulation::Condensed)).unwrap();
+    let mut reduced =
+        [MpcFormulation::Sparse, MpcFormulation::Condensed].map(|f| Mpc::new(tight(f)).unwrap());
     let gaits = [Gait::Trot, Gait::Walk, Gait::Pace, Gait::Bound, Gait::Stand];
-    let (mut worst, mut worst_x, mut count, mut relaxed) = (0.0f64, 0.0f64, 0, 0);
+    let (mut worst, mut worst_x, mut count, mut relaxed) = ([0.0f64; 2], [0.0f64; 2], 0, 0);
     for seed in 0..60u64 {
         let gait = gaits[seed as usize % gaits.len()];
         // Hazard near (often active or relaxed), far, or absent; slope rows on or off.
@@ -431,44 +439,48 @@ fn condensed_forces_equal_full_forces_on_random_instances() {
         };
         let slope = seed % 4 != 3;
         random_instance(seed, gait, hazard, slope, full.input_mut());
-        *cond.input_mut() = full.input().clone();
         let a = full.solve().unwrap().clone();
-        let b = cond.solve().unwrap().clone();
-        assert!(
-            a.status.is_solution() && b.status.is_solution(),
-            "seed {seed}: {} {}",
-            a.status,
-            b.status
-        );
-        let d = plan_diff(&b.force_plan, &a.force_plan);
-        assert!(d < 1e-5, "seed {seed} ({gait:?}): plan differs by {d:.2e}");
-        assert!(
-            (b.max_slack - a.max_slack).abs() < 1e-6 * a.max_slack.max(1.0),
-            "seed {seed}"
-        );
-        assert_eq!(a.relaxed, b.relaxed, "seed {seed}");
-        for (xa, xb) in a.predicted.iter().zip(&b.predicted) {
-            let e = (xa - xb).amax();
-            worst_x = worst_x.max(e);
+        assert!(a.status.is_solution(), "seed {seed}: {}", a.status);
+        for (m, mpc) in reduced.iter_mut().enumerate() {
+            *mpc.input_mut() = full.input().clone();
+            let name = mpc.config().formulation.name();
+            let b = mpc.solve().unwrap();
+            assert!(b.status.is_solution(), "{name} seed {seed}: {}", b.status);
+            let d = plan_diff(&b.force_plan, &a.force_plan);
+            // Measured at tol 1e-10: condensed <= 4.3e-6, sparse <= 9.4e-5 (the internal-force
+            // directions are nearly free: R = 1e-5).
+            let bound = [2e-4, 1e-5][m];
             assert!(
-                e < 1e-4,
-                "seed {seed}: predicted differs by {e:.2e}\n{xa}\n{xb}"
+                d < bound,
+                "{name} seed {seed} ({gait:?}): plan differs by {d:.2e}"
             );
+            let ds = (b.max_slack - a.max_slack).abs();
+            assert!(
+                ds < 1e-6 * a.max_slack.max(1.0),
+                "{name} seed {seed}: slack"
+            );
+            assert_eq!(a.relaxed, b.relaxed, "{name} seed {seed}");
+            for (xa, xb) in a.predicted.iter().zip(&b.predicted) {
+                let e = (xa - xb).amax();
+                worst_x[m] = worst_x[m].max(e);
+                assert!(e < 1e-4, "{name} seed {seed}: predicted differs by {e:.2e}");
+            }
+            worst[m] = worst[m].max(d);
         }
-        worst = worst.max(d);
         count += 1;
         relaxed += usize::from(a.relaxed);
     }
     println!(
-        "condensed vs full: {count} instances ({relaxed} relaxed), max plan difference \
-         {worst:.2e}, max predicted-state difference {worst_x:.2e}"
+        "sparse, condensed vs full: {count} instances ({relaxed} relaxed), max plan difference \
+         {:.2e}, {:.2e}, max predicted-state difference {:.2e}, {:.2e}",
+        worst[0], worst[1], worst_x[0], worst_x[1]
     );
     assert!(relaxed > 0, "the set must include relaxed barrier rows");
 }
 
 #[test]
 fn condensed_qp_has_only_stance_forces_and_active_rows() {
-    let mut mpc = Mpc::new(MpcConfig::default()).unwrap();
+    let mut mpc = Mpc::new(condensed()).unwrap();
     random_instance(3, Gait::Pace, Some(1.0), true, mpc.input_mut());
     mpc.solve().unwrap();
     let qp = mpc.qp_data();
@@ -489,7 +501,7 @@ fn condensed_qp_has_only_stance_forces_and_active_rows() {
 
 #[test]
 fn second_solve_of_a_pattern_reuses_its_solver() {
-    let mut mpc = Mpc::new(MpcConfig::default()).unwrap();
+    let mut mpc = Mpc::new(condensed()).unwrap();
     let built = mpc.cache_stats().unwrap().builds;
     assert_eq!(built, 1, "Mpc::new sets up the nominal pattern");
     random_instance(1, Gait::Trot, Some(1.0), true, mpc.input_mut());
@@ -512,7 +524,11 @@ fn second_solve_of_a_pattern_reuses_its_solver() {
 
 #[test]
 fn force_plan_is_filled_and_zero_for_swing_legs() {
-    for formulation in [MpcFormulation::Full, MpcFormulation::Condensed] {
+    for formulation in [
+        MpcFormulation::Full,
+        MpcFormulation::Sparse,
+        MpcFormulation::Condensed,
+    ] {
         let mut mpc = Mpc::new(MpcConfig {
             formulation,
             ..MpcConfig::default()
@@ -542,7 +558,7 @@ fn force_plan_is_filled_and_zero_for_swing_legs() {
 
 #[test]
 fn flight_phase_without_rows_solves_trivially() {
-    let mut mpc = standing_mpc(MpcConfig::default());
+    let mut mpc = standing_mpc(condensed());
     mpc.input_mut().contact.fill([false; 4]);
     let out = mpc.solve().unwrap();
     assert_eq!(out.status, MpcStatus::Solved);
