@@ -291,3 +291,21 @@ def test_config_reports_constructor_values() -> None:
     assert (c["horizon"], c["mu"], c["global_cbf"]) == (6, 0.7, False)
     assert c["inertia"].shape == (3, 3) and c["q_weights"].shape == (12,)
     assert MpcParams.from_config(c).horizon == 6
+
+
+@pytest.mark.parametrize("formulation", ["sparse", "condensed"])
+def test_reduced_formulations_match_the_full_one_and_fill_the_force_plan(formulation: str) -> None:
+    full = _core.Mpc(**TIGHT)
+    reduced = _core.Mpc(formulation=formulation, **TIGHT)
+    assert reduced.config["formulation"] == formulation
+    params = MpcParams.from_config(full.config)
+    rng = np.random.default_rng(31)
+    for _ in range(8):
+        problem = random_problem(rng, params)
+        a, b = solve_rust(full, problem), solve_rust(reduced, problem)
+        assert solved(a) and solved(b)
+        # Whole plan, all N steps: measured up to 3.6e-4 (u_0 alone agrees as in the other tests).
+        assert rel_diff(b["force_plan"], a["force_plan"]) < 1e-3
+        assert rel_diff(b["forces"], a["forces"]) < 1e-4
+        assert np.all(b["force_plan"][~problem.contact] == 0.0)
+        assert np.array_equal(b["force_plan"][0], b["forces"])

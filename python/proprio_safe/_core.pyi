@@ -210,7 +210,9 @@ class Mpc:
     mu 0.5, f_min 0 N, f_max 150 N, gamma 0.15 m, alpha_global 1.5 1/s, alpha_local 0.5 1/s,
     delta_pitch = delta_roll = 10 deg (in rad), global_cbf = local_cbf = True,
     slack_linear 1e5, slack_quadratic 1e6 (penalty per CBF slack: lin s + quad s^2),
-    tol 1e-7 (clarabel gap/feasibility tolerance), max_iter 50.
+    tol 1e-7 (clarabel gap/feasibility tolerance), max_iter 50, formulation "full" ("full",
+    "sparse" or "condensed": the same QP with all variables, without swing forces and inactive
+    CBF rows, or with the states also eliminated; see docs/mpc_qp.md).
     Raises ValueError naming the field for an invalid configuration.
     """
 
@@ -236,6 +238,7 @@ class Mpc:
         slack_quadratic: Optional[float] = None,
         tol: Optional[float] = None,
         max_iter: Optional[int] = None,
+        formulation: Optional[str] = None,
     ) -> None: ...
     @property
     def config(self) -> dict[str, Any]:
@@ -263,14 +266,16 @@ class Mpc:
         Returns {"forces" (4, 3) u_0 in N, "status" str ("Solved", "AlmostSolved" or
         "Failed(<clarabel status>; fallback=last_good|equal_load)"), "relaxed" bool (some CBF
         slack > 1e-6), "max_slack" float, "iterations" int, "solve_time_s" float,
-        "predicted" (N, 12) x_1..x_N}. Forces are always finite. Raises ValueError naming the
+        "predicted" (N, 12) x_1..x_N, "force_plan" (N, 4, 3) the forces of every step of the
+        last usable solve, zero for swing legs}. Forces are always finite. Raises ValueError naming the
         field (e.g. "mpc.x_ref[3][5]") for bad input.
         """
     def qp_data(self) -> dict[str, Any]:
         """The QP of the last solve: minimise 1/2 z'Pz + q'z s.t. A z + s = b with the first
         "zero_cone" rows equalities and the last "nonneg_cone" rows A z <= b. "P" (upper
         triangular) and "A" are dicts {"data", "indices", "indptr", "shape"} of CSC parts;
-        "q" and "b" arrays. Yaw and position of the QP's states are relative to x0.
+        "q" and "b" arrays. Yaw and position of the QP's states are relative to x0. For the
+        "sparse" and "condensed" formulations it is the reduced QP of the last pattern.
         """
 
 

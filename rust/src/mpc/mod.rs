@@ -70,7 +70,7 @@ pub struct Mpc {
 enum Backend {
     Full {
         layout: Layout,
-        qp: Qp,
+        qp: Box<Qp>,
     },
     /// Sparse or condensed: one solver per pattern.
     Pattern(PatternBackend),
@@ -183,7 +183,10 @@ impl Mpc {
                     &mut b,
                 );
                 let qp = Qp::new(&cfg, p, a, q, b, layout.n_eq(), layout.n_ineq())?;
-                Backend::Full { layout, qp }
+                Backend::Full {
+                    layout,
+                    qp: Box::new(qp),
+                }
             }
             MpcFormulation::Sparse | MpcFormulation::Condensed => {
                 let mut c = PatternBackend {

@@ -7,7 +7,9 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use super::to_py_err;
-use crate::mpc::{CbfConfig, CscParts, GlobalCbfInput, LocalCbfInput, Mpc, MpcConfig};
+use crate::mpc::{
+    CbfConfig, CscParts, GlobalCbfInput, LocalCbfInput, Mpc, MpcConfig, MpcFormulation,
+};
 use crate::Plane;
 
 type Array1<'py> = PyArrayLike1<'py, f64, AllowTypeChange>;
@@ -30,7 +32,7 @@ impl PyMpc {
         horizon=None, dt=None, q_weights=None, r_weight=None, mass=None, inertia=None, mu=None,
         f_min=None, f_max=None, gamma=None, alpha_global=None, alpha_local=None,
         delta_pitch=None, delta_roll=None, global_cbf=None, local_cbf=None, slack_linear=None,
-        slack_quadratic=None, tol=None, max_iter=None
+        slack_quadratic=None, tol=None, max_iter=None, formulation=None
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -54,7 +56,12 @@ impl PyMpc {
         slack_quadratic: Option<f64>,
         tol: Option<f64>,
         max_iter: Option<u32>,
+        formulation: Option<&str>,
     ) -> PyResult<Self> {
+        let formulation = match formulation {
+            None => MpcConfig::default().formulation,
+            Some(name) => MpcFormulation::from_name(name).map_err(to_py_err)?,
+        };
         let d = MpcConfig::default();
         let dc = CbfConfig::default();
         let inertia = match inertia {
@@ -90,6 +97,7 @@ impl PyMpc {
             slack_quadratic: slack_quadratic.unwrap_or(d.slack_quadratic),
             tol: tol.unwrap_or(d.tol),
             max_iter: max_iter.unwrap_or(d.max_iter),
+            formulation,
         };
         Ok(Self {
             inner: Mpc::new(cfg).map_err(to_py_err)?,
@@ -122,6 +130,7 @@ impl PyMpc {
         d.set_item("slack_quadratic", c.slack_quadratic)?;
         d.set_item("tol", c.tol)?;
         d.set_item("max_iter", c.max_iter)?;
+        d.set_item("formulation", c.formulation.name())?;
         Ok(d)
     }
 
@@ -182,6 +191,15 @@ impl PyMpc {
         let d = PyDict::new(py);
         let forces: Vec<f64> = out.forces.iter().flat_map(|f| f.iter().copied()).collect();
         d.set_item("forces", PyArray1::from_vec(py, forces).reshape([4, 3])?)?;
+        let plan: Vec<f64> = out
+            .force_plan
+            .iter()
+            .flat_map(|p| p.iter().flat_map(|f| f.iter().copied()))
+            .collect();
+        d.set_item(
+            "force_plan",
+            PyArray1::from_vec(py, plan).reshape([n, 4, 3])?,
+        )?;
         d.set_item("status", out.status.to_string())?;
         d.set_item("relaxed", out.relaxed)?;
         d.set_item("max_slack", out.max_slack)?;
