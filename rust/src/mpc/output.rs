@@ -103,9 +103,10 @@ pub struct CscParts {
     pub nzval: Vec<f64>,
 }
 
-/// The QP of the last `solve()` (or the nominal set-up instance before the first):
+/// The QP of the last `solve()` or `update()` (or the nominal set-up instance before the first):
 /// minimise 1/2 z'Pz + q'z subject to A z + s = b, s in {0}^zero_cone x R+^nonneg_cone.
-/// The variable and row order is documented in `mpc::layout`; yaw and position of the QP's
+/// The variable and row order is documented in `mpc::layout` (full formulation) and
+/// `mpc::condensed` (condensed formulation, no equality rows); yaw and position of the QP's
 /// states are relative to those of x0 (`mpc::assemble::origin_shift`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct QpData {
