@@ -269,8 +269,8 @@ class Mpc:
         "Failed(<clarabel status>; fallback=last_good|equal_load)"), "relaxed" bool (some CBF
         slack > 1e-6), "max_slack" float, "iterations" int, "solve_time_s" float,
         "predicted" (N, 12) x_1..x_N, "force_plan" (N, 4, 3) the forces of every step of the
-        last usable solve, zero for swing legs}. Forces are always finite. Raises ValueError naming the
-        field (e.g. "mpc.x_ref[3][5]") for bad input.
+        last usable solve, zero for swing legs}. Forces are always finite. Raises ValueError
+        naming the field (e.g. "mpc.x_ref[3][5]") for bad input.
         """
     def qp_data(self) -> dict[str, Any]:
         """The QP of the last solve: minimise 1/2 z'Pz + q'z s.t. A z + s = b with the first
