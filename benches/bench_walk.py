@@ -28,13 +28,13 @@ import platform
 import time
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any, Iterator, Optional
 
 import mujoco
 import numpy as np
 
 from proprio_safe.config import ControllerConfig
-from proprio_safe.controller import Command, Controller
+from proprio_safe.controller import Command, Controller, latency_ticks_for
 from proprio_safe.experiments import walk as walk_module
 from proprio_safe.experiments.walk import run_walk
 from proprio_safe.sim import go1sim as go1sim_module
@@ -105,9 +105,12 @@ def timed(clock: _Clock) -> Iterator[None]:
         walk_module.Controller, go1sim_module.mujoco = saved  # type: ignore[misc]
 
 
-def config_for(source: str, mode: str) -> ControllerConfig:
+def config_for(source: str, mode: str, latency_ticks: Optional[int] = None) -> ControllerConfig:
     """The controller configuration of a case: state source and MPC execution mode
-    (``[mpc] execution``; ``latency_ticks`` None: sync inline, async real time)."""
+    (``[mpc] execution``). ``sync`` solves inline; ``async`` solves on the controller's solver
+    thread with the deterministic latency ``latency_ticks`` (tick k + d applies the solution
+    of tick k: a simulation runs faster than real time, so the real-time mode would see
+    solutions far older, in simulated time, than a robot would)."""
     cfg = ControllerConfig(state_source=source)
     mpc_fields = {f.name for f in dataclasses.fields(cfg.mpc)}
     if "execution" not in mpc_fields:
@@ -116,19 +119,20 @@ def config_for(source: str, mode: str) -> ControllerConfig:
         raise SystemExit(
             f"--mpc {mode}: this build's MpcConfig has no 'execution' setting (only sync)"
         )
+    latency = None if mode == "sync" else latency_ticks
     return dataclasses.replace(
-        cfg, mpc=dataclasses.replace(cfg.mpc, execution=mode, latency_ticks=None)
+        cfg, mpc=dataclasses.replace(cfg.mpc, execution=mode, latency_ticks=latency)
     )
 
 
-def run_case(scene: str, command: Command, source: str, mode: str, seconds: float
-             ) -> dict[str, Any]:
+def run_case(scene: str, command: Command, source: str, mode: str, seconds: float,
+             latency_ticks: Optional[int] = None) -> dict[str, Any]:
     """One timed walk; the row of the table and the JSON."""
     clock = _Clock()
     with timed(clock):
         t0 = time.perf_counter()
         r = run_walk(scene, command=command, seconds=seconds,
-                     config=config_for(source, mode))
+                     config=config_for(source, mode, latency_ticks))
         total = time.perf_counter() - t0
     wall = r["sim_time_s"] / r["realtime_factor"]  # the tick loop's wall time
     solves = r["mpc_solve_ms"]
@@ -144,6 +148,7 @@ def run_case(scene: str, command: Command, source: str, mode: str, seconds: floa
         "scene": scene,
         "state_source": source,
         "mpc_execution": mode,
+        "mpc_latency_ticks": latency_ticks if mode == "async" else None,
         "sim_time_s": r["sim_time_s"],
         "loop_wall_s": wall,
         "setup_and_scoring_wall_s": total - wall,
@@ -159,6 +164,9 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=20.0, help="simulated time per run, s")
     parser.add_argument("--mpc", default="sync",
                         help="comma-separated MPC execution modes to run: sync, async")
+    parser.add_argument("--latency-ticks", type=int, default=None,
+                        help="async: solution of tick k applied from tick k + D (default: "
+                             "ceil(median solve / 2 ms) of the case's sync run, else 3)")
     parser.add_argument("--json", default="target/bench/walk.json")
     args = parser.parse_args()
     modes = [m.strip() for m in args.mpc.split(",") if m.strip()]
@@ -166,20 +174,28 @@ def main() -> None:
     if not modes or bad:
         parser.error(f"--mpc: {args.mpc!r} (expected a comma-separated list of {MPC_MODES})")
     for mode in modes:
-        config_for("estimate", mode)  # refuse a mode this build lacks before running anything
+        config_for("estimate", mode, 3)  # refuse a mode this build lacks before running anything
     rows = []
+    sync_solve_ms: dict[tuple[str, str], float] = {}
     print(
-        f"{'scene':13s} {'state':9s} {'mpc':6s} {'sim s':>6s} {'RTF':>6s} "
+        f"{'scene':13s} {'state':9s} {'mpc':8s} {'sim s':>6s} {'RTF':>6s} "
         f"{'mpc%':>5s} {'ctrl%':>5s} {'mujo%':>5s} {'glue%':>5s} "
         f"{'MPC med ms':>10s} {'p99 ms':>7s}"
     )
     for mode in modes:
         for scene, cmd, source in CASES:
-            row = run_case(scene, cmd, source, mode, args.seconds)
+            latency = args.latency_ticks
+            if mode == "async" and latency is None:
+                measured = sync_solve_ms.get((scene, source))
+                latency = latency_ticks_for(1e-3 * measured) if measured else 3
+            row = run_case(scene, cmd, source, mode, args.seconds, latency)
+            if mode == "sync":
+                sync_solve_ms[(scene, source)] = row["mpc_solve_ms"]["median"]
             rows.append(row)
             s = row["wall_share"]
+            label = mode if mode == "sync" else f"async+{latency}"
             print(
-                f"{scene:13s} {source:9s} {mode:6s} {row['sim_time_s']:6.1f} "
+                f"{scene:13s} {source:9s} {label:8s} {row['sim_time_s']:6.1f} "
                 f"{row['realtime_factor']:6.2f} {100 * s['mpc']:5.1f} {100 * s['ctrl']:5.1f} "
                 f"{100 * s['mujoco']:5.1f} {100 * s['glue']:5.1f} "
                 f"{row['mpc_solve_ms']['median']:10.3f} {row['mpc_solve_ms']['p99']:7.3f}"
