@@ -47,9 +47,19 @@ def strict_json(path: Path) -> dict:
     return json.loads(path.read_text(), parse_constant=reject)
 
 
-def test_version_flag_prints_the_package_version(capsys: pytest.CaptureFixture[str]) -> None:
+def test_version_flag_prints_the_package_version_and_the_core_build_on_one_line(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    from proprio_safe._core import __build__
+
     assert cli.main(["--version"]) == 0
-    assert capsys.readouterr().out.strip() == f"proprio-safe {__version__}"
+    out = capsys.readouterr().out
+    assert out.count("\n") == 1, out
+    assert out.strip() == (
+        f"proprio-safe {__version__} (core {__build__['version']}, {__build__['target']}, "
+        f"{__build__['profile']}, features: {__build__['features'] or 'none'})"
+    )
+    assert __build__["version"] == __version__ and "python" in __build__["features"]
 
 
 def test_module_entry_point_prints_the_version_in_a_subprocess() -> None:
@@ -58,7 +68,7 @@ def test_module_entry_point_prints_the_version_in_a_subprocess() -> None:
         capture_output=True, text=True, timeout=60, check=False,
     )
     assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.strip() == f"proprio-safe {__version__}"
+    assert proc.stdout.startswith(f"proprio-safe {__version__} (core {__version__}, "), proc.stdout
 
 
 def test_no_command_prints_help_and_exits_2(capsys: pytest.CaptureFixture[str]) -> None:

@@ -13,7 +13,7 @@ import math
 import os
 import sys
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Optional, Sequence
 
 #: The demo: a trot at 0.4 m/s across the paper's slope course (about 8.6 m long).
 DEMO_SCENE = "paper_slopes"
@@ -330,13 +330,28 @@ def version_text() -> str:
             f"{__build__['target']}, {__build__['profile']}, features: {features})")
 
 
+class _VersionAction(argparse.Action):
+    """``--version``: prints :func:`version_text` on one line (argparse's own version action
+    wraps it at the terminal width) and exits 0."""
+
+    def __init__(self, option_strings: list[str], dest: str = argparse.SUPPRESS,
+                 default: str = argparse.SUPPRESS, help: Optional[str] = None) -> None:
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: Any, option_string: Optional[str] = None) -> None:
+        print(version_text())
+        parser.exit(0)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``proprio-safe`` (exposed for tests and docs)."""
     parser = argparse.ArgumentParser(
         prog="proprio-safe",
         description="Terrain-aware safe locomotion for the Unitree Go1 from proprioception.",
     )
-    parser.add_argument("--version", action="version", version=version_text())
+    parser.add_argument("--version", action=_VersionAction,
+                        help="print the version and the core's build, then exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     scene = sub.add_parser("scene", help="list or render simulation scenes")
