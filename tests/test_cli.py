@@ -170,7 +170,8 @@ def test_demo_writes_video_plot_and_json(
     plot = iio.imread(out / "demo.png")
     assert plot.shape[:2] == (1400, 1400)
     captured = capsys.readouterr()
-    assert "100%" in captured.err and "\r" in captured.err  # the progress bar
+    # stderr is captured, not a terminal: no progress frames at all
+    assert "\r" not in captured.err and "\r" not in captured.out
     assert str(out) in captured.out
 
 
@@ -216,3 +217,58 @@ def test_json_writer_turns_non_finite_numbers_into_null(tmp_path: Path) -> None:
     out = tmp_path / "x.json"
     cli._write_json(str(out), {"a": math.nan, "b": [1.0, math.inf], "c": {"d": np.float64(2.0)}})
     assert strict_json(out) == {"a": None, "b": [1.0, None], "c": {"d": 2.0}}
+
+
+WALK_1S = ["walk", "--scene", "flat", "--command", "0.3,0,0", "--seconds", "1", "--state", "truth"]
+
+
+def test_redirected_walk_output_has_no_carriage_return_progress_frames(tmp_path: Path) -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "proprio_safe.cli", *WALK_1S, "--json", str(tmp_path / "w.json")],
+        capture_output=True, text=True, timeout=300, check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "\r" not in proc.stdout and "\r" not in proc.stderr
+    assert strict_json(tmp_path / "w.json")["fell"] is False
+
+
+def _run_on_a_terminal(args: list[str], timeout_s: float = 300.0) -> tuple[int, str]:
+    """Runs the CLI with stdout and stderr on a pseudo-terminal; its exit code and output."""
+    import fcntl
+    import os
+    import pty
+    import select
+    import struct
+    import termios
+    import time
+
+    master, slave = pty.openpty()
+    # A new pseudo-terminal is 0 x 0; give it the size of an ordinary terminal window.
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))
+    proc = subprocess.Popen([sys.executable, "-m", "proprio_safe.cli", *args],
+                            stdout=slave, stderr=slave, stdin=subprocess.DEVNULL)
+    os.close(slave)
+    chunks, deadline = [], time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        ready, _, _ = select.select([master], [], [], 0.5)
+        if ready:
+            try:
+                data = os.read(master, 65536)
+            except OSError:  # the child closed the terminal
+                break
+            if not data:
+                break
+            chunks.append(data)
+        elif proc.poll() is not None:
+            break
+    os.close(master)
+    return proc.wait(timeout=30), b"".join(chunks).decode(errors="replace")
+
+
+@pytest.mark.parametrize("quiet", [False, True])
+def test_walk_on_a_terminal_draws_a_progress_bar_unless_quiet(tmp_path: Path, quiet: bool) -> None:
+    args = [*WALK_1S, "--json", str(tmp_path / "w.json")] + (["--quiet"] if quiet else [])
+    code, out = _run_on_a_terminal(args)
+    assert code == 0, out
+    bar = "walk on flat" in out and "100%" in out and "1.0/1.0 s simulated" in out
+    assert bar is not quiet, out

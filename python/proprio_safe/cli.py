@@ -73,24 +73,28 @@ def _positive_seconds(text: str) -> float:
 
 
 class _ProgressBar:
-    """A carriage-return text progress bar (``progress`` callback of ``run_walk``)."""
+    """Progress of a simulated walk (the ``progress`` callback of ``run_walk``), drawn by tqdm:
+    a bar with the rate and an ETA when the stream is a terminal; nothing at all when it is
+    not (a redirected log gets no carriage-return frames) or with ``--quiet``."""
 
-    def __init__(self, label: str, seconds: float, stream: Any = None, width: int = 30) -> None:
-        self._label, self._seconds, self._width = label, seconds, width
-        self._stream = stream if stream is not None else sys.stderr
+    def __init__(self, label: str, seconds: float, *, quiet: bool = False,
+                 stream: Any = None) -> None:
+        from tqdm import tqdm
+
+        self._seconds = seconds
+        # disable=None: tqdm draws only on a TTY.
+        self._bar = tqdm(total=round(seconds, 3), desc=label, unit="s sim",
+                         file=stream if stream is not None else sys.stderr,
+                         disable=True if quiet else None, leave=True,
+                         bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s simulated "
+                                    "[{elapsed}<{remaining}]")
 
     def __call__(self, fraction: float) -> None:
-        n = int(round(self._width * fraction))
-        self._stream.write(
-            f"\r{self._label} [{'#' * n}{'.' * (self._width - n)}] {100 * fraction:3.0f}% "
-            f"({fraction * self._seconds:.1f}/{self._seconds:.1f} s simulated)"
-        )
-        self._stream.flush()
+        self._bar.update(round(fraction * self._seconds, 3) - self._bar.n)
 
     def finish(self) -> None:
         self(1.0)
-        self._stream.write("\n")
-        self._stream.flush()
+        self._bar.close()
 
 
 def _load_walk_inputs(args: argparse.Namespace) -> tuple[Any, Any, Any, float]:
@@ -188,15 +192,18 @@ def _run_walk_outputs(
     json_path: str | None,
     video_path: str | None,
     plot_path: str | None,
-    progress: _ProgressBar | None = None,
+    progress_label: str,
+    quiet: bool = False,
 ) -> dict[str, Any]:
-    """Runs the walk described by ``args`` and writes the requested JSON, video and plot."""
+    """Runs the walk described by ``args`` and writes the requested JSON, video and plot; a
+    progress bar labelled ``progress_label`` on a terminal (none with ``quiet``)."""
     from .experiments.walk import WalkRecorder, run_walk
 
     for arg, path, suffix in (("--video", video_path, ".mp4"), ("--plot", plot_path, ".png")):
         if path and Path(path).suffix.lower() != suffix:
             raise UsageError(arg, f"{path!r}: expected a {suffix} file name")
     scene, config, route, seconds = _load_walk_inputs(args)
+    progress = _ProgressBar(progress_label, seconds, quiet=quiet)
     recorder = WalkRecorder() if plot_path else None
     video = None
     if video_path:
@@ -219,8 +226,7 @@ def _run_walk_outputs(
     finally:
         if video is not None:
             video.close()
-    if progress is not None:
-        progress.finish()
+    progress.finish()
     result = dict(result)
     result["config"] = config.to_dict()
     if args.route is not None:
@@ -238,7 +244,8 @@ def _run_walk_outputs(
 
 def _cmd_walk(args: argparse.Namespace) -> int:
     result = _run_walk_outputs(
-        args, json_path=args.json, video_path=args.video, plot_path=args.plot
+        args, json_path=args.json, video_path=args.video, plot_path=args.plot,
+        progress_label=f"walk on {args.scene}", quiet=args.quiet,
     )
     print(_summary(result))
     for path in (args.json, args.video, args.plot):
@@ -276,13 +283,13 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         "plot": out / "demo.png",
         "video": None if args.no_video else out / "demo.mp4",
     }
-    bar = _ProgressBar(f"demo on {DEMO_SCENE}", args.seconds)
     result = _run_walk_outputs(
         walk_args,
         json_path=str(paths["json"]),
         video_path=str(paths["video"]) if paths["video"] else None,
         plot_path=str(paths["plot"]),
-        progress=bar,
+        progress_label=f"demo on {DEMO_SCENE}",
+        quiet=args.quiet,
     )
     print(_summary(result))
     print(f"demo files in {out}:")
@@ -376,6 +383,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .controller import GAITS
 
     p = sub.add_parser("walk", help="walk the Go1 in MuJoCo with the controller")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--scene", default="flat", help="built-in scene name or TOML scene file")
     p.add_argument("--command", type=_command_triple, default=None, metavar="VX,VY,WZ",
                    help="constant command: m/s, m/s, rad/s (default 0,0,0: trot in place)")
@@ -405,6 +413,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_walk)
 
     p = sub.add_parser("demo", help=f"walk across {DEMO_SCENE}; write video, plot and JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
     p.add_argument("--seconds", type=_positive_seconds, default=DEMO_SECONDS,
                    help=f"simulated time, s (default {DEMO_SECONDS:g})")
