@@ -1,4 +1,4 @@
-"""The CRC of the Go1 low-level packets (unitree_legged_sdk ``crc32``, FACTS B6).
+"""The CRC of the Go1 low-level packets (the SDK's ``crc32``; docs/go1_facts.md, "Packet CRC").
 
 Algorithm: start 0xFFFFFFFF, polynomial 0x04C11DB7, no reflection, no final XOR, over the packet's
 first ``(length >> 2) - 1`` little-endian 32-bit words, each processed MSB first. This equals
@@ -49,7 +49,7 @@ def crc_words(length: int) -> int:
 
 
 def crc32_bitwise(data: bytes | bytearray | memoryview, n_words: int) -> int:
-    """The SDK's CRC, bit by bit exactly as FACTS B6 describes it (reference, slow)."""
+    """The SDK's CRC, bit by bit exactly as docs/go1_facts.md describes it (reference, slow)."""
     covered = bytes(data[: 4 * n_words])
     if len(covered) != 4 * n_words:
         raise ValueError(f"crc32_bitwise: data holds {len(covered)} bytes, expected {4 * n_words}")

@@ -1,7 +1,8 @@
 """The SDK's safety functions for the Go1, reproduced exactly, plus guards for outgoing commands.
 
-:class:`Go1Safety` mirrors ``unitree_legged_sdk`` 3.8 ``Safety(LeggedType.Go1)`` (FACTS B7; the
-arithmetic below was read from the library's machine code and is checked against it by tests):
+:class:`Go1Safety` mirrors ``unitree_legged_sdk`` 3.8 ``Safety(LeggedType.Go1)``
+(docs/go1_facts.md; the arithmetic below was read from the library's machine code and is
+checked against it by tests):
 
 * ``position_limit`` clamps every commanded q in float32, unconditionally (PosStopF included).
 * ``power_protect`` sums ``|tauEst * dq|`` (float32 products, float64 sum) over motors 0..11,

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..lowlevel import NUM_LEGS, NUM_MOTORS, LowLevelError, MotorCommand
 
-#: Stand pose per leg (hip, thigh, calf), rad: the Go1 home pose (FACTS A7).
+#: Stand pose per leg (hip, thigh, calf), rad: the Go1 home pose (docs/go1_facts.md).
 STAND_LEG_Q = (0.0, 0.9, -1.8)
 #: Stand pose of all 12 motors, rad.
 STAND_Q = np.tile(np.array(STAND_LEG_Q), NUM_LEGS)

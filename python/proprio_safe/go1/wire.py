@@ -147,7 +147,7 @@ LOW_STATE_FIXED_POINT: dict[tuple[str, ...], float] = {
     ("bms", "cell_vol"): 1.0 / 32.0,
 }
 
-#: Number of 32-bit words the CRC covers: (length >> 2) - 1 (FACTS B6).
+#: Number of 32-bit words the CRC covers: (length >> 2) - 1 (docs/go1_facts.md, "Packet CRC").
 LOW_CMD_CRC_WORDS = (LOW_CMD_LENGTH >> 2) - 1
 LOW_STATE_CRC_WORDS = (LOW_STATE_LENGTH >> 2) - 1
 
