@@ -15,6 +15,11 @@
 //!
 //! The PyO3 bindings live in `python/` behind the `python` feature.
 
+// Lets the unit tests include helpers shared with benches and integration tests, which refer
+// to the crate by its name.
+#[cfg(test)]
+extern crate self as proprio_safe;
+
 pub mod build_info;
 pub mod contact;
 pub mod controller;

@@ -5,34 +5,12 @@ use std::time::{Duration, Instant};
 
 use super::*;
 use crate::mpc::Fallback;
-use crate::robot::HOME_POSE;
 
-/// Readings of a Go1 standing at the home pose, with a small deterministic wobble.
-fn sensors(k: u64) -> SensorInput {
-    let wobble = 1e-3 * ((k as f64) * 0.37).sin();
-    let mut q = [0.0; 12];
-    for leg in 0..4 {
-        for j in 0..3 {
-            q[3 * leg + j] = HOME_POSE[j] + wobble;
-        }
-    }
-    SensorInput {
-        quaternion: [1.0, 0.0, 0.0, 0.0],
-        gyroscope: [wobble, -wobble, 0.0],
-        accelerometer: [0.0, 0.0, 9.81 + wobble],
-        q,
-        dq: [wobble; 12],
-        foot_force: [32.0; 4],
-    }
-}
-
-fn trot() -> UserCommand {
-    UserCommand {
-        vx: 0.3,
-        gait: GaitKind::Trot,
-        ..UserCommand::default()
-    }
-}
+// The standing-robot readings and the trot command shared with the benchmarks and the
+// integration tests (they name the crate `proprio_safe`, see lib.rs).
+#[path = "../../../benches/common/standing_robot.rs"]
+mod standing_robot;
+use standing_robot::{sensors, trot};
 
 fn controller(execution: MpcExecution, latency: Option<u32>) -> Controller {
     let cfg = ControllerConfig {
