@@ -69,8 +69,9 @@ def test_total_mass_within_one_percent_of_urdf(model):
                                   abs=1e-9)
 
 
-def test_composed_leg_inertias_match_factsheet_composites():
-    # FACTS A5 "menagerie (full, derived)" = URDF link + rotor/foot by the parallel-axis theorem
+def test_composed_leg_inertias_match_menagerie_composites():
+    # menagerie's leg bodies = URDF link + rotor/foot by the parallel-axis theorem
+    # (docs/go1_facts.md, "Masses and inertias")
     parts = leg_inertials()
     expected = {
         "FL_hip": (0.00039938, 0.000733419, 0.000468422, -1.45897e-05, 1.24609e-06, 1.57518e-06),
@@ -79,7 +80,7 @@ def test_composed_leg_inertias_match_factsheet_composites():
     }
     for name, inertia in expected.items():
         np.testing.assert_allclose(parts[name].full_inertia(), inertia, rtol=2e-3, atol=2e-9)
-    # FACTS A4/A5: composite masses and CoMs of menagerie, with the leg mirroring rules
+    # composite masses and CoMs of menagerie, with the leg mirroring rules (same section)
     assert parts["FL_hip"].mass == pytest.approx(0.68)
     np.testing.assert_allclose(parts["FR_hip"].com[:2], (-0.0049166, 0.00762615), atol=1e-7)
     np.testing.assert_allclose(parts["RL_hip"].com[:2], (0.0049166, -0.00762615), atol=1e-7)
@@ -165,7 +166,8 @@ def test_feet_at_stand_keyframe_match_independent_kinematics(model):
     feet = _trunk_frame_feet(model, q12)
     for i, leg in enumerate(LEG_NAMES):
         np.testing.assert_allclose(feet[i], fk_foot(leg, q12[3 * i:3 * i + 3]), atol=1e-3)
-    # FACTS A7: at (0, 0.9, -1.8) the foot centre is 0.2648 below the thigh joint
+    # at (0, 0.9, -1.8) the foot centre is 0.2648 below the thigh joint
+    # (docs/go1_facts.md, "Home pose")
     assert feet[0, 2] == pytest.approx(-0.2648, abs=1e-4)
 
 

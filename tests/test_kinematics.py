@@ -104,7 +104,8 @@ def test_inverse_kinematics_inverts_foot_position_and_rejects_unreachable_target
         _core.foot_jacobian(0, [0.0, float("nan"), -1.8])
 
 
-# URDF link inertials (FL values; fact sheet A4/A5): mass, com, (ixx, iyy, izz, ixy, ixz, iyz).
+# URDF link inertials (FL values; docs/go1_facts.md, "Masses and inertias"):
+# mass, com, (ixx, iyy, izz, ixy, ixz, iyz).
 TRUNK = (5.204, (0.0223, 0.002, -0.0005),
          (0.0168128557, 0.063009565, 0.0716547275, -0.0002296769, -0.0002945293, -4.18731e-05))
 HIP = (0.591, (-0.005657, -0.008752, -0.000102),

@@ -1,7 +1,7 @@
 //! Contact probability from foot force and foot-plane distance (paper Sec. III-B, eq. 3-6).
 //!
 //! P(c) = k_pos P_pos + k_force P_force (eq. 3) with the paper's stated intent rather than its
-//! printed signs (DESIGN section 5): higher probability for a smaller distance and a larger force,
+//! printed signs (docs/paper_reading.md, "Contact probability"): higher probability for a smaller distance and a larger force,
 //! and the signed point-plane distance including D,
 //!
 //! - P_pos = 1 - sigmoid(sigma_pos (d - P_mid)), d = (K . p + D)/|K| - r_foot, in **centimetres**:

@@ -69,7 +69,7 @@ pub struct GaitParams {
 impl GaitParams {
     /// Documented defaults per gait (offsets in SDK order FR, FL, RR, RL):
     /// - Trot: period 0.34 s, duty 0.5, offsets (0, 0.5, 0.5, 0) — the values validated in the
-    ///   project's MuJoCo feasibility study (stance 0.17 s, swing 0.17 s).
+    ///   MuJoCo prototype of docs/mpc_parameters.md, "Gaits" (stance 0.17 s, swing 0.17 s).
     /// - Walk: period 0.6 s, duty 0.75, offsets (0, 0.5, 0.75, 0.25): swings RL, FL, RR, FR,
     ///   0.15 s each (lateral-sequence crawl).
     /// - Pace: period 0.24 s, duty 0.6, offsets (0, 0.5, 0, 0.5): lateral pairs with short

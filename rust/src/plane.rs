@@ -58,7 +58,8 @@ impl Plane {
         Self::from_coefficients(*normal, -normal.dot(point))
     }
 
-    /// Height of the plane above (x, y): z = -(K1 x + K2 y + D) / K3 (DESIGN.md: the printed "+D" is a typo).
+    /// Height of the plane above (x, y): z = -(K1 x + K2 y + D) / K3 (the paper's printed "+D"
+    /// is a sign error: docs/paper_reading.md, "Plane height at a point").
     pub fn height_at(&self, x: f64, y: f64) -> f64 {
         -(self.normal.x * x + self.normal.y * y + self.d) / self.normal.z
     }

@@ -5,8 +5,8 @@
 //! the trunk origin. Joint order within a leg is hip (abduction, axis +x), thigh (axis +y),
 //! calf (knee, axis +y); all angles are 0 with the leg straight down.
 //!
-//! Sources of the numbers: the project's Go1 fact sheet, Part A (URDF `unitree_ros
-//! go1_description` const.xacro / leg.xacro, and the Unitree SDK `go1_const.h`).
+//! Sources of the numbers: docs/go1_facts.md (URDF `unitree_ros go1_description`
+//! const.xacro / leg.xacro, and the Unitree SDK `go1_const.h`).
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -87,7 +87,7 @@ pub const JOINT_NAMES: [[&str; JOINTS_PER_LEG]; NUM_LEGS] = [
 ];
 
 // ---------------------------------------------------------------------------------------------
-// Geometry (FACTS A2)
+// Geometry (docs/go1_facts.md, "Kinematics")
 // ---------------------------------------------------------------------------------------------
 
 /// |x| of the hip (abduction) joint in the trunk frame, m.
@@ -124,7 +124,7 @@ pub fn nominal_foot_anchor(leg: Leg) -> Vector3<f64> {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Limits (FACTS A3)
+// Limits (docs/go1_facts.md, "Joint limits, torques and velocities")
 // ---------------------------------------------------------------------------------------------
 
 /// Per-joint position limits (hip, thigh, calf), rad.
@@ -432,7 +432,7 @@ pub fn is_reachable(leg: Leg, p: &Vector3<f64>, margin: f64) -> bool {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Mass properties (FACTS A4/A5, URDF values)
+// Mass properties (URDF values; docs/go1_facts.md, "Masses and inertias")
 // ---------------------------------------------------------------------------------------------
 
 /// Mass, centre of mass and inertia (about the CoM, link axes) of one rigid link.

@@ -1,7 +1,7 @@
 //! Footstep planning (Raibert heuristic) and swing-foot trajectories, all in the world frame.
 //!
-//! The footstep rule and its defaults are the ones that passed every test of the project's MuJoCo
-//! feasibility study (trot, 0-1 m/s, yaw 1 rad/s, ramps up to 20 deg). Converting a swing sample
+//! The footstep rule and its defaults are the ones that passed every test of the MuJoCo prototype
+//! in docs/mpc_parameters.md, "Footholds" (trot, 0-1 m/s, yaw 1 rad/s, ramps up to 20 deg). Converting a swing sample
 //! to joint targets is the controller's job: use [`crate::robot::inverse_kinematics_clamped`] on
 //! the sample expressed in the trunk frame so that a command never becomes NaN.
 
@@ -11,8 +11,8 @@ use crate::error::{check_all_finite, check_finite, Error, Result};
 use crate::plane::Plane;
 use crate::robot::{is_reachable, nominal_foot_anchor, Leg, FOOT_RADIUS};
 
-/// Default swing apex above the higher of lift-off and touchdown, m (feasibility study: 0.08;
-/// 0.04-0.12 also worked).
+/// Default swing apex above the higher of lift-off and touchdown, m (0.04-0.12 also worked;
+/// docs/mpc_parameters.md, "Swing").
 pub const DEFAULT_APEX_HEIGHT_M: f64 = 0.08;
 
 /// Parameters of the Raibert footstep rule.
@@ -203,7 +203,7 @@ impl FootholdPlanner {
         let anchor = nominal_foot_anchor(leg).xy();
         let hip_xy = base_td.xy() + rot2(yaw + wz * (t_td + 0.5 * t_st), anchor);
 
-        // Raibert offset (feasibility study rule), clamped per axis in the heading frame.
+        // Raibert offset (docs/mpc_parameters.md, "Footholds"), clamped per axis in the heading frame.
         let offset = v * (0.5 * t_st)
             + (v - desired_velocity) * p.velocity_gain_s
             + Vector2::new(v.y * wz, -v.x * wz) * (p.centrifugal_gain * h / p.gravity);

@@ -7,7 +7,7 @@ the packet's last 4 bytes.
 
 Three implementations, all equal (tests check them against each other and the test vector):
 
-* :func:`crc32_bitwise` is the literal bit loop of B6, the reference.
+* :func:`crc32_bitwise` is the literal bit loop of docs/go1_facts.md, "Packet CRC", the reference.
 * :func:`crc32` is the per-packet fast path. It uses the identity
   ``mpeg2(data) = bitrev32(zlib.crc32(bitrev8(data)) ^ 0xFFFFFFFF)``: zlib's CRC-32 is the
   reflected form of the same polynomial with the same start value, so reversing the bits of every

@@ -1,4 +1,4 @@
-"""The Go1 MuJoCo model, written in code from the URDF numbers of the Go1 fact sheet.
+"""The Go1 MuJoCo model, written in code from the Go1 URDF numbers (docs/go1_facts.md).
 
 Bodies, masses, centres of mass and inertias follow the ``unitree_ros`` Go1 URDF. The URDF's fixed
 links (rotors, feet, imu_link) are folded into their parent bodies by parallel-axis composition
@@ -22,12 +22,12 @@ Choices that are not in the URDF (documented here because the URDF has none, or 
 - joint frictionloss 0.2 N m: the Coulomb friction of the URDF before 2024 and of menagerie;
 - robot geoms collide with the terrain only (contype 1, conaffinity 0): no self-collision, which
   the Go1's leg layout (legs outboard of the trunk) makes rare in walking;
-- foot sphere r 0.02 (URDF collision), condim 3 (sliding friction 0.8), priority 1 and the
-  soft solimp (0.015, 1, 0.031) of menagerie's rubber feet, so foot-terrain contacts use the foot's
-  parameters whatever the terrain says. This contact is soft: under the standing load (about 32 N
-  per foot) the foot centre sinks to about 1.5 mm above the terrain, i.e. 18.5 mm of its 20 mm
-  radius into it, and on a 15 deg slope a standing robot creeps about 1 mm/s. MuJoCo's default
-  solimp (0.9, 0.95, 0.001) gives under 1 mm of sink and a few mm of creep in 10 s.
+- foot sphere r 0.02 (URDF collision), condim 3 (sliding friction 0.8) and priority 1, so
+  foot-terrain contacts use the foot's parameters whatever the terrain says, with MuJoCo's default
+  solimp (0.9, 0.95, 0.001): under the standing load (about 32 N per foot) the foot sinks under
+  1 mm and a robot standing on a 15 deg slope creeps a few mm in 10 s. Menagerie's softer rubber
+  feet, solimp (0.015, 1, 0.031), let the foot centre sink to about 1.5 mm above the terrain
+  (18.5 mm of its 20 mm radius) and creep about 1 mm/s on that slope.
 
 Poses: ``stand`` is menagerie's home pose (0, 0.9, -1.8) per leg; ``lying`` folds the knee to
 -2.7 rad and raises the thigh until the feet and the trunk box's bottom rest on the ground together.
@@ -47,7 +47,7 @@ from ..lowlevel import LEG_NAMES, TORQUE_LIMITS
 from .instrument import instrument_go1_spec, load_foreign_go1_spec
 from .scene import Scene, load_scene
 
-# ---- kinematics (FACTS A2) ----------------------------------------------------------------------
+# ---- kinematics (docs/go1_facts.md, "Kinematics") ----------------------------------------------
 #: Hip (abduction) joint position in the trunk frame, FR, FL, RR, RL (m).
 HIP_OFFSETS = np.array([[0.1881, -0.04675, 0.0], [0.1881, 0.04675, 0.0],
                         [-0.1881, -0.04675, 0.0], [-0.1881, 0.04675, 0.0]])
@@ -61,14 +61,15 @@ LEG_SIDE = np.array([-1.0, 1.0, -1.0, 1.0])
 #: +1 for front legs, -1 for hind legs (the URDF's "front_hind").
 LEG_FRONT = np.array([1.0, 1.0, -1.0, -1.0])
 
-# ---- joint limits (FACTS A3), order hip, thigh, calf --------------------------------------------
+# ---- joint limits, order hip, thigh, calf ------------------------------------------------------
+# (docs/go1_facts.md, "Joint limits, torques and velocities")
 JOINT_RANGES = np.array([[-0.863, 0.863], [-0.686, 4.501], [-2.818, -0.888]])  #: URDF (rad)
 JOINT_TORQUE_LIMITS = TORQUE_LIMITS[:3].copy()  #: URDF effort (N m): 23.7, 23.7, 35.55
 JOINT_ARMATURE = 0.01  #: kg m^2
 JOINT_DAMPING = 0.1  #: N m s/rad
 JOINT_FRICTIONLOSS = 0.2  #: N m
 
-# ---- contact and options (FACTS A9) -------------------------------------------------------------
+# ---- contact and options (docs/go1_facts.md, "MuJoCo model: contact and collision") ------------
 FOOT_FRICTION = (0.8, 0.02, 0.01)
 # MuJoCo's default impedance: the foot sinks < 1 mm under the standing load. The softer
 # menagerie setting (0.015, 1, 0.031) lets it sink 18.5 mm of its 20 mm radius, which would bias
@@ -82,13 +83,13 @@ FOOT_PRIORITY = 1
 TIMESTEP = 0.001  #: physics step (s); the adapter takes 2 per 500 Hz control tick
 IMPRATIO = 100.0
 
-# ---- collision primitives (FACTS A8) ------------------------------------------------------------
+# ---- collision primitives (docs/go1_facts.md, "MuJoCo model: contact and collision") -----------
 TRUNK_HALF_SIZE = (0.1881, 0.04675, 0.057)  #: URDF trunk box 0.3762 x 0.0935 x 0.114, halved (m)
 HIP_CYLINDER = (0.046, 0.02)  #: radius, half-length along y, at (0, +-0.08, 0) in the hip frame (m)
 THIGH_CAPSULE_RADIUS = 0.017  #: half of the URDF thigh box thickness 0.034 (m)
 CALF_CAPSULE_RADIUS = 0.008  #: half of the URDF calf box width 0.016 (m)
 
-# ---- masses (FACTS A4, A5), FL values in link axes ----------------------------------------------
+# ---- masses, FL values in link axes (docs/go1_facts.md, "Masses and inertias") -----------------
 TRUNK_MASS, TRUNK_COM = 5.204, (0.0223, 0.002, -0.0005)
 TRUNK_INERTIA = (0.0168128557, 0.063009565, 0.0716547275, -0.0002296769, -0.0002945293,
                  -4.18731e-05)

@@ -1,4 +1,4 @@
-//! One control tick (DESIGN.md section 3): sensors -> base state -> gait -> reference ->
+//! One control tick (docs/tick_dataflow.md): sensors -> base state -> gait -> reference ->
 //! CBF-MPC problem (every MPC step and at every contact switch), solved inline or on the
 //! controller's solver thread ([`MpcExecution`], docs/async_mpc.md) -> the newest solution's
 //! force plan at the step of its age -> stance and swing leg commands.

@@ -1,5 +1,5 @@
-//! The proprioceptive estimation pipeline of one tick (DESIGN.md section 3, steps 1-4): leg
-//! kinematics in, contact + Kalman filter + terrain map + support plane out. The controller and
+//! The proprioceptive estimation pipeline of one tick (docs/tick_dataflow.md, "Estimation steps"):
+//! leg kinematics in, contact + Kalman filter + terrain map + support plane out. The controller and
 //! the offline replay of a recorded LowState stream run this same code, so replayed estimates
 //! equal the online ones.
 

@@ -1,7 +1,7 @@
 //! State estimation (paper Sec. III-C): the 18-state linear Kalman filter coupled with contact and
 //! terrain estimation.
 //!
-//! One [`StateEstimator::step`] (DESIGN section 3, steps 2-4):
+//! One [`StateEstimator::step`] (docs/tick_dataflow.md, "Estimation steps", steps 2-4):
 //! 1. check the input at the boundary (a bad input is an error and leaves the state untouched);
 //! 2. contact: P(c) from the force and from the distance of the predicted foot position (prior base
 //!    position after dt plus R p_i^B) to the LAST plane: the previous tick's support plane in the

@@ -1,5 +1,5 @@
 //! MPC parameters with documented defaults (paper Table I for the CBFs; the Go1 trot numbers
-//! from the project's MPC feasibility study for the rest).
+//! of docs/mpc_parameters.md for the rest).
 
 use nalgebra::Matrix3;
 

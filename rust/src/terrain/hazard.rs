@@ -1,4 +1,5 @@
-//! Hazard search along the commanded direction (paper Sec. IV-A, DESIGN section 5).
+//! Hazard search along the commanded direction (paper Sec. IV-A; how it is read:
+//! docs/paper_reading.md, "Global safety: hazard search and projection").
 //!
 //! P is the robot's ground point: its base xy and the support plane's height there (not the CoM
 //! height, which would bias the threshold by the body height). S is the known map cell centre,
