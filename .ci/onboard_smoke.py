@@ -34,14 +34,14 @@ def main() -> None:
     import numpy as np
 
     from proprio_safe.controller import Command
-    from proprio_safe.experiments.route import Route
-    from proprio_safe.go1.connection import Go1Connection, RobotSideConnection
-    from proprio_safe.go1.log import read_log
-    from proprio_safe.go1.replay import replay_log
-    from proprio_safe.go1.runner import OnboardRunner, RunnerState
-    from proprio_safe.go1.runner_config import RunnerConfig
-    from proprio_safe.go1.standup import STAND_Q
+    from proprio_safe.go1.link.connection import Go1Connection, RobotSideConnection
+    from proprio_safe.go1.logs.log import read_log
+    from proprio_safe.go1.logs.replay import replay_log
+    from proprio_safe.go1.runner.config import RunnerConfig
+    from proprio_safe.go1.runner.onboard import OnboardRunner, RunnerState
+    from proprio_safe.go1.runner.standup import STAND_Q
     from proprio_safe.lowlevel import LowState
+    from proprio_safe.route import Route
 
     q = STAND_Q.copy()
     tick_ms = [0]
@@ -74,8 +74,8 @@ def main() -> None:
             config = RunnerConfig(stand_duration_s=0.3, stand_settle_s=0.2, watchdog_s=1.0)
             try:
                 with Go1Connection("127.0.0.1", port, 0, local_ip="127.0.0.1") as conn:
-                    runner = OnboardRunner(conn, config, route=Route.constant(Command(vx=0.2), 60.0),
-                                           remote=False, log=log_path)
+                    route = Route.constant(Command(vx=0.2), 60.0)
+                    runner = OnboardRunner(conn, config, route=route, remote=False, log=log_path)
                     result = runner.run(seconds=1.6)
             finally:
                 stop.set()

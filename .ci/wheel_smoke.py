@@ -48,7 +48,7 @@ def check_walk() -> None:
 
 
 def check_emulator() -> None:
-    from proprio_safe.go1.connection import Go1Connection
+    from proprio_safe.go1.link.connection import Go1Connection
     from proprio_safe.lowlevel import MotorCommand
 
     exe = shutil.which("proprio-safe")

@@ -16,7 +16,6 @@ Run: ``python benches/bench_codec.py --ticks 20000 --json bench_codec.json``.
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import socket
 import sys
@@ -25,10 +24,11 @@ from typing import Callable
 
 import numpy as np
 
-from proprio_safe.go1.codec import LowCmdEncoder, LowStateDecoder, LowStateEncoder
-from proprio_safe.go1.connection import Go1Connection
-from proprio_safe.go1.crc import _TABLE_256, crc32, crc32_batch, crc32_bitwise
-from proprio_safe.go1.safety import Go1Safety, TorqueGuard, check_finite_command
+from proprio_safe.go1.link.connection import Go1Connection
+from proprio_safe.go1.protocol.codec import LowCmdEncoder, LowStateDecoder, LowStateEncoder
+from proprio_safe.go1.protocol.crc import _TABLE_256, crc32, crc32_batch, crc32_bitwise
+from proprio_safe.go1.safety.sdk import Go1Safety, TorqueGuard, check_finite_command
+from proprio_safe.jsonio import write_json
 from proprio_safe.lowlevel import NUM_MOTORS, LowState, MotorCommand
 
 N_INPUTS = 64  # distinct random commands/states cycled through
@@ -275,8 +275,7 @@ def main(argv: list[str] | None = None) -> int:
     print_table("loopback link per tick: receive + safety + send", results["link"])
     print_table("CRC", results["crc"])
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump(results, f, indent=2)
+        write_json(args.json, results, non_finite="null")
         print(f"\nwrote {args.json}")
     return 0
 

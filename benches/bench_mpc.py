@@ -17,7 +17,6 @@ Usage: python benches/bench_mpc.py [--instances K] [--json PATH]
 from __future__ import annotations
 
 import argparse
-import json
 import time
 import warnings
 from pathlib import Path
@@ -25,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from proprio_safe import _core
+from proprio_safe.jsonio import write_json
 from proprio_safe.mpc_reference import MpcParams, build_qp, random_problem, solve_qp
 
 RUST_FORMULATIONS = ("full", "sparse", "condensed")
@@ -131,10 +131,8 @@ def main() -> None:
     for name in rows:
         rows[name]["ratio_call_to_rust"] = rows[name]["call"]["median_ms"] / base
         rows[name]["ratio_solve_to_rust"] = rows[name]["solve"]["median_ms"] / base_solve
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(
-        json.dumps({"benchmark": "bench_mpc", "instances": args.instances, "rows": rows}, indent=2)
-    )
+    write_json(args.json, {"benchmark": "bench_mpc", "instances": args.instances, "rows": rows},
+               non_finite="null")
     print(f"wrote {args.json}")
 
 

@@ -38,7 +38,6 @@ import argparse
 import contextlib
 import ctypes
 import dataclasses
-import json
 import os
 import sys
 import time
@@ -52,6 +51,7 @@ import qpsolvers
 import scipy.sparse as sp
 
 from proprio_safe import _core
+from proprio_safe.jsonio import write_json
 from proprio_safe.mpc_reference import MpcParams, MpcProblem, random_problem
 
 TOL = 1e-7
@@ -654,7 +654,7 @@ def main() -> None:
         "tolerances": {"solver_tol": TOL, "obj_rtol": OBJ_RTOL, "force_atol_N": FORCE_ATOL},
         **result,
     }
-    args.json.write_text(json.dumps(payload, indent=2, default=float))
+    write_json(args.json, payload, non_finite="null")
     print(f"wrote {args.json}")
 
 

@@ -41,11 +41,12 @@ from pathlib import Path
 import numpy as np
 
 from proprio_safe.controller import Command
-from proprio_safe.experiments.route import Route
-from proprio_safe.go1.connection import Go1Connection
-from proprio_safe.go1.log import read_log
-from proprio_safe.go1.runner import OnboardRunner, RunnerState
-from proprio_safe.go1.runner_config import RunnerConfig
+from proprio_safe.go1.link.connection import Go1Connection
+from proprio_safe.go1.logs.log import read_log
+from proprio_safe.go1.runner.config import RunnerConfig
+from proprio_safe.go1.runner.onboard import OnboardRunner, RunnerState
+from proprio_safe.jsonio import write_json
+from proprio_safe.route import Route
 
 LATE_S = 0.001  # a tick starting later than this after its deadline missed it
 
@@ -189,13 +190,13 @@ def main() -> int:
     print(f"\nmachine: {os.cpu_count()} CPUs, load average {load_before[0]:.2f} before, "
           f"{load[0]:.2f} {load[1]:.2f} {load[2]:.2f} after, Python {platform.python_version()}")
     if args.json:
-        Path(args.json).write_text(json.dumps({
+        write_json(args.json, {
             "seconds": args.seconds, "rt_priority": args.rt_priority, "cpu": args.cpu,
             "modes": results,
             "machine": {"cpus": os.cpu_count(), "load_average_before": list(load_before),
                         "load_average_after": list(load), "python": platform.python_version(),
                         "platform": platform.platform()},
-        }, indent=2, default=str) + "\n")
+        }, non_finite="null")
     return 0
 
 

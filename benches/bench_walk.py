@@ -22,12 +22,10 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
 import platform
 import time
 from contextlib import contextmanager
-from pathlib import Path
 from typing import Any, Iterator, Optional
 
 import mujoco
@@ -37,6 +35,7 @@ from proprio_safe.config import ControllerConfig
 from proprio_safe.controller import Command, Controller, latency_ticks_for
 from proprio_safe.experiments import walk as walk_module
 from proprio_safe.experiments.walk import run_walk
+from proprio_safe.jsonio import write_json
 from proprio_safe.sim import go1sim as go1sim_module
 
 CASES = (
@@ -212,8 +211,7 @@ def main() -> None:
         },
         "rows": rows,
     }
-    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
+    write_json(args.json, out, non_finite="null")
     print(f"wrote {args.json}")
 
 

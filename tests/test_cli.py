@@ -17,7 +17,6 @@ import sys
 from pathlib import Path
 
 import imageio.v3 as iio
-import numpy as np
 import pytest
 
 from proprio_safe import __version__, cli
@@ -213,10 +212,22 @@ def test_bad_argument_exits_2_naming_the_argument(
     assert list(tmp_path.iterdir()) == []
 
 
-def test_json_writer_turns_non_finite_numbers_into_null(tmp_path: Path) -> None:
-    out = tmp_path / "x.json"
-    cli._write_json(str(out), {"a": math.nan, "b": [1.0, math.inf], "c": {"d": np.float64(2.0)}})
-    assert strict_json(out) == {"a": None, "b": [1.0, None], "c": {"d": 2.0}}
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["go1", "run", "--robot-ip", "127.0.0.1", "--seconds", "inf"],
+        ["go1", "emulate", "--seconds", "inf"],
+        ["walk", "--seconds", "inf"],
+        ["stand", "--seconds", "nan"],
+        ["experiment", "contact", "--seconds", "inf"],
+    ],
+)
+def test_every_seconds_option_rejects_a_non_finite_duration_naming_it(
+    argv: list[str], capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert "argument --seconds" in err and "finite duration > 0" in err
 
 
 WALK_1S = ["walk", "--scene", "flat", "--command", "0.3,0,0", "--seconds", "1", "--state", "truth"]

@@ -13,7 +13,7 @@ import json
 
 import pytest
 
-from proprio_safe.experiments.cli import add_experiment_commands
+from proprio_safe.cli import experiment as experiment_cli
 from proprio_safe.experiments.contact_estimation import run_contact_experiment
 from proprio_safe.experiments.state_estimation import run_state_experiment
 from proprio_safe.experiments.terrain_estimation import run_terrain_experiment
@@ -134,7 +134,7 @@ def test_experiment_command_runs_a_short_contact_experiment_and_writes_json(tmp_
     import argparse
 
     parser = argparse.ArgumentParser()
-    add_experiment_commands(parser.add_subparsers(dest="command"))
+    experiment_cli.register(parser.add_subparsers(dest="command"))
     args = parser.parse_args(["experiment", "contact", "--seconds", "1.5", "--out",
                               str(tmp_path)])
     code = args.func(args)
@@ -148,6 +148,6 @@ def test_experiment_command_rejects_a_non_positive_seed_count():
     import argparse
 
     parser = argparse.ArgumentParser()
-    add_experiment_commands(parser.add_subparsers(dest="command"))
+    experiment_cli.register(parser.add_subparsers(dest="command"))
     with pytest.raises(SystemExit):
         parser.parse_args(["experiment", "state", "--seeds", "0"])

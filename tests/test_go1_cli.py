@@ -11,9 +11,9 @@ import time
 import numpy as np
 
 from proprio_safe.cli import build_parser, main
-from proprio_safe.go1.cli import runner_overrides
-from proprio_safe.go1.log import read_log
-from proprio_safe.go1.runner import SENT_DAMPING
+from proprio_safe.cli.go1 import runner_overrides
+from proprio_safe.go1.logs.log import read_log
+from proprio_safe.go1.runner.onboard import SENT_DAMPING
 
 
 def served_port(banner: str) -> int:

@@ -13,9 +13,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from proprio_safe.go1 import wire
-from proprio_safe.go1.batch import get_field
-from proprio_safe.go1.codec import (
+from proprio_safe.go1.protocol import wire
+from proprio_safe.go1.protocol.batch import get_field
+from proprio_safe.go1.protocol.codec import (
     LOW_CMD,
     LOW_STATE,
     BmsCmd,
@@ -27,10 +27,10 @@ from proprio_safe.go1.codec import (
     LowStateEncoder,
     LowStatePacket,
 )
-from proprio_safe.go1.crc import crc32, crc32_batch, crc32_bitwise
-from proprio_safe.go1.packets import nested_packet_types
-from proprio_safe.go1.remote import WirelessRemote, decode_wireless_remote
-from proprio_safe.go1.wire import BadValueError, CrcError, ProtocolError
+from proprio_safe.go1.protocol.crc import crc32, crc32_batch, crc32_bitwise
+from proprio_safe.go1.protocol.packets import nested_packet_types
+from proprio_safe.go1.protocol.remote import WirelessRemote, decode_wireless_remote
+from proprio_safe.go1.protocol.wire import BadValueError, CrcError, ProtocolError
 from proprio_safe.lowlevel import NUM_MOTORS, LowState, MotorCommand
 
 # ---------------------------------------------------------------- layout and CRC

@@ -12,9 +12,9 @@ import time
 import numpy as np
 import pytest
 
-from proprio_safe.go1.codec import LowCmdEncoder, LowStateEncoder
-from proprio_safe.go1.connection import Go1Connection, RobotSideConnection
-from proprio_safe.go1.crc import crc32
+from proprio_safe.go1.link.connection import Go1Connection, RobotSideConnection
+from proprio_safe.go1.protocol.codec import LowCmdEncoder, LowStateEncoder
+from proprio_safe.go1.protocol.crc import crc32
 from proprio_safe.lowlevel import NUM_MOTORS, LowState, MotorCommand
 
 WAIT_S = 2.0  # upper bound for a loopback datagram to show up; normally immediate

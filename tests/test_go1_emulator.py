@@ -12,13 +12,18 @@ import time
 import numpy as np
 import pytest
 
-from proprio_safe.go1.codec import LowCmdEncoder
-from proprio_safe.go1.connection import Go1Connection
-from proprio_safe.go1.crc import crc32
-from proprio_safe.go1.emulator import SOURCE_COMMAND, SOURCE_IDLE, SOURCE_TIMEOUT, Go1Emulator
-from proprio_safe.go1.log import read_log
-from proprio_safe.go1.remote import WirelessRemote, decode_wireless_remote
-from proprio_safe.go1.standup import STAND_Q
+from proprio_safe.go1.emulator.server import (
+    SOURCE_COMMAND,
+    SOURCE_IDLE,
+    SOURCE_TIMEOUT,
+    Go1Emulator,
+)
+from proprio_safe.go1.link.connection import Go1Connection
+from proprio_safe.go1.logs.log import read_log
+from proprio_safe.go1.protocol.codec import LowCmdEncoder
+from proprio_safe.go1.protocol.crc import crc32
+from proprio_safe.go1.protocol.remote import WirelessRemote, decode_wireless_remote
+from proprio_safe.go1.runner.standup import STAND_Q
 from proprio_safe.lowlevel import MODE_DAMPING, MODE_SERVO, NUM_MOTORS, MotorCommand
 
 WAIT_S = 2.0  # upper bound for a loopback reply; normally immediate

@@ -9,8 +9,8 @@ import struct
 import numpy as np
 import pytest
 
-from proprio_safe.go1.log import MAGIC, LogFormatError, LogWriter, read_log
-from proprio_safe.go1.records import RUNNER_RECORD
+from proprio_safe.go1.logs.log import MAGIC, LogFormatError, LogWriter, read_log
+from proprio_safe.go1.logs.records import RUNNER_RECORD
 
 DTYPE = np.dtype([("t", "<f8"), ("q", "<f4", (12,)), ("mode", "u1", (12,)), ("n", "<u4")])
 

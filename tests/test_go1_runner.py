@@ -19,18 +19,17 @@ import pytest
 
 from proprio_safe.config import ConfigError, ControllerConfig
 from proprio_safe.controller import Command
-from proprio_safe.experiments.route import Route
-from proprio_safe.go1.codec import LowCmdDecoder, LowStateEncoder
-from proprio_safe.go1.connection import Go1Connection
-from proprio_safe.go1.emulator import Go1Emulator
-from proprio_safe.go1.guard import SAFETY_WATCHDOG
-from proprio_safe.go1.log import read_log
-from proprio_safe.go1.realtime import RealtimeSetupError
-from proprio_safe.go1.remote import WirelessRemote
-from proprio_safe.go1.replay import replay_log, write_replay
-from proprio_safe.go1.runner import SENT_DAMPING, OnboardRunner, RunnerState
-from proprio_safe.go1.runner_config import RunnerConfig
-from proprio_safe.go1.standup import STAND_Q
+from proprio_safe.go1.emulator.server import Go1Emulator
+from proprio_safe.go1.link.connection import Go1Connection
+from proprio_safe.go1.logs.log import read_log
+from proprio_safe.go1.logs.replay import replay_log, write_replay
+from proprio_safe.go1.protocol.codec import LowCmdDecoder, LowStateEncoder
+from proprio_safe.go1.protocol.remote import WirelessRemote
+from proprio_safe.go1.runner.config import RunnerConfig
+from proprio_safe.go1.runner.onboard import SENT_DAMPING, OnboardRunner, RunnerState
+from proprio_safe.go1.runner.realtime import RealtimeSetupError
+from proprio_safe.go1.runner.standup import STAND_Q
+from proprio_safe.go1.safety.guard import SAFETY_WATCHDOG
 from proprio_safe.lowlevel import (
     MODE_DAMPING,
     MODE_SERVO,
@@ -39,6 +38,7 @@ from proprio_safe.lowlevel import (
     LowState,
     MotorCommand,
 )
+from proprio_safe.route import Route
 
 WALK, STAND_UP, DAMPING = int(RunnerState.WALK), int(RunnerState.STAND_UP), int(RunnerState.DAMPING)
 #: Quick stand-up for the fake-robot tests (the robot already stands).

@@ -11,7 +11,13 @@ import numpy as np
 import pytest
 
 from proprio_safe.config import ConfigError
-from proprio_safe.go1.guard import (
+from proprio_safe.go1.link.rate import FixedRateClock, LoopTiming
+from proprio_safe.go1.protocol.remote import WirelessRemote
+from proprio_safe.go1.runner.config import RunnerConfig, TeleopConfig, load_runner_config
+from proprio_safe.go1.runner.realtime import RealtimeSettings, RealtimeSetupError
+from proprio_safe.go1.runner.standup import STAND_Q, StandUp
+from proprio_safe.go1.runner.teleop import RemoteTeleop
+from proprio_safe.go1.safety.guard import (
     SAFETY_NAN,
     SAFETY_POSITION,
     SAFETY_POWER,
@@ -19,12 +25,6 @@ from proprio_safe.go1.guard import (
     CommandSafety,
     CommWatchdog,
 )
-from proprio_safe.go1.rate import FixedRateClock, LoopTiming
-from proprio_safe.go1.realtime import RealtimeSettings, RealtimeSetupError
-from proprio_safe.go1.remote import WirelessRemote
-from proprio_safe.go1.runner_config import RunnerConfig, TeleopConfig, load_runner_config
-from proprio_safe.go1.standup import STAND_Q, StandUp
-from proprio_safe.go1.teleop import RemoteTeleop
 from proprio_safe.lowlevel import LowState, MotorCommand
 from proprio_safe.sim.go1_model import pose_q
 

@@ -10,7 +10,9 @@ import numpy as np
 import pytest
 
 from proprio_safe.controller import Command, Controller
-from proprio_safe.go1.safety import (
+from proprio_safe.go1.protocol.wire import POS_STOP_F
+from proprio_safe.go1.runner.standup import STAND_Q
+from proprio_safe.go1.safety.sdk import (
     GO1_LIMITS,
     SAFETY_OK,
     SAFETY_TRIPPED,
@@ -19,8 +21,6 @@ from proprio_safe.go1.safety import (
     UnsafeCommandError,
     check_finite_command,
 )
-from proprio_safe.go1.standup import STAND_Q
-from proprio_safe.go1.wire import POS_STOP_F
 from proprio_safe.lowlevel import NUM_MOTORS, TORQUE_LIMITS, LowState, MotorCommand
 
 

@@ -14,9 +14,9 @@ import pytest
 from foreign_go1 import menagerie_like_mjcf
 from proprio_safe.config import ControllerConfig
 from proprio_safe.controller import Command
-from proprio_safe.experiments.route import Route, Segment
 from proprio_safe.experiments.walk import run_walk
 from proprio_safe.lowlevel import TORQUE_LIMITS
+from proprio_safe.route import Route, Segment
 
 BODY_HEIGHT = 0.28
 

@@ -202,7 +202,7 @@ def motor_law_torque(cmd: MotorCommand, q: np.ndarray, dq: np.ndarray) -> np.nda
     ``-kd dq`` in damping mode (0x00), as the robot's motor driver does.
 
     The one formula that both the simulated motors (:func:`motor_law`) and the runner's torque
-    guard (:class:`proprio_safe.go1.safety.TorqueGuard`) evaluate.
+    guard (:class:`proprio_safe.go1.safety.sdk.TorqueGuard`) evaluate.
     """
     kd = np.asarray(cmd.kd)
     tau = (

@@ -21,7 +21,6 @@ describe the approach; ``result["cliff"]`` does.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,10 +30,11 @@ import numpy as np
 
 from ..config import ControllerConfig
 from ..controller import Command, Controller
+from ..jsonio import write_json
+from ..route import Route, Segment
 from ..sim import Go1Sim
 from ..sim.scene import SCENES_DIR, Scene, load_scene, scene_from_dict
 from ..sim.terrain.toml_io import read_toml
-from .route import Route, Segment
 from .walk import WalkRecorder, run_walk
 
 #: Seconds of trotting in place before the collection route and after it.
@@ -525,14 +525,7 @@ def run_safety_demo(
     without_cbf = run_cliff(seed, False, heading_deg)
     results = {"with_cbf": with_cbf, "without_cbf": without_cbf}
     files["json"] = out / "safety_demo.json"
-    files["json"].write_text(json.dumps(results, indent=1, default=_json_default))
+    # strict JSON; a metric of an empty sample is null
+    write_json(files["json"], results, non_finite="null")
     files["png"] = plot_cliff_top_view(results, out / "safety_demo.png", load_scene("cliff"))
     return files
-
-
-def _json_default(v: Any) -> Any:
-    if isinstance(v, (np.floating, np.integer)):
-        return v.item()
-    if isinstance(v, np.ndarray):
-        return v.tolist()
-    raise TypeError(f"not JSON serialisable: {type(v).__name__}")

@@ -16,10 +16,10 @@ import numpy as np
 
 from ..config import ControllerConfig
 from ..controller import BaseState, Command, Controller
+from ..route import Route
 from ..sim import Go1Sim
 from ..sim.scene import Scene, load_scene
 from .metrics import WalkScorer
-from .route import Route
 
 #: Time after start before velocities are scored, s.
 SETTLE_S = 2.0

@@ -1,0 +1,83 @@
+"""The ``proprio-safe experiment`` command group: the paper's estimation experiments.
+
+``proprio-safe experiment terrain|state|contact [--out DIR] [--seed S | --seeds N]`` runs
+:func:`~proprio_safe.experiments.terrain_estimation.run_terrain_experiment`,
+:func:`~proprio_safe.experiments.state_estimation.run_state_experiment` or
+:func:`~proprio_safe.experiments.contact_estimation.run_contact_experiment`, prints its table and,
+with ``--out``, writes ``<name>.json`` and the figures there. The exit code is 0 when every
+acceptance check passed and 1 otherwise.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any, Callable
+
+from ..jsonio import write_json
+from .args import positive_int, positive_seconds
+
+
+def _finish(name: str, results: dict[str, Any], table: str, out: str | None) -> int:
+    print(table)
+    if out:
+        # strict JSON; a metric of an empty sample is null
+        path = write_json(Path(out) / f"{name}.json", results, non_finite="null")
+        print(f"wrote {path}")
+        for fig in results.get("figures", []):
+            print(f"wrote {fig}")
+    checks = results.get("acceptance", {})
+    return 0 if all(c["passed"] for c in checks.values()) else 1
+
+
+def _cmd_terrain(args: argparse.Namespace) -> int:
+    from ..experiments import terrain_estimation as exp
+
+    kwargs = {} if args.seconds is None else {"seconds": args.seconds}
+    results = exp.run_terrain_experiment(seed=args.seed, out_dir=args.out, **kwargs)
+    return _finish("terrain", results, exp.format_table(results), args.out)
+
+
+def _cmd_state(args: argparse.Namespace) -> int:
+    from ..experiments import state_estimation as exp
+
+    kwargs = {} if args.seconds is None else {"seconds": args.seconds}
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
+    results = exp.run_state_experiment(seeds=seeds, out_dir=args.out, **kwargs)
+    return _finish("state", results, exp.format_table(results), args.out)
+
+
+def _cmd_contact(args: argparse.Namespace) -> int:
+    from ..experiments import contact_estimation as exp
+
+    kwargs = {} if args.seconds is None else {"seconds": args.seconds}
+    results = exp.run_contact_experiment(seed=args.seed, out_dir=args.out, **kwargs)
+    return _finish("contact", results, exp.format_table(results), args.out)
+
+
+def register(subparsers: Any) -> None:
+    """Adds ``experiment terrain|state|contact`` to the top-level sub-parsers (the object
+    returned by ``ArgumentParser.add_subparsers``); each sets ``func``."""
+    exp = subparsers.add_parser("experiment",
+                                help="the paper's estimation experiments (Sec. V-A/B/C)")
+    exp_sub = exp.add_subparsers(dest="experiment_command", metavar="NAME")
+    commands: list[tuple[str, str, Callable[[argparse.Namespace], int]]] = [
+        ("terrain", "terrain maps and support planes on paper_slopes (Sec. V-A)", _cmd_terrain),
+        ("state", "trunk height, coupled vs decoupled, on slope_switches (Sec. V-C)", _cmd_state),
+        ("contact", "pseudo-contacts, fused vs force-only contact (Sec. V-B)", _cmd_contact),
+    ]
+    for name, text, func in commands:
+        p = exp_sub.add_parser(name, help=text, description=f"{text}. Exit code 0 when every "
+                               "acceptance check passed, 1 otherwise.")
+        p.add_argument("--out", default=None,
+                       help=f"folder for {name}.json and the figures (default: table only)")
+        p.add_argument("--seconds", type=positive_seconds, default=None,
+                       help="simulated time of each walk, s (default: the experiment's)")
+        if name == "state":
+            p.add_argument("--seeds", type=positive_int, default=10,
+                           help="number of runs, one per seed (default 10)")
+            p.add_argument("--first-seed", type=int, default=0,
+                           help="seed of the first run (default 0)")
+        else:
+            p.add_argument("--seed", type=int, default=0, help="seed of the walk (default 0)")
+        p.set_defaults(func=func)
