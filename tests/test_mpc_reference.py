@@ -4,6 +4,8 @@ qpsolvers (clarabel and osqp backends), plus the binding's input checks."""
 from __future__ import annotations
 
 import dataclasses
+import subprocess
+import sys
 import warnings
 
 import numpy as np
@@ -309,3 +311,34 @@ def test_reduced_formulations_match_the_full_one_and_fill_the_force_plan(formula
         assert rel_diff(b["forces"], a["forces"]) < 1e-4
         assert np.all(b["force_plan"][~problem.contact] == 0.0)
         assert np.array_equal(b["force_plan"][0], b["forces"])
+
+
+def test_without_qpsolvers_solving_names_the_reference_extra(monkeypatch) -> None:
+    monkeypatch.setitem(sys.modules, "qpsolvers", None)  # import qpsolvers -> ImportError
+    params = MpcParams.from_config(_core.Mpc(**TIGHT).config)
+    problem = random_problem(np.random.default_rng(3), params)
+    build_qp(params, problem)  # building the QP needs NumPy and SciPy alone
+    named = r"qpsolvers.*'reference' extra.*proprio_safe\[reference\]"
+    with pytest.raises(ImportError, match=named):
+        solve_reference(params, problem, "clarabel")
+
+
+def test_a_missing_backend_names_it_and_the_reference_extra(monkeypatch) -> None:
+    import qpsolvers
+
+    monkeypatch.setattr(qpsolvers, "available_solvers", ["clarabel"])
+    params = MpcParams.from_config(_core.Mpc(**TIGHT).config)
+    problem = random_problem(np.random.default_rng(3), params)
+    with pytest.raises(ImportError, match=r"backend 'osqp' is not installed.*'reference' extra"):
+        solve_reference(params, problem, "osqp")
+    with pytest.raises(ValueError, match=r"solver 'cvxopt'"):
+        solve_reference(params, problem, "cvxopt")
+
+
+def test_importing_the_reference_does_not_import_its_solvers() -> None:
+    code = ("import sys, proprio_safe.mpc_reference; "
+            "print(sorted(m for m in ('qpsolvers', 'osqp', 'clarabel') if m in sys.modules))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120, check=False)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]"

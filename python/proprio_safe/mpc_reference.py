@@ -3,7 +3,9 @@
 It builds the same QP as the Rust core (``proprio_safe._core.Mpc``) from the same inputs, written
 separately from the Rust code, and solves it through :mod:`qpsolvers` with the ``clarabel`` or
 ``osqp`` backend. It exists to check the Rust matrices and forces and to compare speed; it is not
-meant for control.
+meant for control. The solvers are the ``reference`` extra (``pip install
+'proprio_safe[reference]'``, part of ``[test]``), imported only when a QP is solved; building the
+QP needs NumPy and SciPy alone.
 
 Problem (cost ``sum_k ||x_k - x_ref_k||^2_Q + ||u_k||^2_R + slack penalties``)::
 
@@ -28,7 +30,6 @@ from dataclasses import dataclass, field
 from typing import Any, Mapping, Optional, Tuple
 
 import numpy as np
-import qpsolvers
 import scipy.sparse as sp
 
 GRAVITY = 9.81
@@ -311,6 +312,31 @@ SOLVER_SETTINGS = {
 }
 """Backend settings of :func:`solve_reference` (tight: the reference must be accurate)."""
 
+#: The optional dependency group that installs the reference's QP solvers.
+REFERENCE_EXTRA = "reference"
+
+
+def _qpsolvers(solver: str) -> Any:
+    """The :mod:`qpsolvers` module with backend ``solver`` available; ImportError naming the
+    ``reference`` extra when either is missing."""
+    hint = f"pip install 'proprio_safe[{REFERENCE_EXTRA}]'"
+    try:
+        import qpsolvers
+    except ImportError as exc:
+        raise ImportError(
+            f"proprio_safe.mpc_reference solves through qpsolvers, which is not installed; "
+            f"it is the '{REFERENCE_EXTRA}' extra: {hint}"
+        ) from exc
+    if solver not in SOLVER_SETTINGS:
+        raise ValueError(f"solver {solver!r} (expected one of {sorted(SOLVER_SETTINGS)})")
+    if solver not in qpsolvers.available_solvers:
+        raise ImportError(
+            f"qpsolvers backend {solver!r} is not installed (available: "
+            f"{sorted(qpsolvers.available_solvers)}); it is in the '{REFERENCE_EXTRA}' extra: "
+            f"{hint}"
+        )
+    return qpsolvers
+
 
 def solve_qp(
     qp: ReferenceQp,
@@ -319,7 +345,11 @@ def solve_qp(
     solver: str = "clarabel",
     **settings: Any,
 ) -> Optional[ReferenceSolution]:
-    """Solves ``qp`` (built for initial state ``x0``) with qpsolvers; None if it failed."""
+    """Solves ``qp`` (built for initial state ``x0``) with qpsolvers; None if it failed.
+
+    Raises ImportError naming the ``reference`` extra when qpsolvers or the backend is missing,
+    ValueError for a backend other than "clarabel" or "osqp"."""
+    qpsolvers = _qpsolvers(solver)
     opts = dict(SOLVER_SETTINGS[solver])
     opts.update(settings)
     z = qpsolvers.solve_qp(qp.P, qp.q, qp.G, qp.h, qp.A_eq, qp.b_eq, solver=solver, **opts)

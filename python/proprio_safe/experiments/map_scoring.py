@@ -92,15 +92,16 @@ def terrain_segments(
     segments: list[TerrainSegment] = []
     k = 0
     while k < len(labels):
-        if labels[k] is None:
+        label = labels[k]
+        if label is None:
             k += 1
             continue
         j = k
-        while j < len(labels) and labels[j] == labels[k]:
+        while j < len(labels) and labels[j] == label:
             j += 1
         n = normals[1][k]
         segments.append(TerrainSegment(
-            kind=str(labels[k][0]), start=k, stop=j,
+            kind=str(label[0]), start=k, stop=j,
             normal=(float(n[0]), float(n[1]), float(n[2])),
             height=float(np.mean(heights[1][k:j])),
         ))

@@ -454,7 +454,8 @@ def run_local_safety(
         )
     base_cfg = config or ControllerConfig()
     cfg = base_cfg.replace(safety=dataclasses.replace(base_cfg.safety, local_cbf=local_cbf))
-    cmd = Command(vx=vx, **{axis: math.radians(offset_deg)})
+    offset: dict[str, Any] = {axis: math.radians(offset_deg)}  # roll or pitch, rad
+    cmd = Command(vx=vx, **offset)
     route = Route((Segment(hold_s, Command(vx=vx)), Segment(seconds - hold_s, cmd)))
     sc = load_scene(scene)
     rec = WalkRecorder(every=5)

@@ -186,7 +186,7 @@ def run_walk(
             heights.append(truth.base_height_above_terrain)
         if sampled:
             scorer.update(truth, controller.status())
-        if recording:
+        if recording and recorder is not None:
             r = quat_to_rotation(truth.base_quat)
             recorder.t.append(t)
             recorder.base_pos.append(np.array(truth.base_pos))

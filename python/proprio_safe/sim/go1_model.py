@@ -47,6 +47,9 @@ from ..lowlevel import LEG_NAMES, TORQUE_LIMITS
 from .instrument import instrument_go1_spec, load_foreign_go1_spec
 from .scene import Scene, load_scene
 
+#: Numbers given as a sequence or a 1-d array.
+FloatSeq = Union[Sequence[float], np.ndarray]
+
 # ---- kinematics (FACTS A2) ----------------------------------------------------------------------
 #: Hip (abduction) joint position in the trunk frame, FR, FL, RR, RL (m).
 HIP_OFFSETS = np.array([[0.1881, -0.04675, 0.0], [0.1881, 0.04675, 0.0],
@@ -121,7 +124,7 @@ STAND_LEG_Q = (0.0, 0.9, -1.8)
 LYING_CALF_Q = -2.7
 
 
-def _inertia_matrix(i6: Sequence[float]) -> np.ndarray:
+def _inertia_matrix(i6: FloatSeq) -> np.ndarray:
     ixx, iyy, izz, ixy, ixz, iyz = i6
     return np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
 
@@ -136,7 +139,7 @@ class Inertial:
     inertia: np.ndarray
 
     @classmethod
-    def of(cls, mass: float, com: Sequence[float], i6: Sequence[float]) -> Inertial:
+    def of(cls, mass: float, com: FloatSeq, i6: FloatSeq) -> Inertial:
         """From URDF-style numbers: mass, CoM and (ixx, iyy, izz, ixy, ixz, iyz)."""
         return cls(float(mass), np.asarray(com, dtype=float), _inertia_matrix(i6))
 
@@ -150,7 +153,7 @@ def compose_inertials(parts: Iterable[Inertial]) -> Inertial:
     """Combine rigid masses expressed in one frame (parallel-axis theorem)."""
     parts = list(parts)
     mass = sum(p.mass for p in parts)
-    com = sum(p.mass * p.com for p in parts) / mass
+    com = np.asarray(sum(p.mass * p.com for p in parts) / mass)
     inertia = np.zeros((3, 3))
     for p in parts:
         r = p.com - com
@@ -233,7 +236,7 @@ def pose_q(pose: str) -> np.ndarray:
 POSES = ("stand", "lying")
 
 
-def foot_in_trunk(leg: int, q_leg: Sequence[float]) -> np.ndarray:
+def foot_in_trunk(leg: int, q_leg: FloatSeq) -> np.ndarray:
     """Foot centre of ``leg`` in the trunk frame for joint angles (hip, thigh, calf) (m)."""
     q1, q2, q3 = q_leg
     x = -THIGH_LENGTH * math.sin(q2) - CALF_LENGTH * math.sin(q2 + q3)

@@ -310,7 +310,7 @@ class Go1Sim:
         q = self._q_view if self._q_view is not None else self._qpos[self._qpos_span]
         dq = self._dq_view if self._dq_view is not None else self._qvel[self._dof_span]
         tau_ff, q_des, dq_des, kp, kd = self._cmd_rows
-        if not self._cmd_all_servo:
+        if self._cmd_mode is not None:  # not all servo
             cmd = MotorCommand(tau=tau_ff, q=q_des, dq=dq_des, kp=kp, kd=kd, mode=self._cmd_mode)
             self._ctrl[self._act_span] = motor_law(cmd, q, dq)
             return

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Sequence
+from typing import TYPE_CHECKING, Sequence, Union
 
 import mujoco
 import numpy as np
@@ -13,7 +13,7 @@ if TYPE_CHECKING:
     from .scene import Scene
 
 
-def base_orientation(normal: Sequence[float], yaw: float) -> np.ndarray:
+def base_orientation(normal: Union[Sequence[float], np.ndarray], yaw: float) -> np.ndarray:
     """Quaternion (w, x, y, z) of a trunk whose z axis is ``normal`` and whose x axis is the
     heading ``yaw`` (rad, about world z) projected onto the terrain plane."""
     z = np.asarray(normal, dtype=float)

@@ -44,6 +44,6 @@ class CommandHistory:
         """Copies, oldest first: ``time`` (n,), ``mode`` (n, 12) and tau, q, dq, kp, kd (n, 12)."""
         n = len(self)
         order = np.arange(self.total - n, self.total) % self._capacity
-        out = {"time": self._time[order], "mode": self._mode[order]}
+        out: dict[str, np.ndarray] = {"time": self._time[order], "mode": self._mode[order]}
         out.update({name: self._values[name][order] for name in _FIELDS})
         return out

@@ -34,6 +34,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ...jsonio import dumps
+from ..protocol.wire import subfield
 
 MAGIC = b"PSGO1LOG"
 TRAILER_MAGIC = b"PSLOGEND"
@@ -53,7 +54,7 @@ def dtype_fields(dtype: np.dtype) -> list[list[Any]]:
     """The header's ``fields``: [name, typestr, shape] per field of a packed structured dtype."""
     out = []
     for name in dtype.names or ():
-        sub, _ = dtype.fields[name]
+        sub, _ = subfield(dtype, name)
         base = sub.base if sub.shape else sub
         out.append([name, base.str, list(sub.shape)])
     return out

@@ -15,6 +15,7 @@ import numpy as np
 
 from ...lowlevel import NUM_LEGS, NUM_MOTORS, LowState, MotorCommand
 from ..link.connection import LinkCounters
+from ..protocol.wire import subfield
 
 M, L = NUM_MOTORS, NUM_LEGS
 
@@ -128,7 +129,7 @@ OPTIONAL_STATUS_FIELDS: Mapping[str, str] = {
 _FLOAT_STATUS = tuple(
     log
     for log in (*STATUS_FIELDS.values(), *OPTIONAL_STATUS_FIELDS.values())
-    if RUNNER_RECORD.fields[log][0].base.kind == "f"
+    if subfield(RUNNER_RECORD, log)[0].base.kind == "f"
 )
 
 

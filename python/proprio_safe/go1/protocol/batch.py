@@ -29,6 +29,7 @@ from .wire import (
     BadLengthError,
     BadValueError,
     CrcError,
+    subfield,
 )
 
 
@@ -45,8 +46,8 @@ class FieldSpec:
 def _walk(dtype: np.dtype, fixed: dict, prefix: tuple[str, ...] = ()) -> tuple[np.dtype, list]:
     """Values dtype (snake_case names, float64 for float/fixed-point leaves) and its leaves."""
     fields, leaves = [], []
-    for name in dtype.names:
-        sub = dtype.fields[name][0]
+    for name in dtype.names or ():
+        sub = subfield(dtype, name)[0]
         path = (*prefix, name)
         if sub.base.names:
             value_type, sub_leaves = _walk(sub.base, fixed, path)

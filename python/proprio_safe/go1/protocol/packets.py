@@ -311,7 +311,7 @@ def nested_packet_types(cls: type) -> dict[str, type]:
     return _NESTED[cls]
 
 
-def _fill(record: np.ndarray, obj: object, where: str) -> None:
+def _fill(record: np.ndarray, obj: typing.Any, where: str) -> None:
     """Writes a packet dataclass into a value record, checking shapes and integer ranges."""
     nested = nested_packet_types(type(obj))
     for f in dataclasses.fields(obj):

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -79,7 +80,8 @@ class WirelessRemote:
             if name not in BUTTON_NAMES:
                 raise ValueError(f"button {name!r} is not one of {BUTTON_NAMES}")
             bits |= 1 << BUTTON_NAMES.index(name)
-        return cls(buttons=bits, **axes)
+        fields: dict[str, Any] = dict(axes)  # the float axes by name
+        return cls(buttons=bits, **fields)
 
     def encode(self) -> bytes:
         """The 40 wire bytes. Raises BadValueError for an out-of-range field."""

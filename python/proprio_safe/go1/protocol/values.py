@@ -15,12 +15,12 @@ from __future__ import annotations
 
 import math
 import re
-from typing import Callable, Union
+from typing import Callable, Sequence, Union
 
 import numpy as np
 
 from ...lowlevel import MODE_DAMPING, MODE_SERVO, NUM_MOTORS, LowState, MotorCommand
-from .wire import BadValueError
+from .wire import BadValueError, subfield
 
 BytesLike = Union[bytes, bytearray, memoryview]
 
@@ -38,7 +38,7 @@ def describe_field(
     """Readable field name with indices, e.g. ``LowCmd.motorCmd[3].tau``."""
     parts, rest = [kind], list(index)
     for name in path:
-        sub = dtype.fields[name][0]
+        sub = subfield(dtype, name)[0]
         label = name + "".join(f"[{rest.pop(0)}]" for _ in sub.shape)
         parts.append(label)
         dtype = sub.base
@@ -179,12 +179,14 @@ def low_state_from_arrays(
     names = ("quaternion", "gyroscope", "accelerometer", "q", "dq")
     if not all(np.isfinite(a).all() for a in floats):
         raise BadValueError(first_nonfinite("LowState", names, floats))
+    quat, gyro, acc, q_, dq_ = floats
     return checked_low_state(
-        *floats, np.array(tau_est, dtype=np.float64), np.array(foot_force, np.float64), tick, remote
+        quat, gyro, acc, q_, dq_, np.array(tau_est, dtype=np.float64),
+        np.array(foot_force, np.float64), tick, remote,
     )
 
 
-def check_unit_norm(quaternion: list[float]) -> None:
+def check_unit_norm(quaternion: Sequence[float]) -> None:
     norm2 = sum(x * x for x in quaternion)
     lo, hi = _QUATERNION_NORM_RANGE
     if not lo * lo < norm2 < hi * hi:

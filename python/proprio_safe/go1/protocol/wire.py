@@ -175,11 +175,21 @@ class BadValueError(ProtocolError):
     (non-finite, negative gain, non-unit quaternion)."""
 
 
+def subfield(dtype: np.dtype, name: str) -> tuple[np.dtype, int]:
+    """The dtype and byte offset of the field ``name`` of the structured ``dtype``; KeyError
+    naming both if there is no such field."""
+    fields = dtype.fields
+    if fields is None or name not in fields:
+        raise KeyError(f"{name!r} is not a field of {dtype}")
+    sub, offset = fields[name][:2]
+    return sub, offset
+
+
 def field_offset(dtype: np.dtype, path: tuple[str, ...]) -> int:
     """Byte offset of a (nested) field, e.g. ``("motorState", "q")`` -> offset in slot 0."""
     offset = 0
     for name in path:
-        sub, off = dtype.fields[name][:2]
+        sub, off = subfield(dtype, name)
         offset += off
         dtype = sub.base
     return offset

@@ -94,7 +94,8 @@ class Link(Protocol):
 class StepController(Protocol):
     """What the runner needs of a controller (:class:`~proprio_safe.controller.Controller`)."""
 
-    state_source: str
+    @property
+    def state_source(self) -> str: ...
 
     def reset(self, state: LowState, *, position: Optional[np.ndarray] = None) -> None: ...
 
@@ -247,7 +248,7 @@ class OnboardRunner:
             self._watchdog.feed(now)
         latest = self._latest
         events = None
-        if self._remote and fresh:
+        if self._remote and state is not None:  # a fresh reading
             events = self._teleop.update(state.wireless_remote)
             self._sticks = events
         code = self._transitions(latest, events, now)
@@ -267,7 +268,7 @@ class OnboardRunner:
         send_cmd = self._state != RunnerState.DAMPING and cmd is not None and not self._dry_run
         sent = SENT_COMMAND if send_cmd else SENT_DAMPING
         try:
-            self._conn.send(cmd if send_cmd else self._damping)
+            self._conn.send(cmd if send_cmd and cmd is not None else self._damping)
         except BadValueError as exc:  # the wire cannot carry the command: stop
             code |= SAFETY_ENCODE
             self._enter_damping(f"encode error: {exc}", now, final=True)

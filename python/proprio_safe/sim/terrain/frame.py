@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
+
+#: Coordinates of one point (float) or of many (array): the frame maps both alike.
+Coord = TypeVar("Coord", float, np.ndarray)
 
 
 @dataclass(frozen=True)
@@ -26,7 +30,7 @@ class PlanarFrame:
         """Orientation as a (w, x, y, z) quaternion about world z."""
         return [math.cos(self.heading / 2.0), 0.0, 0.0, math.sin(self.heading / 2.0)]
 
-    def to_local(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def to_local(self, x: Coord, y: Coord) -> tuple[Coord, Coord]:
         """World xy (m) -> local uv (m)."""
         c, s = math.cos(self.heading), math.sin(self.heading)
         dx, dy = x - self.x, y - self.y
@@ -37,7 +41,7 @@ class PlanarFrame:
         c, s = math.cos(self.heading), math.sin(self.heading)
         return self.x + c * u - s * v, self.y + s * u + c * v
 
-    def gradient_to_world(self, gu: np.ndarray, gv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def gradient_to_world(self, gu: Coord, gv: Coord) -> tuple[Coord, Coord]:
         """Height gradient (dh/du, dh/dv) -> (dh/dx, dh/dy)."""
         c, s = math.cos(self.heading), math.sin(self.heading)
         return c * gu - s * gv, s * gu + c * gv
