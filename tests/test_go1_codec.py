@@ -14,21 +14,21 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from proprio_safe.go1.protocol import wire
-from proprio_safe.go1.protocol.batch import get_field
+from proprio_safe.go1.protocol.batch import LOW_CMD, LOW_STATE, get_field
 from proprio_safe.go1.protocol.codec import (
-    LOW_CMD,
-    LOW_STATE,
-    BmsCmd,
-    Imu,
     LowCmdDecoder,
     LowCmdEncoder,
-    LowCmdPacket,
     LowStateDecoder,
     LowStateEncoder,
-    LowStatePacket,
 )
 from proprio_safe.go1.protocol.crc import crc32, crc32_batch, crc32_bitwise
-from proprio_safe.go1.protocol.packets import nested_packet_types
+from proprio_safe.go1.protocol.packets import (
+    BmsCmd,
+    Imu,
+    LowCmdPacket,
+    LowStatePacket,
+    nested_packet_types,
+)
 from proprio_safe.go1.protocol.remote import WirelessRemote, decode_wireless_remote
 from proprio_safe.go1.protocol.wire import BadValueError, CrcError, ProtocolError
 from proprio_safe.lowlevel import NUM_MOTORS, LowState, MotorCommand

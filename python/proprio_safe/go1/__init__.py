@@ -21,17 +21,10 @@ from .link.rate import FixedRateClock, LoopTiming, TimingSummary
 from .logs.log import LogFormatError, LogWriter, read_log
 from .logs.replay import ReplayError, replay_log, write_replay
 from .logs.run_result import RunResult
-from .protocol.codec import (
-    LOW_CMD,
-    LOW_STATE,
-    LowCmdDecoder,
-    LowCmdEncoder,
-    LowCmdPacket,
-    LowStateDecoder,
-    LowStateEncoder,
-    LowStatePacket,
-)
+from .protocol.batch import LOW_CMD, LOW_STATE
+from .protocol.codec import LowCmdDecoder, LowCmdEncoder, LowStateDecoder, LowStateEncoder
 from .protocol.crc import crc32
+from .protocol.packets import LowCmdPacket, LowStatePacket
 from .protocol.remote import WirelessRemote, decode_wireless_remote
 from .protocol.wire import BadHeadError, BadLengthError, BadValueError, CrcError, ProtocolError
 from .runner.config import RunnerConfig, TeleopConfig, load_runner_config

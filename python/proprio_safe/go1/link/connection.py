@@ -18,14 +18,8 @@ from dataclasses import dataclass
 from typing import Iterator, Optional, Tuple
 
 from ...lowlevel import LowState, MotorCommand
-from ..protocol.codec import (
-    LowCmdDecoder,
-    LowCmdEncoder,
-    LowCmdPacket,
-    LowStateDecoder,
-    LowStateEncoder,
-    LowStatePacket,
-)
+from ..protocol.codec import LowCmdDecoder, LowCmdEncoder, LowStateDecoder, LowStateEncoder
+from ..protocol.packets import LowCmdPacket, LowStatePacket
 from ..protocol.wire import BadHeadError, BadLengthError, CrcError, ProtocolError
 
 DEFAULT_ROBOT_IP = "192.168.123.10"

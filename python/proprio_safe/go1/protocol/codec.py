@@ -5,8 +5,7 @@ Client side: :class:`LowCmdEncoder` (:class:`~proprio_safe.lowlevel.MotorCommand
 and :class:`LowStateDecoder` (807 bytes -> :class:`~proprio_safe.lowlevel.LowState`). Robot side
 (emulator): :class:`LowCmdDecoder` and :class:`LowStateEncoder`. Motor slots 12..19 and every
 field the controller currency does not carry come from a base packet (default: ``InitCmdData``
-for commands). Complete packets (:mod:`proprio_safe.go1.protocol.packets`) and batches
-(:mod:`proprio_safe.go1.protocol.batch`) are re-exported here.
+for commands): a complete packet (:mod:`.packets`, itself a batch of one (:mod:`.batch`)).
 
 Encoding raises :class:`~proprio_safe.go1.BadValueError` naming the field, motor, value and
 allowed range for values the wire cannot hold (non-finite, beyond float32, fixed point beyond
@@ -24,7 +23,7 @@ from typing import Callable
 import numpy as np
 
 from ...lowlevel import MODE_DAMPING, MODE_SERVO, NUM_LEGS, NUM_MOTORS, LowState, MotorCommand
-from .batch import LOW_CMD, LOW_STATE, FieldSpec, PacketKind
+from .batch import LOW_CMD, LOW_STATE, PacketKind
 from .crc import crc32
 from .layout import (
     LOW_CMD_ORDER,
@@ -33,15 +32,7 @@ from .layout import (
     LOW_STATE_ORDER,
     LOW_STATE_STRUCT,
 )
-from .packets import (
-    BmsCmd,
-    BmsState,
-    Imu,
-    LowCmdPacket,
-    LowStatePacket,
-    MotorCmds,
-    MotorStates,
-)
+from .packets import LowCmdPacket, LowStatePacket
 from .values import (
     F32_MAX,
     BytesLike,
@@ -69,23 +60,7 @@ from .wire import (
     field_offset,
 )
 
-__all__ = [
-    "LOW_CMD",
-    "LOW_STATE",
-    "BmsCmd",
-    "BmsState",
-    "FieldSpec",
-    "Imu",
-    "LowCmdDecoder",
-    "LowCmdEncoder",
-    "LowCmdPacket",
-    "LowStateDecoder",
-    "LowStateEncoder",
-    "LowStatePacket",
-    "MotorCmds",
-    "MotorStates",
-    "PacketKind",
-]
+__all__ = ["LowCmdDecoder", "LowCmdEncoder", "LowStateDecoder", "LowStateEncoder"]
 
 
 def _slot_view(buf: bytearray, dtype: np.dtype, base: int, stride: int, shape: tuple) -> np.ndarray:
