@@ -86,3 +86,25 @@ def test_layout_is_stable_sorted_keys_fixed_indent_and_a_final_newline(tmp_path:
 def test_an_unknown_non_finite_policy_is_an_error_naming_it() -> None:
     with pytest.raises(ValueError, match="non_finite 'zero'"):
         dumps({}, non_finite="zero")  # type: ignore[arg-type]
+
+
+#: json.dumps outside jsonio that does not write JSON: TOML basic strings quoted with JSON's
+#: string escapes (a subset of TOML's).
+NOT_JSON_OUTPUT = {"sim/terrain/toml_io.py"}
+
+
+def test_every_json_the_package_and_the_benchmarks_write_goes_through_jsonio() -> None:
+    import ast
+
+    repo = Path(__file__).resolve().parents[1]
+    root = repo / "python" / "proprio_safe"
+    calls = []
+    for path in sorted([*root.rglob("*.py"), *(repo / "benches").rglob("*.py")]):
+        rel = path.relative_to(root if path.is_relative_to(root) else repo).as_posix()
+        if rel == "jsonio.py" or rel in NOT_JSON_OUTPUT:
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if (isinstance(node, ast.Attribute) and node.attr in ("dump", "dumps")
+                    and isinstance(node.value, ast.Name) and node.value.id == "json"):
+                calls.append(f"{rel}:{node.lineno}")
+    assert not calls, f"JSON written around proprio_safe.jsonio: {calls}"
