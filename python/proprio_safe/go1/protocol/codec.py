@@ -22,7 +22,7 @@ from typing import Callable
 
 import numpy as np
 
-from ...lowlevel import MODE_DAMPING, MODE_SERVO, NUM_LEGS, NUM_MOTORS, LowState, MotorCommand
+from ...lowlevel import NUM_LEGS, NUM_MOTORS, LowState, MotorCommand
 from .batch import LOW_CMD, LOW_STATE, PacketKind
 from .crc import crc32
 from .layout import (
@@ -34,6 +34,7 @@ from .layout import (
 )
 from .packets import LowCmdPacket, LowStatePacket
 from .values import (
+    COMMAND_MODES,
     F32_MAX,
     BytesLike,
     check_unit_norm,
@@ -104,7 +105,6 @@ _CMD_SLOT = field_offset(LOW_CMD_DTYPE, ("motorCmd",))
 _STATE_SLOT = field_offset(LOW_STATE_DTYPE, ("motorState",))
 _CMD_FIXED_SCALES = np.array([[256.0], [32.0], [16.0]])  # tau, Kp, Kd (wire order)
 _CMD_INV_SCALES = np.repeat(1.0 / _CMD_FIXED_SCALES[:, 0], NUM_MOTORS)
-_COMMAND_MODES = frozenset((MODE_SERVO, MODE_DAMPING))
 # Inner bounds of the fast check (|q|, |dq| <= float32 max; |tau| < 127.99, |Kp| < 1023.9,
 # |Kd| < 2047.9): inside them every value encodes; outside, the exact check decides.
 _CMD_FAST_BOUNDS = np.array([[F32_MAX], [F32_MAX], [127.99], [1023.9], [2047.9]])
@@ -209,7 +209,7 @@ class LowCmdDecoder:
         if (
             not math.isfinite(sum(values))
             or min(values[4::6] + values[5::6]) < 0
-            or not set(modes) <= _COMMAND_MODES
+            or not set(modes) <= COMMAND_MODES
         ):
             return motor_command_from_slots(
                 arr[0:12], arr[12:24], arr[24:36], arr[36:48], arr[48:60], self._mode

@@ -108,7 +108,8 @@ def check_integers(arr: np.ndarray, dtype: np.dtype, label: str) -> None:
 
 
 _QUATERNION_NORM_RANGE = (0.9, 1.1)  # the bounds LowState.validate enforces
-_COMMAND_MODES = frozenset((MODE_SERVO, MODE_DAMPING))
+#: The motor modes a command may carry (servo and damping).
+COMMAND_MODES = frozenset((MODE_SERVO, MODE_DAMPING))
 
 
 def motor_array(cmd: MotorCommand, name: str) -> np.ndarray:
@@ -135,8 +136,8 @@ def mode_array(mode: object, label: str) -> np.ndarray:
             raise BadValueError(f"{label}: got shape {arr.shape}, expected (12,)")
         check_integers(arr, np.dtype(np.uint8), label)
         arr = arr.astype(np.uint8)
-    if not set(arr.tobytes()) <= _COMMAND_MODES:
-        i = next(i for i, m in enumerate(arr.tolist()) if m not in _COMMAND_MODES)
+    if not set(arr.tobytes()) <= COMMAND_MODES:
+        i = next(i for i, m in enumerate(arr.tolist()) if m not in COMMAND_MODES)
         raise BadValueError(
             f"{label}[{i}]: mode 0x{int(arr[i]):02x} (expected 0x0A servo or 0x00 damping)"
         )

@@ -31,7 +31,6 @@ from ...lowlevel import (
     JOINT_NAMES,
     LEG_NAMES,
     MODE_DAMPING,
-    MODE_SERVO,
     MOTOR_NAMES,
     NUM_MOTORS,
     TORQUE_LIMIT_TOLERANCE,
@@ -40,6 +39,7 @@ from ...lowlevel import (
     MotorCommand,
     motor_law_torque,
 )
+from ..protocol.values import COMMAND_MODES
 
 _log = logging.getLogger(__name__)
 
@@ -205,7 +205,6 @@ class UnsafeCommandError(ValueError):
 
 _COMMAND_FIELDS = ("tau", "q", "dq", "kp", "kd")
 _GAIN_FIELDS = ("kp", "kd")
-_ALLOWED_MODES = frozenset((MODE_SERVO, MODE_DAMPING))
 
 
 def _command_array(cmd: MotorCommand, name: str) -> np.ndarray:
@@ -240,7 +239,7 @@ def check_finite_command(cmd: MotorCommand) -> None:
     mode = _mode_bytes(cmd.mode)
     # Fast filter: the sum is finite iff no value is NaN/inf (or it overflowed, see below).
     if math.isfinite(sum(values)) and min(values[3 * NUM_MOTORS :]) >= 0.0:
-        if set(mode) <= _ALLOWED_MODES:
+        if set(mode) <= COMMAND_MODES:
             return
     for name, arr in zip(_COMMAND_FIELDS, arrays):
         bad = ~np.isfinite(arr)
@@ -253,7 +252,7 @@ def check_finite_command(cmd: MotorCommand) -> None:
                 f"(expected a finite{' non-negative' if name in _GAIN_FIELDS else ''} number)"
             )
     for i, m in enumerate(mode):
-        if m not in _ALLOWED_MODES:
+        if m not in COMMAND_MODES:
             raise UnsafeCommandError(
                 f"MotorCommand.mode[{i}] ({MOTOR_NAMES[i]}): 0x{m:02x} at motor {i} "
                 "(expected 0x0A servo or 0x00 damping)"
