@@ -13,24 +13,24 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from proprio_safe.go1 import wire
-from proprio_safe.go1.batch import get_field
-from proprio_safe.go1.codec import (
-    LOW_CMD,
-    LOW_STATE,
-    BmsCmd,
-    Imu,
+from proprio_safe.go1.protocol import wire
+from proprio_safe.go1.protocol.batch import LOW_CMD, LOW_STATE, get_field
+from proprio_safe.go1.protocol.codec import (
     LowCmdDecoder,
     LowCmdEncoder,
-    LowCmdPacket,
     LowStateDecoder,
     LowStateEncoder,
-    LowStatePacket,
 )
-from proprio_safe.go1.crc import crc32, crc32_batch, crc32_bitwise
-from proprio_safe.go1.packets import nested_packet_types
-from proprio_safe.go1.remote import WirelessRemote, decode_wireless_remote
-from proprio_safe.go1.wire import BadValueError, CrcError, ProtocolError
+from proprio_safe.go1.protocol.crc import crc32, crc32_batch, crc32_bitwise
+from proprio_safe.go1.protocol.packets import (
+    BmsCmd,
+    Imu,
+    LowCmdPacket,
+    LowStatePacket,
+    nested_packet_types,
+)
+from proprio_safe.go1.protocol.remote import WirelessRemote, decode_wireless_remote
+from proprio_safe.go1.protocol.wire import BadValueError, CrcError, ProtocolError
 from proprio_safe.lowlevel import NUM_MOTORS, LowState, MotorCommand
 
 # ---------------------------------------------------------------- layout and CRC

@@ -21,7 +21,6 @@ describe the approach; ``result["cliff"]`` does.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,10 +30,11 @@ import numpy as np
 
 from ..config import ControllerConfig
 from ..controller import Command, Controller
+from ..jsonio import write_json
+from ..route import Route, Segment
 from ..sim import Go1Sim
 from ..sim.scene import SCENES_DIR, Scene, load_scene, scene_from_dict
 from ..sim.terrain.toml_io import read_toml
-from .route import Route, Segment
 from .walk import WalkRecorder, run_walk
 
 #: Seconds of trotting in place before the collection route and after it.
@@ -454,7 +454,8 @@ def run_local_safety(
         )
     base_cfg = config or ControllerConfig()
     cfg = base_cfg.replace(safety=dataclasses.replace(base_cfg.safety, local_cbf=local_cbf))
-    cmd = Command(vx=vx, **{axis: math.radians(offset_deg)})
+    offset: dict[str, Any] = {axis: math.radians(offset_deg)}  # roll or pitch, rad
+    cmd = Command(vx=vx, **offset)
     route = Route((Segment(hold_s, Command(vx=vx)), Segment(seconds - hold_s, cmd)))
     sc = load_scene(scene)
     rec = WalkRecorder(every=5)
@@ -525,14 +526,7 @@ def run_safety_demo(
     without_cbf = run_cliff(seed, False, heading_deg)
     results = {"with_cbf": with_cbf, "without_cbf": without_cbf}
     files["json"] = out / "safety_demo.json"
-    files["json"].write_text(json.dumps(results, indent=1, default=_json_default))
+    # strict JSON; a metric of an empty sample is null
+    write_json(files["json"], results, non_finite="null")
     files["png"] = plot_cliff_top_view(results, out / "safety_demo.png", load_scene("cliff"))
     return files
-
-
-def _json_default(v: Any) -> Any:
-    if isinstance(v, (np.floating, np.integer)):
-        return v.item()
-    if isinstance(v, np.ndarray):
-        return v.tolist()
-    raise TypeError(f"not JSON serialisable: {type(v).__name__}")

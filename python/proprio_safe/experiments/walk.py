@@ -16,10 +16,10 @@ import numpy as np
 
 from ..config import ControllerConfig
 from ..controller import BaseState, Command, Controller
+from ..route import Route
 from ..sim import Go1Sim
 from ..sim.scene import Scene, load_scene
 from .metrics import WalkScorer
-from .route import Route
 
 #: Time after start before velocities are scored, s.
 SETTLE_S = 2.0
@@ -186,7 +186,7 @@ def run_walk(
             heights.append(truth.base_height_above_terrain)
         if sampled:
             scorer.update(truth, controller.status())
-        if recording:
+        if recording and recorder is not None:
             r = quat_to_rotation(truth.base_quat)
             recorder.t.append(t)
             recorder.base_pos.append(np.array(truth.base_pos))
