@@ -424,11 +424,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the paper's safety experiment on cliff, with and without CBFs "
                    "(default folder out/safety_demo)")
     p.set_defaults(func=_cmd_demo)
+    from .campaign.cli import register as register_campaign
     from .experiments.cli import add_experiment_commands
     from .go1.cli import _add_go1_commands
 
     _add_go1_commands(sub)
     add_experiment_commands(sub)
+    register_campaign(sub)
     return parser
 
 
