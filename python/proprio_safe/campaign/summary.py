@@ -105,10 +105,10 @@ def summary_text(res: Results, metrics: Optional[Sequence[str]] = None,
     status = res.columns["status"]
     ok = sum(s == "ok" for s in status)
     succ = res.success()
-    console.print(
+    out.write(
         f"campaign {res.name} ({res.experiment}) in {res.folder}: {res.n} runs, {ok} finished, "
         f"{sum(s == 'error' for s in status)} errors, {sum(s == 'timeout' for s in status)} "
-        f"timeouts; success (finished, no fall) {succ.mean() if res.n else 0:.1%}"
+        f"timeouts; success (finished, no fall) {succ.mean() if res.n else 0:.1%}\n"
     )
     ok_mask = np.array([s == "ok" for s in status])
     for axis in res.varying_axes() or res.axes[:1]:
@@ -128,7 +128,7 @@ def summary_text(res: Results, metrics: Optional[Sequence[str]] = None,
         console.print(table)
     errors = [e for e in res.columns["error"] if e]
     if errors:
-        console.print(f"first error: {errors[0]}")
+        out.write(f"first error: {errors[0]}\n")
     return out.getvalue()
 
 
