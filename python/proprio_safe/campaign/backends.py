@@ -1,6 +1,7 @@
 """Where runs execute: a local process pool (pebble) or Ray.
 
-Both take the rows still to run and yield one result row per input row, in completion order:
+Both take the rows still to run and yield the result rows in batches (the runs that finished
+together; one row per input row in all), in completion order:
 the run's own row (``runs.run_row``: "ok", or "error" when it raised), a ``"timeout"`` row
 when it ran past the limit (its worker is killed), or, when its worker died (killed, out of
 memory, a crash in native code), a retry on a fresh worker up to ``retries`` times and then an
@@ -31,12 +32,12 @@ _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 class Backend(Protocol):
-    """Runs rows and yields their result rows as they finish."""
+    """Runs rows and yields their result rows as they finish, in batches."""
 
     name: str
 
     def run(self, rows: Sequence[RunRow], timeout_s: float,
-            retries: int) -> Iterator[dict[str, Any]]: ...
+            retries: int) -> Iterator[list[dict[str, Any]]]: ...
 
 
 def _with_attempts(result: dict[str, Any], attempt: int) -> dict[str, Any]:
@@ -71,7 +72,7 @@ class LocalBackend:
         self.run_fn = run_fn
 
     def run(self, rows: Sequence[RunRow], timeout_s: float,
-            retries: int) -> Iterator[dict[str, Any]]:
+            retries: int) -> Iterator[list[dict[str, Any]]]:
         pebble = require("pebble", "the local campaign backend")
         queue = deque((row, 1) for row in rows)
         pending: dict[Any, tuple[RunRow, int, float]] = {}
@@ -86,24 +87,28 @@ class LocalBackend:
                         pending[future] = (row, attempt, time.perf_counter())
                     done, _ = concurrent.futures.wait(
                         pending, return_when=concurrent.futures.FIRST_COMPLETED)
+                    batch = []
                     for future in done:
                         row, attempt, t0 = pending.pop(future)
                         try:
-                            yield _with_attempts(future.result(), attempt)
+                            batch.append(_with_attempts(future.result(), attempt))
                         except concurrent.futures.TimeoutError:
-                            yield failure_row(row, "timeout", f"ran longer than {timeout_s:g} s",
-                                              attempts=attempt, wall_s=timeout_s)
+                            batch.append(failure_row(
+                                row, "timeout", f"ran longer than {timeout_s:g} s",
+                                attempts=attempt, wall_s=timeout_s))
                         except pebble.ProcessExpired as e:
                             if attempt <= retries:
                                 queue.append((row, attempt + 1))
                             else:
-                                yield failure_row(
+                                batch.append(failure_row(
                                     row, "error", f"worker died (exit code {e.exitcode}) "
                                     f"{attempt} times", attempts=attempt,
-                                    wall_s=time.perf_counter() - t0)
+                                    wall_s=time.perf_counter() - t0))
                         except Exception as e:  # e.g. a row that cannot be sent to a worker
-                            yield failure_row(row, "error", f"{type(e).__name__}: {e}",
-                                              attempts=attempt)
+                            batch.append(failure_row(row, "error", f"{type(e).__name__}: {e}",
+                                                     attempts=attempt))
+                    if batch:
+                        yield batch
             finally:
                 pool.stop()
                 pool.join()
@@ -128,7 +133,7 @@ class RayBackend:
         self.run_fn = run_fn
 
     def run(self, rows: Sequence[RunRow], timeout_s: float,
-            retries: int) -> Iterator[dict[str, Any]]:
+            retries: int) -> Iterator[list[dict[str, Any]]]:
         ray = require("ray", "the Ray campaign backend")
         started = False
         if not ray.is_initialized():
@@ -145,7 +150,7 @@ class RayBackend:
                 ray.shutdown()
 
     def _run(self, ray: Any, rows: Sequence[RunRow], timeout_s: float,
-             retries: int) -> Iterator[dict[str, Any]]:
+             retries: int) -> Iterator[list[dict[str, Any]]]:
         from ray.exceptions import RayError, RayTaskError
 
         task = ray.remote(num_cpus=1, max_retries=0)(_call)
@@ -159,28 +164,34 @@ class RayBackend:
                 pending[task.remote(fn_ref, row)] = (row, attempt, time.perf_counter())
             now = time.perf_counter()
             wait_s = max(0.0, min(t0 + timeout_s for _, _, t0 in pending.values()) - now)
-            ready, _ = ray.wait(list(pending), num_returns=1, timeout=wait_s + 0.05)
+            ready, rest = ray.wait(list(pending), num_returns=1, timeout=wait_s + 0.05)
+            if ready and rest:  # everything else already finished joins the batch
+                more, _ = ray.wait(rest, num_returns=len(rest), timeout=0)
+                ready += more
+            batch = []
             for ref in ready:
                 row, attempt, t0 = pending.pop(ref)
                 try:
-                    yield _with_attempts(ray.get(ref), attempt)
+                    batch.append(_with_attempts(ray.get(ref), attempt))
                 except RayTaskError as e:  # the run function itself raised
-                    yield failure_row(row, "error", str(e).strip().splitlines()[-1],
-                                      attempts=attempt, wall_s=time.perf_counter() - t0)
+                    batch.append(failure_row(row, "error", str(e).strip().splitlines()[-1],
+                                             attempts=attempt, wall_s=time.perf_counter() - t0))
                 except RayError as e:  # the worker or its node died
                     if attempt <= retries:
                         queue.append((row, attempt + 1))
                     else:
-                        yield failure_row(row, "error", f"worker died ({type(e).__name__}) "
-                                          f"{attempt} times", attempts=attempt,
-                                          wall_s=time.perf_counter() - t0)
+                        batch.append(failure_row(
+                            row, "error", f"worker died ({type(e).__name__}) {attempt} times",
+                            attempts=attempt, wall_s=time.perf_counter() - t0))
             now = time.perf_counter()
             for ref, (row, attempt, t0) in list(pending.items()):
                 if now - t0 > timeout_s:
                     ray.cancel(ref, force=True)
                     del pending[ref]
-                    yield failure_row(row, "timeout", f"ran longer than {timeout_s:g} s",
-                                      attempts=attempt, wall_s=now - t0)
+                    batch.append(failure_row(row, "timeout", f"ran longer than {timeout_s:g} s",
+                                             attempts=attempt, wall_s=now - t0))
+            if batch:
+                yield batch
 
 
 def make_backend(name: str, *, jobs: Optional[int] = None, address: Optional[str] = None,

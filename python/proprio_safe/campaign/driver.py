@@ -1,5 +1,6 @@
 """Running a campaign into a folder: expand the spec, skip the runs already in the table,
-run the rest on a backend and write each row the moment it arrives, with a progress bar."""
+run the rest on a backend and write each batch of rows the moment it arrives, with a progress
+bar."""
 
 from __future__ import annotations
 
@@ -61,11 +62,12 @@ def run_campaign(spec: CampaignSpec, folder: os.PathLike[str] | str, backend: Ba
                desc=f"{spec.name} ({backend.name})", file=stream or sys.stderr,
                disable=True if quiet else None, dynamic_ncols=True)
     try:
-        for result in backend.run(todo, spec.timeout_s, retries):
-            store.append(result)
-            status = str(result["status"])
-            report.statuses[status] = report.statuses.get(status, 0) + 1
-            bar.update(1)
+        for batch in backend.run(todo, spec.timeout_s, retries):
+            store.append(batch)  # on disk before anything else: a kill now loses nothing
+            for result in batch:
+                status = str(result["status"])
+                report.statuses[status] = report.statuses.get(status, 0) + 1
+            bar.update(len(batch))
             failed = sum(n for s, n in report.statuses.items() if s != "ok")
             if failed:
                 bar.set_postfix(failed=failed, refresh=False)

@@ -3,8 +3,10 @@
 Layout of a folder::
 
     spec.json              the spec's name, fingerprint and columns (written first)
-    rows/part-*.parquet    one file per finished run, written to a hidden temporary name and
-                           renamed, so a file is whole or absent whatever is killed when
+    rows/part-*.parquet    one file per batch of runs that finished together (one run, unless
+                           runs finish faster than a file is written), written to a hidden
+                           temporary name and renamed, so a file is whole or absent whatever
+                           is killed when
     rows/merged-*.parquet  parts merged at the end of a campaign (or when one resumes)
     results.parquet        the deduplicated table sorted by row index, rewritten at the end
 
@@ -106,13 +108,15 @@ class ResultStore:
         return json.loads((self.folder / "spec.json").read_text())
 
     # ---- writing ----------------------------------------------------------------------------
-    def append(self, row: dict[str, Any]) -> Path:
-        """Writes one finished run's row as its own Parquet part (atomically)."""
+    def append(self, rows: Sequence[dict[str, Any]]) -> Path:
+        """Writes finished runs' rows as one Parquet part (atomically)."""
         pa = require("pyarrow", "the campaign result table")
         pq = require("pyarrow.parquet", "the campaign result table")
-        full = {name: row.get(name) for name, _ in self.columns}
-        table = pa.Table.from_pylist([full], schema=self.schema)
-        name = f"part-{int(row['index']):07d}-{row['run_id']}-{time.time_ns()}.parquet"
+        full = [{name: row.get(name) for name, _ in self.columns} for row in rows]
+        table = pa.Table.from_pylist(full, schema=self.schema)
+        first = rows[0]
+        name = (f"part-{int(first['index']):07d}-{first['run_id']}-{len(rows)}-"
+                f"{time.time_ns()}.parquet")
         tmp = self.rows_dir / f".{name}.tmp"
         pq.write_table(table, tmp)
         path = self.rows_dir / name
