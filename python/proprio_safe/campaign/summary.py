@@ -93,7 +93,7 @@ def _groups(res: Results, axis: str) -> list[tuple[Any, np.ndarray]]:
 
 
 def summary_text(res: Results, metrics: Optional[Sequence[str]] = None,
-                 width: int = 120) -> str:
+                 width: int = 160) -> str:
     """The summary tables as text: totals, then per varying axis one line per value with runs,
     finished, fell and success rates and the metric distributions."""
     rich_console = require("rich.console", "campaign summary")
@@ -177,7 +177,10 @@ def plot_summary(res: Results, path: os.PathLike[str] | str,
                 sel = np.array([p == x and q == y for p, q in zip(col_a, col_b)])
                 if sel.any():
                     rate[i, j] = succ[sel].mean()
-        ax = grid[-1][0]
+        gs = grid[-1][0].get_gridspec()
+        for a_ in grid[-1]:
+            a_.remove()
+        ax = fig.add_subplot(gs[-1, : min(2, ncols)])  # the map spans two panels
         im = ax.imshow(rate, origin="lower", vmin=0, vmax=1, cmap="RdYlGn", aspect="auto")
         ax.set_yticks(range(len(va)), [_fmt(v) for v in va], fontsize=7)
         ax.set_xticks(range(len(vb)), [_fmt(v) for v in vb], rotation=45, fontsize=7)
@@ -185,8 +188,6 @@ def plot_summary(res: Results, path: os.PathLike[str] | str,
         ax.set_xlabel(b)
         ax.set_title("success rate", fontsize=8)
         fig.colorbar(im, ax=ax)
-        for c in range(1, ncols):
-            grid[-1][c].axis("off")
     fig.suptitle(f"campaign {res.name}: {res.n} runs")
     fig.tight_layout()
     path = Path(path)
