@@ -152,14 +152,21 @@ def test_local_campaign_writes_one_ok_row_per_run(local_campaign):
     assert min(by_vx[0.3]) > max(by_vx[0.0]) + 0.05
 
 
-def test_same_spec_gives_identical_rows_on_local_and_ray(local_campaign, tmp_path):
+def test_same_spec_gives_identical_rows_on_local_and_ray_even_after_a_killed_ray_worker(
+        local_campaign, tmp_path, monkeypatch):
     spec_path, folder, _ = local_campaign
-    report = run_campaign(load_spec(spec_path), tmp_path / "ray", RayBackend(jobs=2),
-                          quiet=True)
-    assert report.statuses == {"ok": 8}
+    # Ray's workers inherit the environment of ray.init (not the driver's sys.path, which
+    # finds this module): row 1 kills its worker once
+    monkeypatch.setenv("CAMPAIGN_TEST_MARKER", str(tmp_path / "marker"))
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join(sys.path))
+    report = run_campaign(load_spec(spec_path), tmp_path / "ray",
+                          RayBackend(jobs=2, run_fn=die_once_then_run), quiet=True)
+    assert report.statuses == {"ok": 8}, ResultStore.open(tmp_path / "ray").read().to_pylist()
+    assert (tmp_path / "marker").exists()
     local = ResultStore.open(folder).read().to_pylist()
     ray_rows = ResultStore.open(tmp_path / "ray").read().to_pylist()
     assert _deterministic(local) == _deterministic(ray_rows)
+    assert [r["attempts"] for r in ray_rows] == [1, 2, 1, 1, 1, 1, 1, 1]
     assert {r["worker"] for r in local}.isdisjoint({r["worker"] for r in ray_rows})
 
 
