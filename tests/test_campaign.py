@@ -90,6 +90,36 @@ def test_sampled_axes_are_drawn_from_the_sample_seed_and_stay_in_range():
     assert all(isinstance(r.params["seed"], int) and 0 <= r.params["seed"] <= 99 for r in a)
 
 
+def test_subsample_picks_a_seeded_subset_of_the_product():
+    def rows(seed):
+        return expand(parse_spec({
+            "campaign": {"seconds": 1.0, "subsample": 4, "sample_seed": seed},
+            "axes": {"command.vx": {"linspace": [0.0, 0.9], "num": 10}},
+        }))
+
+    a = rows(0)
+    assert [r.params for r in a] == [r.params for r in rows(0)]
+    assert [r.params for r in a] != [r.params for r in rows(1)]
+    vx = [r.params["command.vx"] for r in a]
+    assert len(vx) == 4 and vx == sorted(vx)
+    assert set(vx) <= {round(0.1 * i, 10) for i in range(10)}
+
+
+def test_route_axis_reads_routes_relative_to_the_spec(tmp_path):
+    from proprio_safe.campaign.inputs import route_of
+
+    (tmp_path / "r.toml").write_text(
+        "[[segment]]\nduration = 1.5\nvx = 0.2\n[[segment]]\nduration = 0.5\nyaw_rate = 0.3\n")
+    spec = load_spec(_write_spec(tmp_path, '[axes]\nroute = ["r.toml"]\nseed = [0]\n'))
+    row = expand(spec)[0]
+    route, seconds = route_of(row.params, row.context)
+    assert seconds == 2.0
+    assert route.command_at(1.6).yaw_rate == 0.3
+    bad = _write_spec(tmp_path, '[axes]\nroute = ["r.toml"]\n"command.vx" = [0.1]\n', "b.toml")
+    with pytest.raises(SpecError, match="axes.command.vx"):
+        expand(load_spec(bad))
+
+
 def test_template_parameters_fill_the_scene_family():
     from proprio_safe.campaign.inputs import scene_of
 
