@@ -21,7 +21,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         f"per axis. Example specs ship in {EXAMPLES_DIR} ({examples}); see docs/campaigns.md.",
     )
     p.add_argument("spec", metavar="SPEC.toml|summary",
-                   help="the campaign spec, or 'summary' followed by a campaign folder")
+                   help="the campaign spec (or the name of a shipped example), or 'summary' "
+                   "followed by a campaign folder")
     p.add_argument("folder", nargs="?", metavar="DIR", help="(summary) the campaign folder")
     p.add_argument("--backend", choices=("local", "ray"), default="local",
                    help="local process pool (default) or Ray")
@@ -58,7 +59,10 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     from .driver import describe, run_campaign
     from .spec import load_spec
 
-    spec = load_spec(args.spec)
+    path = Path(args.spec)
+    if not path.is_file() and (EXAMPLES_DIR / f"{args.spec}.toml").is_file():
+        path = EXAMPLES_DIR / f"{args.spec}.toml"  # a shipped example by name
+    spec = load_spec(path)
     out = Path(args.out) if args.out else Path("out/campaigns") / spec.name
     backend = make_backend(args.backend, jobs=args.jobs, address=args.address)
     report = run_campaign(spec, out, backend, retries=args.retries,
