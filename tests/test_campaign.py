@@ -200,6 +200,22 @@ def test_same_spec_gives_identical_rows_on_local_and_ray_even_after_a_killed_ray
     assert {r["worker"] for r in local}.isdisjoint({r["worker"] for r in ray_rows})
 
 
+def test_cli_joins_a_running_ray_cluster_by_address(tmp_path, capsys):
+    from ray.cluster_utils import Cluster
+
+    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 2})  # on this machine
+    try:
+        spec = _write_spec(tmp_path, TWO_RUNS.replace("TIMEOUT", "120"))
+        rc = main(["campaign", str(spec), "--backend", "ray", "--address", cluster.address,
+                   "--out", str(tmp_path / "out"), "--quiet"])
+    finally:
+        cluster.shutdown()
+    assert rc == 0
+    assert "2 run now (2 ok)" in capsys.readouterr().out
+    rows = ResultStore.open(tmp_path / "out").read().to_pylist()
+    assert [(r["seed"], r["status"]) for r in rows] == [(0, "ok"), (1, "ok")]
+
+
 def test_rerun_into_the_same_folder_skips_every_finished_row(local_campaign):
     spec_path, folder, _ = local_campaign
     before = ResultStore.open(folder).read().to_pylist()
