@@ -1,7 +1,8 @@
 """The ``proprio-safe`` command line.
 
 One module per command family (:mod:`.scene`, :mod:`.stand`, :mod:`.walk`, :mod:`.demo`,
-:mod:`.go1`, :mod:`.replay`, :mod:`.experiment`), each with ``register(subparsers)`` that adds
+:mod:`.go1`, :mod:`.replay`, :mod:`.experiment`; ``campaign`` lives with its package,
+:mod:`proprio_safe.campaign.cli`), each with ``register(subparsers)`` that adds
 its parser and sets ``func`` to its handler; argument types and options shared between them are
 in :mod:`.args`. Each sub-command is a thin layer over a library function; results that a
 script may want are written as strict JSON (``--json FILE``, :mod:`proprio_safe.jsonio`) and
@@ -15,11 +16,12 @@ import os
 import sys
 from typing import Sequence
 
+from ..campaign import cli as campaign
 from . import demo, experiment, go1, replay, scene, stand, walk
 from .version import add_version_option
 
 #: The command modules in the order of ``proprio-safe --help``.
-COMMAND_MODULES = (scene, stand, walk, demo, go1, replay, experiment)
+COMMAND_MODULES = (scene, stand, walk, demo, go1, replay, experiment, campaign)
 
 
 def build_parser() -> argparse.ArgumentParser:
