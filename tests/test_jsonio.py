@@ -90,7 +90,7 @@ def test_an_unknown_non_finite_policy_is_an_error_naming_it() -> None:
 
 #: json.dumps outside jsonio that does not write JSON: TOML basic strings quoted with JSON's
 #: string escapes (a subset of TOML's).
-NOT_JSON_OUTPUT = {"sim/terrain/toml_io.py"}
+NOT_JSON_OUTPUT = {"sim/terrain/toml_io.py", "campaign/templates.py"}
 
 
 def test_every_json_the_package_and_the_benchmarks_write_goes_through_jsonio() -> None:

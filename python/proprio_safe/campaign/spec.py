@@ -46,6 +46,7 @@ from typing import Any, Mapping, Optional, Union
 import numpy as np
 
 from ..config import read_toml_file
+from ..jsonio import dumps
 from .axes import Axis, AxisError, Value, flatten_axes, parse_axis
 from .inputs import EXPERIMENTS, InputError, check_key, check_row
 from .templates import TemplateError, placeholders, read_template
@@ -103,7 +104,7 @@ class CampaignSpec:
 
 
 def _hash(payload: Any) -> str:
-    text = json.dumps(payload, sort_keys=True, allow_nan=False, separators=(",", ":"))
+    text = dumps(payload, indent=None)
     return hashlib.sha256(text.encode()).hexdigest()
 
 
@@ -174,7 +175,7 @@ def _parse(data: Mapping[str, Any], source: str, base_dir: Optional[Path]) -> Ca
     config = data.get("config", {})
     if not isinstance(config, Mapping):
         raise SpecError(f"{source}: config: expected a table")
-    context["config"] = json.loads(json.dumps(config))
+    context["config"] = json.loads(dumps(config, indent=None))
 
     # axes and fixed values
     axes_table = data.get("axes", {})
@@ -284,7 +285,7 @@ def _validate(spec: CampaignSpec, rows: list[RunRow]) -> None:
     # one check per distinct combination of the parameters other than the seed
     seen: set[str] = set()
     for row in rows:
-        key = json.dumps({k: v for k, v in row.params.items() if k != "seed"}, sort_keys=True)
+        key = dumps({k: v for k, v in row.params.items() if k != "seed"}, indent=None)
         if key in seen:
             continue
         seen.add(key)
