@@ -12,15 +12,16 @@ import json
 import os
 import re
 import string
+import sys
 from pathlib import Path
 from typing import Any, Mapping, Optional
 
 from ..sim.scene import SCENES_DIR, Scene, scene_from_dict
 
-try:
+if sys.version_info >= (3, 11):
     import tomllib
-except ModuleNotFoundError:  # Python < 3.11
-    import tomli as tomllib  # type: ignore[no-redef]
+else:  # pragma: no cover - exercised on Python < 3.11 only
+    import tomli as tomllib
 
 #: The scene templates shipped with the package.
 TEMPLATES_DIR = Path(__file__).with_name("templates")
