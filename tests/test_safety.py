@@ -16,18 +16,23 @@ import pytest
 
 from proprio_safe.config import ControllerConfig, MpcConfig, SafetyConfig
 from proprio_safe.controller import Command
-from proprio_safe.experiments.safety import cliff_scene, run_cliff, run_local_safety
+from proprio_safe.experiments.safety import (
+    LOCAL_TOLERANCE_DEG,
+    LOCAL_UNBOUNDED_EXCESS_DEG,
+    MAX_LEFT_FINAL_MARGIN_M,
+    MIN_HAZARD_FRACTION,
+    MIN_LEFT_PROGRESS_M,
+    MIN_MARGIN_M,
+    STOPPED_MPS,
+    cliff_scene,
+    run_cliff,
+    run_local_safety,
+)
 from proprio_safe.experiments.walk import run_walk
 from proprio_safe.lowlevel import TORQUE_LIMITS
 
 #: Ten seeded cliff runs, the approach headings (deg from the edge normal) cycling -30, 0, +30.
 CLIFF_RUNS = [(seed, (-30.0, 0.0, 30.0)[seed % 3]) for seed in range(10)]
-#: Required base margin to an edge while the CBF is on, m (the trunk origin; the feet are checked
-#: not to pass the edge at all).
-MIN_MARGIN_M = 0.05
-#: "Stopped": mean horizontal speed over the last 0.5 s of a phase below this, m/s, while the
-#: command still asks for 0.4 m/s.
-STOPPED_MPS = 0.15
 
 
 def test_without_cbfs_the_robot_walks_over_the_front_edge_and_falls():
@@ -52,15 +57,15 @@ def test_with_cbfs_the_robot_stops_before_the_front_edge_then_walks_left_to_the_
     assert not result["fell"], f"fell at {result['fell_at_s']} s in the {cliff['fell_phase']}"
     approach, left = cliff["approach"], cliff["left"]
     # Approach: the hazard was found and the robot stopped short of the edge.
-    assert approach["hazard_fraction"] > 0.3, approach
+    assert approach["hazard_fraction"] > MIN_HAZARD_FRACTION, approach
     assert approach["min_margin_to_edge_m"] >= MIN_MARGIN_M, approach
     assert approach["min_foot_margin_front_m"] >= 0.0, approach
     assert approach["final_speed_mps"] < STOPPED_MPS, approach
     # Turned left: it moved again along the front edge and stopped at the left boundary.
-    assert left["final_xy"][1] - left["start_xy"][1] > 0.15, left
+    assert left["final_xy"][1] - left["start_xy"][1] > MIN_LEFT_PROGRESS_M, left
     assert left["min_margin_to_edge_m"] >= MIN_MARGIN_M, left
     assert min(left["min_foot_margin_front_m"], left["min_foot_margin_left_m"]) >= 0.0, left
-    assert left["final_margin_left_m"] <= 0.6, left
+    assert left["final_margin_left_m"] <= MAX_LEFT_FINAL_MARGIN_M, left
     assert left["final_speed_mps"] < STOPPED_MPS, left
     # The walk JSON's margin (scored from the first tick on the plateau) agrees.
     assert result["safety"]["min_margin_to_edge_m"] >= MIN_MARGIN_M, result["safety"]
@@ -74,7 +79,7 @@ def test_with_cbfs_the_robot_stops_before_a_0_55_m_drop_just_above_the_hazard_th
     cliff = result["cliff"]
     assert not result["fell"], f"fell at {result['fell_at_s']} s in the {cliff['fell_phase']}"
     approach = cliff["approach"]
-    assert approach["hazard_fraction"] > 0.3, approach
+    assert approach["hazard_fraction"] > MIN_HAZARD_FRACTION, approach
     assert approach["min_margin_to_edge_m"] >= MIN_MARGIN_M, approach
     assert approach["min_foot_margin_front_m"] >= 0.0, approach
     assert approach["final_speed_mps"] < STOPPED_MPS, approach
@@ -96,9 +101,10 @@ def test_local_cbfs_hold_an_attitude_commanded_20_deg_off_the_slope_within_delta
     assert not with_cbf["fell"] and not without_cbf["fell"]
     delta = with_cbf["delta_deg"]
     assert delta == pytest.approx(10.0)
-    assert with_cbf["max_error_deg"] <= delta + 1.0, with_cbf["max_error_deg"]
+    assert with_cbf["max_error_deg"] <= delta + LOCAL_TOLERANCE_DEG, with_cbf["max_error_deg"]
     # Without the local CBFs the body follows the command, 20 deg away from the slope.
-    assert without_cbf["mean_error_deg"] > delta + 5.0, without_cbf["mean_error_deg"]
+    assert without_cbf["mean_error_deg"] > delta + LOCAL_UNBOUNDED_EXCESS_DEG, (
+        without_cbf["mean_error_deg"])
 
 
 def _walk_config(cbf: bool) -> ControllerConfig:

@@ -137,7 +137,7 @@ def run_contact_experiment(
     recall = results["variants"]["terrain-informed"]["stance_recall"]
     results["acceptance"] = {
         "terrain_informed_stance_recall": {
-            "value": recall, "target": TARGET_STANCE_RECALL,
+            "value": recall, "target": TARGET_STANCE_RECALL, "op": ">=",
             "passed": bool(recall >= TARGET_STANCE_RECALL)},
     }
     if out_dir is not None:

@@ -48,6 +48,29 @@ STATUS_EVERY = 25
 #: Window at the end of a phase over which its final speed is averaged, s.
 FINAL_SPEED_WINDOW_S = 0.5
 
+#: Duration of a local-safety run (trot, commanded attitude offset), s.
+LOCAL_SECONDS = 7.0
+
+# ---- acceptance bounds of the safety experiments (cliff_acceptance, local_acceptance) ----------
+#: Required base margin to an edge while the CBF is on, m (the trunk origin; the feet are checked
+#: not to pass the edge at all).
+MIN_MARGIN_M = 0.05
+#: "Stopped": mean horizontal speed over the last FINAL_SPEED_WINDOW_S of a phase below this,
+#: m/s, while the command still asks for 0.4 m/s.
+STOPPED_MPS = 0.15
+#: Share of the approach's status samples with a hazard found, at least (the search found the
+#: edge early and kept it).
+MIN_HAZARD_FRACTION = 0.3
+#: After the turn to the left the robot moves again: at least this far along +y, m ...
+MIN_LEFT_PROGRESS_M = 0.15
+#: ... and stops within this of the left edge (trunk origin), m.
+MAX_LEFT_FINAL_MARGIN_M = 0.6
+#: Local CBFs on: the attitude stays within delta plus this, deg (tracking overshoot).
+LOCAL_TOLERANCE_DEG = 1.0
+#: Local CBFs off: the mean attitude error exceeds delta by more than this, deg (the body
+#: follows the command, so the bound above is not met by accident).
+LOCAL_UNBOUNDED_EXCESS_DEG = 5.0
+
 
 @dataclass(frozen=True)
 class Waypoint:
@@ -425,7 +448,7 @@ def run_local_safety(
     vx: float = 0.0,
     hold_s: float = 1.0,
     settle_s: float = 2.0,
-    seconds: float = 7.0,
+    seconds: float = LOCAL_SECONDS,
     config: Optional[ControllerConfig] = None,
 ) -> dict[str, Any]:
     """Local safety (paper Sec. IV-B): a body attitude commanded away from the slope.
@@ -479,6 +502,76 @@ def run_local_safety(
         "qp_relaxed_count": result["qp_relaxed_count"],
         "walk": result,
     }
+
+
+def _check(value: Any, op: str, target: Any) -> dict[str, Any]:
+    """One acceptance check in the experiments' format: ``value``, ``target``, ``op`` (the
+    comparison value op target that passes) and ``passed``."""
+    if op == "==":
+        passed = value == target
+    else:
+        v = float(value)
+        passed = math.isfinite(v) and {"<": v < target, "<=": v <= target, ">": v > target,
+                                       ">=": v >= target}[op]
+    return {"value": value, "target": target, "op": op, "passed": bool(passed)}
+
+
+def cliff_acceptance(with_cbf: dict[str, Any], without_cbf: dict[str, Any]) -> dict[str, Any]:
+    """The acceptance checks of a cliff pair (:func:`run_cliff` with and without CBFs).
+
+    Without CBFs the robot falls over the front edge in the approach, its trunk nearer to the
+    edge than :data:`MIN_MARGIN_M`. With CBFs it does not fall; in the approach it finds the
+    hazard (:data:`MIN_HAZARD_FRACTION`), keeps the trunk :data:`MIN_MARGIN_M` and the feet on
+    the plateau and stops (:data:`STOPPED_MPS`); turned left it moves again
+    (:data:`MIN_LEFT_PROGRESS_M`) with the same margins and stops within
+    :data:`MAX_LEFT_FINAL_MARGIN_M` of the left edge. Margins from truth, m.
+    """
+    off, on = without_cbf["cliff"], with_cbf["cliff"]
+    a, left = on["approach"], on["left"]
+    fell_in_approach = bool(without_cbf["fell"] and off["fell_phase"] == "approach")
+    # A phase without samples (the run fell before it) scores NaN: failed.
+    nan = math.nan
+    progress = left["final_xy"][1] - left["start_xy"][1] if left.get("samples") else nan
+    return {
+        "without_cbf_fell_over_front_edge": _check(fell_in_approach, "==", True),
+        "without_cbf_min_margin_front_m": _check(
+            off["approach"].get("min_margin_front_m", nan), "<", MIN_MARGIN_M),
+        "with_cbf_fell": _check(bool(with_cbf["fell"]), "==", False),
+        "approach_hazard_fraction": _check(a.get("hazard_fraction", 0.0), ">",
+                                           MIN_HAZARD_FRACTION),
+        "approach_min_margin_m": _check(a.get("min_margin_to_edge_m", nan), ">=",
+                                        MIN_MARGIN_M),
+        "approach_min_foot_margin_front_m": _check(
+            a.get("min_foot_margin_front_m", nan), ">=", 0.0),
+        "approach_final_speed_mps": _check(a.get("final_speed_mps", nan), "<",
+                                           STOPPED_MPS),
+        "left_progress_m": _check(progress, ">", MIN_LEFT_PROGRESS_M),
+        "left_min_margin_m": _check(left.get("min_margin_to_edge_m", nan), ">=", MIN_MARGIN_M),
+        "left_min_foot_margin_m": _check(
+            float(np.minimum(left.get("min_foot_margin_front_m", nan),
+                             left.get("min_foot_margin_left_m", nan))), ">=", 0.0),
+        "left_final_margin_left_m": _check(left.get("final_margin_left_m", nan), "<=",
+                                           MAX_LEFT_FINAL_MARGIN_M),
+        "left_final_speed_mps": _check(left.get("final_speed_mps", nan), "<", STOPPED_MPS),
+    }
+
+
+def local_acceptance(runs: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """The acceptance checks of :func:`run_local_safety` runs keyed ``"<axis>_with_cbf"`` and
+    ``"<axis>_without_cbf"``: for each axis present, no fall in either run, the largest
+    attitude error with the local CBFs within delta + :data:`LOCAL_TOLERANCE_DEG` and the mean
+    error without them beyond delta + :data:`LOCAL_UNBOUNDED_EXCESS_DEG` (deg)."""
+    checks: dict[str, Any] = {}
+    for axis in ("pitch", "roll"):
+        on, off = runs.get(f"{axis}_with_cbf"), runs.get(f"{axis}_without_cbf")
+        if on is None or off is None:
+            continue
+        checks[f"{axis}_fell"] = _check(bool(on["fell"] or off["fell"]), "==", False)
+        checks[f"{axis}_with_cbf_max_error_deg"] = _check(
+            on["max_error_deg"], "<=", on["delta_deg"] + LOCAL_TOLERANCE_DEG)
+        checks[f"{axis}_without_cbf_mean_error_deg"] = _check(
+            off["mean_error_deg"], ">", off["delta_deg"] + LOCAL_UNBOUNDED_EXCESS_DEG)
+    return checks
 
 
 def run_safety_demo(

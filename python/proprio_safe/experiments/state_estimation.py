@@ -31,7 +31,7 @@ import dataclasses
 import math
 import os
 from pathlib import Path
-from typing import Any, Iterable, Optional
+from typing import Any, Iterable, Optional, Sequence
 
 import numpy as np
 
@@ -57,13 +57,51 @@ def _reduction_pct(ours: float, baseline: float) -> float:
     return 100.0 * (1.0 - ours / baseline) if baseline > 0 else math.nan
 
 
+def run_state_seed(seed: int, *, seconds: float = SECONDS) -> dict[str, Any]:
+    """One run of the state experiment: records the walk of ``seed`` on the true base state and
+    replays both estimators on it.
+
+    Args:
+        seed: seed of the run (sensor noise, biases).
+        seconds: duration of the walk, s.
+
+    Returns:
+        ``run`` (``seed``, ``fell``, ``seconds``, ``ticks``, ``distance_m`` and per mode
+        ``z_mae_m``, ``z_error_var_m2``, ``z_error_mean_m``, ``z_error_max_m``) and ``profile``
+        (``t``, ``true_z``, estimated ``z`` per mode and ``terrain`` height under the trunk, m:
+        the arrays of the figure). Runs of different seeds are independent, so they may run in
+        separate processes and be combined by :func:`summarise_state_runs`.
+    """
+    truth_cfg = ControllerConfig(state_source="truth")
+    rec = record_walk(SCENE, COMMAND, seconds, seed=seed, config=truth_cfg)
+    run: dict[str, Any] = {"seed": seed, "fell": rec.fell,
+                           "seconds": float(rec.t[-1] + rec.dt), "ticks": len(rec.states),
+                           "distance_m": float(rec.base_pos[-1, 0] - rec.base_pos[0, 0])}
+    z_est: dict[str, np.ndarray] = {}
+    for mode in MODES:
+        rep = replay_recording(rec, _mode_config(mode))
+        e = rep.position[:, 2] - rec.base_pos[:, 2]
+        z_est[mode] = rep.position[:, 2]
+        run[mode] = {
+            "z_mae_m": float(np.mean(np.abs(e))),
+            "z_error_var_m2": float(np.var(e)),
+            "z_error_mean_m": float(np.mean(e)),
+            "z_error_max_m": float(np.max(np.abs(e))),
+        }
+    terrain = np.asarray(rec.scene.height_at(rec.base_pos[:, 0], rec.base_pos[:, 1]))
+    profile = {"t": rec.t, "true_z": rec.base_pos[:, 2], "z": z_est, "terrain": terrain,
+               "seed": seed}
+    return {"run": run, "profile": profile}
+
+
 def run_state_experiment(
     seeds: Iterable[int] = range(10),
     out_dir: Optional[str | os.PathLike[str]] = None,
     *,
     seconds: float = SECONDS,
 ) -> dict[str, Any]:
-    """Runs the state estimation experiment (see the module docs).
+    """Runs the state estimation experiment (see the module docs): :func:`run_state_seed` for
+    each seed, then :func:`summarise_state_runs`.
 
     Args:
         seeds: one run per seed (sensor noise, biases).
@@ -72,38 +110,33 @@ def run_state_experiment(
         seconds: duration of each walk, s.
 
     Returns:
-        ``runs`` (per seed: ``fell``, and per mode ``z_mae_m``, ``z_error_var_m2``,
-        ``z_error_mean_m``, ``z_error_max_m``), ``summary`` per mode (mean MAE and the three
-        variances, m^2), ``mae_reduction_pct``, ``variance_reduction_pct`` per variance
-        (``pooled_var`` is the acceptance measure), ``acceptance`` and ``figures``.
+        As :func:`summarise_state_runs`.
     """
     seeds = [int(s) for s in seeds]
     if len(seeds) < 2:
         raise ValueError(f"seeds: {seeds!r} (expected at least 2 runs for a variance)")
-    runs: list[dict[str, Any]] = []
-    first: Optional[dict[str, Any]] = None
-    truth_cfg = ControllerConfig(state_source="truth")
-    for seed in seeds:
-        rec = record_walk(SCENE, COMMAND, seconds, seed=seed, config=truth_cfg)
-        run: dict[str, Any] = {"seed": seed, "fell": rec.fell,
-                               "seconds": float(rec.t[-1] + rec.dt), "ticks": len(rec.states),
-                               "distance_m": float(rec.base_pos[-1, 0] - rec.base_pos[0, 0])}
-        z_est: dict[str, np.ndarray] = {}
-        for mode in MODES:
-            rep = replay_recording(rec, _mode_config(mode))
-            e = rep.position[:, 2] - rec.base_pos[:, 2]
-            z_est[mode] = rep.position[:, 2]
-            run[mode] = {
-                "z_mae_m": float(np.mean(np.abs(e))),
-                "z_error_var_m2": float(np.var(e)),
-                "z_error_mean_m": float(np.mean(e)),
-                "z_error_max_m": float(np.max(np.abs(e))),
-            }
-        runs.append(run)
-        if first is None:
-            terrain = np.asarray(rec.scene.height_at(rec.base_pos[:, 0], rec.base_pos[:, 1]))
-            first = {"t": rec.t, "true_z": rec.base_pos[:, 2], "z": z_est, "terrain": terrain,
-                     "seed": seed}
+    return summarise_state_runs([run_state_seed(s, seconds=seconds) for s in seeds], out_dir)
+
+
+def summarise_state_runs(
+    seed_runs: Sequence[dict[str, Any]],
+    out_dir: Optional[str | os.PathLike[str]] = None,
+) -> dict[str, Any]:
+    """Combines the :func:`run_state_seed` outputs of at least two seeds into the experiment's
+    results; the figure's profiles are those of the first.
+
+    Returns:
+        ``runs`` (per seed: ``fell``, and per mode ``z_mae_m``, ``z_error_var_m2``,
+        ``z_error_mean_m``, ``z_error_max_m``), ``summary`` per mode (mean MAE and the three
+        variances, m^2), ``mae_reduction_pct``, ``variance_reduction_pct`` per variance
+        (``pooled_var`` is the acceptance measure), ``acceptance`` and, with ``out_dir``,
+        ``figures``.
+    """
+    if len(seed_runs) < 2:
+        raise ValueError(f"seed_runs: {len(seed_runs)} runs (expected at least 2 for a variance)")
+    runs = [r["run"] for r in seed_runs]
+    first = seed_runs[0]["profile"]
+    seeds = [r["seed"] for r in runs]
     summary = {}
     for mode in MODES:
         mae = np.array([r[mode]["z_mae_m"] for r in runs])
@@ -139,13 +172,13 @@ def run_state_experiment(
     var_red = results["variance_reduction_pct"]["pooled_var"]
     results["acceptance"] = {
         "mae_reduction_pct": {
-            "value": results["mae_reduction_pct"], "target": TARGET_MAE_REDUCTION_PCT,
+            "value": results["mae_reduction_pct"], "target": TARGET_MAE_REDUCTION_PCT, "op": ">=",
             "passed": bool(results["mae_reduction_pct"] >= TARGET_MAE_REDUCTION_PCT)},
         "variance_reduction_pct": {
-            "value": var_red, "target": TARGET_VARIANCE_REDUCTION_PCT,
+            "value": var_red, "target": TARGET_VARIANCE_REDUCTION_PCT, "op": ">=",
             "passed": bool(var_red >= TARGET_VARIANCE_REDUCTION_PCT)},
     }
-    if out_dir is not None and first is not None:
+    if out_dir is not None:
         from ..viz.estimation_plots import plot_state_heights
 
         path = plot_state_heights(

@@ -149,7 +149,7 @@ def acceptance(results: dict[str, Any]) -> dict[str, dict[str, Any]]:
         "between_tracks_mae_cm": 100.0 * v["map"]["between_tracks"]["mae_m"],
         "map_rmse_m": v["map"]["path"]["rmse_m"],
     }
-    return {k: {"value": measured[k], "target": TARGETS[k],
+    return {k: {"value": measured[k], "target": TARGETS[k], "op": "<=",
                 "passed": bool(math.isfinite(measured[k]) and measured[k] <= TARGETS[k])}
             for k in TARGETS}
 
