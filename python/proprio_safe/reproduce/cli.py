@@ -1,7 +1,7 @@
 """The ``proprio-safe reproduce`` command: every experiment of the paper's Sec. V in one report.
 
-``proprio-safe reproduce [--out DIR] [--jobs N] [--quick] [--quiet]`` writes ``report.md``,
-``report.html`` (figures embedded) and ``report.json`` into DIR (default ``out/reproduce``).
+``proprio-safe reproduce [--out DIR] [--jobs N] [--quick] [--quiet]`` writes ``DIR/report.md``,
+``DIR/report.html`` (figures embedded) and ``DIR/report.json`` (default DIR: ``out/reproduce``).
 The exit code is 0 when every acceptance check of every experiment passed, 1 otherwise, 2 on a
 usage error.
 """
@@ -50,8 +50,8 @@ def register(subparsers: Any) -> None:
         "next to ours, the acceptance bound and pass/fail. Exit code 0 when every check "
         "passed, 1 otherwise.")
     p.add_argument("--out", default="out/reproduce",
-                   help="output folder for report.md, report.html, report.json and figures/ "
-                   "(default out/reproduce)")
+                   help="output folder DIR of DIR/report.md, DIR/report.html (figures embedded), "
+                   "DIR/report.json and DIR/figures/ (default out/reproduce)")
     p.add_argument("--jobs", type=_jobs, default=1,
                    help="worker processes for the independent runs (default 1)")
     p.add_argument("--quick", action="store_true",

@@ -1,5 +1,6 @@
-"""Writes the report: ``report.md`` (figures linked relative to it), ``report.html`` (figures
-embedded as base64 PNG, one self-contained file) and ``report.json`` (checks and results)."""
+"""Writes the report into its folder ``<out>``: ``<out>/report.md`` (figures linked relative to
+it), ``<out>/report.html`` (figures embedded as base64 PNG, one self-contained file) and
+``<out>/report.json`` (checks and results)."""
 
 from __future__ import annotations
 
@@ -178,10 +179,10 @@ def json_ready(value: Any) -> Any:
 
 def write_report(tables: Sequence[Table], info: ReportInfo, results: dict[str, Any],
                  out_dir: Path) -> dict[str, Path]:
-    """Writes ``report.md``, ``report.html`` and ``report.json`` into ``out_dir``."""
+    """Writes ``<out_dir>/report.md``, ``<out_dir>/report.html`` and ``<out_dir>/report.json``;
+    returns their paths by kind (``md``, ``html``, ``json``)."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    files = {"md": out_dir / "report.md", "html": out_dir / "report.html",
-             "json": out_dir / "report.json"}
+    files = {kind: out_dir / f"report.{kind}" for kind in ("md", "html", "json")}
     files["md"].write_text(render_markdown(tables, info, out_dir), encoding="utf-8")
     files["html"].write_text(render_html(tables, info), encoding="utf-8")
     data = {

@@ -33,8 +33,8 @@ def reproduce(out_dir: str | Path, settings: Settings, *, jobs: int = 1,
     """Runs every experiment of the paper's Sec. V and writes the report into ``out_dir``.
 
     Args:
-        out_dir: output folder: ``report.md``, ``report.html``, ``report.json`` and
-            ``figures/``.
+        out_dir: output folder ``<out>``: ``<out>/report.md``, ``<out>/report.html``,
+            ``<out>/report.json`` and ``<out>/figures/``.
         settings: seeds and durations (:data:`~.plan.FULL` or :data:`~.plan.QUICK`).
         jobs: worker processes for the independent runs (1: all in this process).
         quiet: no progress output.
