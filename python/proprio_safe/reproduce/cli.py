@@ -49,10 +49,10 @@ def register(subparsers: Any) -> None:
         "without CBFs and the turn left, and the local CBF. Each table sets the paper's value "
         "next to ours, the acceptance bound and pass/fail. Exit code 0 when every check "
         "passed, 1 otherwise.")
-    p.add_argument("--out", default="out/reproduce",
+    p.add_argument("--out", default="out/reproduce", metavar="DIR",
                    help="output folder DIR of DIR/report.md, DIR/report.html (figures embedded), "
                    "DIR/report.json and DIR/figures/ (default out/reproduce)")
-    p.add_argument("--jobs", type=_jobs, default=1,
+    p.add_argument("--jobs", type=_jobs, default=1, metavar="N",
                    help="worker processes for the independent runs (default 1)")
     p.add_argument("--quick", action="store_true",
                    help="short walks and 2 state seeds: a smoke run of the whole pipeline "
