@@ -1,11 +1,13 @@
-//! Benchmark: MPC update + solve (N = 10) of the full and the condensed formulation side by side
-//! on the same seeded instances (each instance is solved by both, alternately, so machine load
-//! hits both alike). Prints a table and writes JSON (default target/bench/mpc_solve.json, or
-//! `--json PATH`).
+//! Benchmark: MPC update + solve (N = 10) of the full (the d103821 formulation), sparse and
+//! condensed formulations side by side on the same seeded instances (each instance is solved by
+//! every case in turn, so machine load hits all alike), for three instance sets: hazard and slope
+//! given, slope only (the controller always gives the slope) and neither. Prints tables and writes
+//! JSON (default target/bench/mpc_solve.json, or `--json PATH`).
 //!
-//! Options: `--instances K` (default 2000). `--callgrind FORMULATION` ("full" or "condensed"):
-//! solve K instances once to build every pattern, then K more through `measured_solve` only
-//! (for `benches/callgrind_mpc.sh`, which counts the instructions of that function).
+//! Options: `--instances K` (default 2000). `--callgrind FORMULATION` ("full", "sparse" or
+//! "condensed") with `--cbf both|slope|none` (default both): solve K instances once to build
+//! every pattern, then K more through `measured_solve` only (for `benches/callgrind_mpc.sh`,
+//! which counts the instructions of that function).
 
 #[path = "common/mpc_instances.rs"]
 mod mpc_instances;
@@ -113,11 +115,13 @@ impl Case {
     }
 
     /// Solves the instance in `input`; the first solve of a new pattern is timed as setup.
-    fn solve(&mut self, seed: u64, no_cbf: bool, record: bool) {
+    fn solve(&mut self, seed: u64, rows: CbfRows, record: bool) {
         let dt = self.cfg.dt;
         mpc_instances::fill_instance(seed, self.mpc.input_mut(), dt);
-        if no_cbf {
+        if rows != CbfRows::Both {
             self.mpc.input_mut().hazard = None;
+        }
+        if rows == CbfRows::None {
             self.mpc.input_mut().slope = None;
         }
         let builds = self.builds();
@@ -146,6 +150,27 @@ impl Case {
     }
 }
 
+/// Which CBF inputs the instances give.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum CbfRows {
+    /// Hazard and slope (global and local rows).
+    Both,
+    /// Slope only: the controller's usual case away from a hazard (it always gives the slope).
+    SlopeOnly,
+    /// Neither.
+    None,
+}
+
+impl CbfRows {
+    fn name(self) -> &'static str {
+        match self {
+            CbfRows::Both => "cbf",
+            CbfRows::SlopeOnly => "slope_only",
+            CbfRows::None => "no_cbf",
+        }
+    }
+}
+
 fn mean(v: &[usize]) -> f64 {
     v.iter().sum::<usize>() as f64 / v.len().max(1) as f64
 }
@@ -158,18 +183,18 @@ fn force_diff(a: &Mpc, b: &Mpc) -> f64 {
 }
 
 /// Runs every case on the same instances (alternating) and returns them.
-fn run(cases: Vec<Case>, instances: usize, no_cbf: bool) -> Vec<Case> {
+fn run(cases: Vec<Case>, instances: usize, rows: CbfRows) -> Vec<Case> {
     let mut cases = cases;
     // Warm-up (page faults, timer trees) outside the measurement; for the condensed cases this
     // also builds the solvers of the patterns the instances use.
     for seed in 0..instances.min(200) as u64 {
         for c in &mut cases {
-            c.solve(1_000_000 + seed, no_cbf, false);
+            c.solve(1_000_000 + seed, rows, false);
         }
     }
     for seed in 0..instances as u64 {
         for i in 0..cases.len() {
-            cases[i].solve(seed, no_cbf, true);
+            cases[i].solve(seed, rows, true);
             if i > 0 {
                 let d = force_diff(&cases[0].mpc, &cases[i].mpc);
                 cases[i].max_force_diff = cases[i].max_force_diff.max(d);
@@ -179,20 +204,29 @@ fn run(cases: Vec<Case>, instances: usize, no_cbf: bool) -> Vec<Case> {
     cases
 }
 
-fn callgrind(formulation: MpcFormulation, instances: usize) {
+fn callgrind(formulation: MpcFormulation, rows: CbfRows, instances: usize) {
     let mut mpc = Mpc::new(MpcConfig {
         formulation,
         ..MpcConfig::default()
     })
     .expect("valid config");
     let dt = mpc.config().dt;
-    for seed in 0..instances as u64 {
+    let fill = |mpc: &mut Mpc, seed: u64| {
         mpc_instances::fill_instance(seed, mpc.input_mut(), dt);
+        if rows != CbfRows::Both {
+            mpc.input_mut().hazard = None;
+        }
+        if rows == CbfRows::None {
+            mpc.input_mut().slope = None;
+        }
+    };
+    for seed in 0..instances as u64 {
+        fill(&mut mpc, seed);
         mpc.solve().expect("valid instance");
     }
     let mut iterations = 0;
     for seed in 0..instances as u64 {
-        mpc_instances::fill_instance(seed, mpc.input_mut(), dt);
+        fill(&mut mpc, seed);
         iterations += measured_solve(&mut mpc);
     }
     println!(
@@ -292,37 +326,18 @@ fn json_rows(set: &str, cases: &[Case]) -> Vec<String> {
 }
 
 fn cases() -> Vec<Case> {
-    let full = MpcConfig {
-        formulation: MpcFormulation::Full,
+    let with = |formulation: MpcFormulation, tol: f64| MpcConfig {
+        formulation,
+        tol,
         ..MpcConfig::default()
     };
-    let condensed = MpcConfig::default();
     vec![
-        Case::new("full (today)", full.clone()),
-        Case::new("full tol 1e-6", MpcConfig { tol: 1e-6, ..full }),
-        Case::new(
-            "sparse",
-            MpcConfig {
-                formulation: MpcFormulation::Sparse,
-                ..condensed.clone()
-            },
-        ),
-        Case::new(
-            "sparse tol 1e-6",
-            MpcConfig {
-                formulation: MpcFormulation::Sparse,
-                tol: 1e-6,
-                ..condensed.clone()
-            },
-        ),
-        Case::new("condensed (default)", condensed.clone()),
-        Case::new(
-            "condensed tol 1e-6",
-            MpcConfig {
-                tol: 1e-6,
-                ..condensed
-            },
-        ),
+        Case::new("full (d103821)", with(MpcFormulation::Full, 1e-7)),
+        Case::new("full tol 1e-6", with(MpcFormulation::Full, 1e-6)),
+        Case::new("sparse", with(MpcFormulation::Sparse, 1e-7)),
+        Case::new("sparse tol 1e-6", with(MpcFormulation::Sparse, 1e-6)),
+        Case::new("condensed", with(MpcFormulation::Condensed, 1e-7)),
+        Case::new("condensed tol 1e-6", with(MpcFormulation::Condensed, 1e-6)),
     ]
 }
 
@@ -335,34 +350,45 @@ fn main() {
     };
     let instances: usize = arg("--instances").map_or(2000, |s| s.parse().expect("--instances"));
     if let Some(f) = arg("--callgrind") {
-        let formulation = MpcFormulation::from_name(&f).expect("--callgrind full|condensed");
-        callgrind(formulation, instances);
+        let formulation = MpcFormulation::from_name(&f).expect("--callgrind full|sparse|condensed");
+        let rows = match arg("--cbf").as_deref() {
+            None | Some("both") => CbfRows::Both,
+            Some("slope") => CbfRows::SlopeOnly,
+            Some("none") => CbfRows::None,
+            Some(other) => panic!("--cbf both|slope|none, not {other}"),
+        };
+        callgrind(formulation, rows, instances);
         return;
     }
     let json_path = arg("--json").unwrap_or_else(|| "target/bench/mpc_solve.json".to_string());
-    let with_cbf = run(cases(), instances, false);
-    let no_cbf = run(cases(), instances / 2, true);
-    println!("MPC update + solve, N = 10, full vs condensed on the same seeded instances");
+    let sets = [
+        (CbfRows::Both, instances, "hazard and slope rows given"),
+        (
+            CbfRows::SlopeOnly,
+            instances / 2,
+            "slope rows only (no hazard)",
+        ),
+        (CbfRows::None, instances / 2, "no hazard and no slope"),
+    ];
+    println!(
+        "MPC update + solve, N = 10, the formulations side by side on the same seeded instances"
+    );
     println!(
         "(thread-CPU and wall time per solve, ms; speedup = full cpu median / case cpu median;"
     );
     println!(
-        " max |df| = largest force difference to \"full (today)\"; setup = median wall time of"
+        " max |df| = largest force difference to \"full (d103821)\"; setup = median wall time of"
     );
     println!(" a solve that built a pattern's solver, ms)");
-    print_table(
-        &format!("\n{instances} instances, trot 80 % / stand 20 %, hazard and slope rows given:"),
-        &with_cbf,
-    );
-    print_table(
-        &format!(
-            "\n{} instances, same, no hazard and no slope:",
-            instances / 2
-        ),
-        &no_cbf,
-    );
-    let mut rows = json_rows("cbf", &with_cbf);
-    rows.extend(json_rows("no_cbf", &no_cbf));
+    let mut rows = Vec::new();
+    for (set, count, title) in sets {
+        let cases = run(cases(), count, set);
+        print_table(
+            &format!("\n{count} instances, trot 80 % / stand 20 %, {title}:"),
+            &cases,
+        );
+        rows.extend(json_rows(set.name(), &cases));
+    }
     let json = format!(
         "{{\n  \"benchmark\": \"mpc_solve\",\n  \"horizon\": 10,\n  \"results\": [\n{}\n  ]\n}}\n",
         rows.join(",\n")
