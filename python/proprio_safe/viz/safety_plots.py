@@ -38,31 +38,14 @@ def _check_cliff(name: str, result: Mapping[str, Any]) -> Mapping[str, Any]:
     return cliff
 
 
-def plot_cliff_top_view(
+def cliff_top_view_figure(
     results: Mapping[str, Mapping[str, Any]],
-    out_png: Union[str, os.PathLike[str]],
     scene: Scene,
     *,
     size_px: tuple[int, int] = (1300, 1000),
     dpi: int = 100,
-) -> Path:
-    """Draws the cliff runs from above (world frame, m).
-
-    Shows the terrain height, the declared cliff edges, the collection route (the first run's
-    base path before its approach), each run's base path after it (truth; keys ``with_cbf``
-    and ``without_cbf`` get fixed colours, others the next free ones), falls, and the hazard
-    points S and S' the controller reported (estimator frame; colour = time).
-
-    Args:
-        results: run name -> :func:`run_cliff` result.
-        out_png: output PNG; parent directories are created.
-        scene: the cliff scene.
-        size_px: image size (width, height), pixels.
-        dpi: resolution, pixels per inch.
-
-    Returns:
-        The path of the written PNG.
-    """
+) -> Any:
+    """The figure of :func:`plot_cliff_top_view` (a matplotlib ``Figure``; close it after use)."""
     if not results:
         raise ValueError("results: expected at least one run_cliff result")
     cliffs = {name: _check_cliff(name, r) for name, r in results.items()}
@@ -72,7 +55,9 @@ def plot_cliff_top_view(
     x1, y1 = xy_all.max(axis=0) + MARGIN_M
 
     w_px, h_px = size_px
-    fig, ax = plt.subplots(figsize=(w_px / dpi, h_px / dpi), dpi=dpi)
+    # Constrained layout places each colour bar with room for its ticks and label (the two bars
+    # overlapped their labels with fixed fractions and pads).
+    fig, ax = plt.subplots(figsize=(w_px / dpi, h_px / dpi), dpi=dpi, layout="constrained")
     xs = np.arange(x0, x1 + MAP_STEP_M, MAP_STEP_M)
     ys = np.arange(y0, y1 + MAP_STEP_M, MAP_STEP_M)
     gx, gy = np.meshgrid(xs, ys)
@@ -80,7 +65,7 @@ def plot_cliff_top_view(
     img = ax.imshow(np.ma.masked_invalid(hmap), origin="lower", extent=(x0, x1, y0, y1),
                     cmap="Greys", vmin=float(np.nanmin(hmap)) - 0.5, alpha=0.6,
                     interpolation="nearest", aspect="equal")
-    bar = fig.colorbar(img, ax=ax, label="terrain height (m)", fraction=0.035, pad=0.02)
+    bar = fig.colorbar(img, ax=ax, label="terrain height (m)", shrink=0.8)
     bar.ax.set_ylim(float(np.nanmin(hmap)), float(np.nanmax(hmap)))
     for i, ((ex0, ey0), (ex1, ey1)) in enumerate(scene.cliff_edges):
         ax.plot([ex0, ex1], [ey0, ey1], color="crimson", lw=3.5, solid_capstyle="butt",
@@ -121,8 +106,7 @@ def plot_cliff_top_view(
                                       marker="o", s=16, edgecolors="black", linewidths=0.4,
                                       label=f"{name}: projected S' (estimate)")
     if last_scatter is not None:
-        fig.colorbar(last_scatter, ax=ax, label="time of the hazard sample (s)", fraction=0.035,
-                     pad=0.1)
+        fig.colorbar(last_scatter, ax=ax, label="time of the hazard sample (s)", shrink=0.8)
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     ax.set_aspect("equal")
@@ -132,6 +116,35 @@ def plot_cliff_top_view(
                  "commanded approach to the front edge and the turn left towards the left edge")
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.07), fontsize=8, ncols=3,
               framealpha=0.9)
+    return fig
+
+
+def plot_cliff_top_view(
+    results: Mapping[str, Mapping[str, Any]],
+    out_png: Union[str, os.PathLike[str]],
+    scene: Scene,
+    *,
+    size_px: tuple[int, int] = (1300, 1000),
+    dpi: int = 100,
+) -> Path:
+    """Draws the cliff runs from above (world frame, m).
+
+    Shows the terrain height, the declared cliff edges, the collection route (the first run's
+    base path before its approach), each run's base path after it (truth; keys ``with_cbf``
+    and ``without_cbf`` get fixed colours, others the next free ones), falls, and the hazard
+    points S and S' the controller reported (estimator frame; colour = time).
+
+    Args:
+        results: run name -> :func:`run_cliff` result.
+        out_png: output PNG; parent directories are created.
+        scene: the cliff scene.
+        size_px: image size (width, height), pixels.
+        dpi: resolution, pixels per inch.
+
+    Returns:
+        The path of the written PNG.
+    """
+    fig = cliff_top_view_figure(results, scene, size_px=size_px, dpi=dpi)
     out = Path(out_png)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=dpi, bbox_inches="tight")
