@@ -77,3 +77,12 @@ def test_view_under_xvfb_walks_with_scripted_keys_and_draws_map_overlay(tmp_path
     counts = result["overlay_counts"]
     assert counts["map"] > 50 and counts["contact"] == 4 and counts["plane"] == 1, counts
     assert _teal_pixels(shot) > 2000
+
+
+def test_view_without_a_display_fails_with_a_message_naming_the_display():
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    env["PYTHONPATH"] = str(REPO / "python") + os.pathsep + os.environ.get("PYTHONPATH", "")
+    done = subprocess.run([sys.executable, "-m", "proprio_safe.cli", "view", "--seconds", "1"],
+                          env=env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    assert "no display" in done.stderr and "Xvfb" in done.stderr

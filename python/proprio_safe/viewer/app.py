@@ -158,8 +158,21 @@ def run_view(session: Session, options: ViewOptions) -> dict[str, Any]:
 
     Needs a display (X11, Wayland, or Xvfb); raises RuntimeError when none can be opened.
     """
+    import glfw
     import mujoco.viewer
 
+    # The viewer initialises GLFW in its own thread and, when that fails, never hands back a
+    # handle: check here first, where a failure can be reported.
+    reporting, glfw.ERROR_REPORTING = glfw.ERROR_REPORTING, "ignore"
+    try:
+        initialised = glfw.init()
+    finally:
+        glfw.ERROR_REPORTING = reporting
+    if not initialised:
+        raise RuntimeError(
+            f"cannot open a window: GLFW found no display (DISPLAY={os.environ.get('DISPLAY')!r}"
+            f", WAYLAND_DISPLAY={os.environ.get('WAYLAND_DISPLAY')!r}); run on a desktop or "
+            "under Xvfb (xvfb-run proprio-safe view ...)")
     keys: collections.deque[int] = collections.deque()
     _fast_visuals(session.sim.model)
     try:
