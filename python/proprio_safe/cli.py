@@ -426,11 +426,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_demo)
     from .experiments.cli import add_experiment_commands
     from .go1.cli import _add_go1_commands
+    from .reproduce.cli import register as register_reproduce
     from .viewer.cli import register as register_view
 
     _add_go1_commands(sub)
     add_experiment_commands(sub)
     register_view(sub)
+    register_reproduce(sub)
     return parser
 
 
