@@ -175,19 +175,21 @@ def run_view(session: Session, options: ViewOptions) -> dict[str, Any]:
             "under Xvfb (xvfb-run proprio-safe view ...)")
     keys: collections.deque[int] = collections.deque()
     _fast_visuals(session.sim.model)
+    recorder = None  # made before the window, so a failure leaves nothing open
+    if options.record_path:
+        from .record import ViewRecorder
+
+        recorder = ViewRecorder(session.sim.model, options.record_path)
     try:
         handle = mujoco.viewer.launch_passive(
             session.sim.model, session.sim.data, key_callback=keys.append,
             show_left_ui=False, show_right_ui=False)
     except Exception as e:  # GLFW raises several types when there is no display
+        if recorder is not None:
+            recorder.close()
         raise RuntimeError(
             f"cannot open the viewer window ({e}); DISPLAY={os.environ.get('DISPLAY')!r}: run "
             "it on a desktop or under Xvfb (xvfb-run proprio-safe view ...)") from None
-    recorder = None
-    if options.record_path:
-        from .record import ViewRecorder
-
-        recorder = ViewRecorder(session.sim.model, options.record_path)
     frame_every = 1.0 / recorder.fps if recorder is not None else math.inf
     next_frame_t = 0.0
     overlay = _Overlay()
@@ -233,7 +235,9 @@ def run_view(session: Session, options: ViewOptions) -> dict[str, Any]:
                         if t >= anchor_sim + options.speed * (wall - anchor_wall):
                             break  # ahead of the wall clock: draw, then wait
                         session.step()
-                if options.seconds is not None and session.sim.time >= options.seconds - 1e-9:
+                # A scripted run (--seconds) also ends at a fall: nobody is there to reset.
+                if options.seconds is not None and (
+                        session.fell or session.sim.time >= options.seconds - 1e-9):
                     summary = _summary(session, overlay, frames, time.perf_counter() - wall0)
                     done_wall = time.perf_counter()
             session.refresh_status()
