@@ -80,30 +80,46 @@ def run_state_experiment(
     seeds = [int(s) for s in seeds]
     if len(seeds) < 2:
         raise ValueError(f"seeds: {seeds!r} (expected at least 2 runs for a variance)")
-    runs: list[dict[str, Any]] = []
-    first: Optional[dict[str, Any]] = None
+    done = [run_state_seed(seed, seconds) for seed in seeds]
+    return state_results([run for run, _ in done], done[0][1], out_dir)
+
+
+def run_state_seed(seed: int, seconds: float = SECONDS) -> tuple[dict[str, Any], dict[str, Any]]:
+    """One run of the experiment (independent of the others, e.g. in its own process): the
+    run's scores and its height profiles (``t``, ``true_z``, ``z`` per mode, ``terrain``,
+    ``seed``) for the figure."""
     truth_cfg = ControllerConfig(state_source="truth")
-    for seed in seeds:
-        rec = record_walk(SCENE, COMMAND, seconds, seed=seed, config=truth_cfg)
-        run: dict[str, Any] = {"seed": seed, "fell": rec.fell,
-                               "seconds": float(rec.t[-1] + rec.dt), "ticks": len(rec.states),
-                               "distance_m": float(rec.base_pos[-1, 0] - rec.base_pos[0, 0])}
-        z_est: dict[str, np.ndarray] = {}
-        for mode in MODES:
-            rep = replay_recording(rec, _mode_config(mode))
-            e = rep.position[:, 2] - rec.base_pos[:, 2]
-            z_est[mode] = rep.position[:, 2]
-            run[mode] = {
-                "z_mae_m": float(np.mean(np.abs(e))),
-                "z_error_var_m2": float(np.var(e)),
-                "z_error_mean_m": float(np.mean(e)),
-                "z_error_max_m": float(np.max(np.abs(e))),
-            }
-        runs.append(run)
-        if first is None:
-            terrain = np.asarray(rec.scene.height_at(rec.base_pos[:, 0], rec.base_pos[:, 1]))
-            first = {"t": rec.t, "true_z": rec.base_pos[:, 2], "z": z_est, "terrain": terrain,
-                     "seed": seed}
+    rec = record_walk(SCENE, COMMAND, seconds, seed=seed, config=truth_cfg)
+    run: dict[str, Any] = {"seed": seed, "fell": rec.fell,
+                           "seconds": float(rec.t[-1] + rec.dt), "ticks": len(rec.states),
+                           "distance_m": float(rec.base_pos[-1, 0] - rec.base_pos[0, 0])}
+    z_est: dict[str, np.ndarray] = {}
+    for mode in MODES:
+        rep = replay_recording(rec, _mode_config(mode))
+        e = rep.position[:, 2] - rec.base_pos[:, 2]
+        z_est[mode] = rep.position[:, 2]
+        run[mode] = {
+            "z_mae_m": float(np.mean(np.abs(e))),
+            "z_error_var_m2": float(np.var(e)),
+            "z_error_mean_m": float(np.mean(e)),
+            "z_error_max_m": float(np.max(np.abs(e))),
+        }
+    terrain = np.asarray(rec.scene.height_at(rec.base_pos[:, 0], rec.base_pos[:, 1]))
+    profile = {"t": rec.t, "true_z": rec.base_pos[:, 2], "z": z_est, "terrain": terrain,
+               "seed": seed}
+    return run, profile
+
+
+def state_results(
+    runs: list[dict[str, Any]],
+    first: Optional[dict[str, Any]],
+    out_dir: Optional[str | os.PathLike[str]] = None,
+) -> dict[str, Any]:
+    """The results of :func:`run_state_experiment` from its runs (of :func:`run_state_seed`, at
+    least 2) and the profiles ``first`` drawn in the figure (written to ``out_dir``)."""
+    if len(runs) < 2:
+        raise ValueError(f"runs: {len(runs)} (expected at least 2 runs for a variance)")
+    seeds = [r["seed"] for r in runs]
     summary = {}
     for mode in MODES:
         mae = np.array([r[mode]["z_mae_m"] for r in runs])

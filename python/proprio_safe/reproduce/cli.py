@@ -31,7 +31,8 @@ def register(subparsers: Any) -> None:
         "pass/fail. Exit code 0 when every check passed, 1 otherwise.")
     p.add_argument("--out", default="out/reproduce", help="output folder (default out/reproduce)")
     p.add_argument("--jobs", type=_jobs, default=1,
-                   help="experiments run in this many parallel processes (default 1)")
+                   help="jobs (each experiment, each state seed, each cliff run) in this many "
+                   "parallel processes (default 1)")
     p.add_argument("--quick", action="store_true",
                    help="short walks and 2 state seeds (a smoke run: bounds are not expected "
                    "to be met)")
@@ -39,9 +40,10 @@ def register(subparsers: Any) -> None:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from ..experiments.state_estimation import state_results
     from ..sim.scene import load_scene
     from ..viz.safety_plots import plot_cliff_top_view
-    from .jobs import QUICK_SECONDS, QUICK_STATE_SEEDS, plan, run_job
+    from .jobs import QUICK_SECONDS, QUICK_STATE_SEEDS, finite, plan, run_job
     from .report import Section, html_report, markdown
     from .tables import contact_rows, safety_rows, state_rows, terrain_rows
 
@@ -52,14 +54,19 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     results: dict[str, dict[str, Any]] = {}
     if args.jobs == 1:
         for job in jobs:
-            print(f"reproduce: {job.kind} ...", flush=True)
-            results[job.kind] = run_job(job)
+            print(f"reproduce: {job.name} ...", flush=True)
+            results[job.name] = run_job(job)
     else:
         with concurrent.futures.ProcessPoolExecutor(max_workers=args.jobs) as pool:
-            futures = {pool.submit(run_job, job): job.kind for job in jobs}
+            futures = {pool.submit(run_job, job): job.name for job in jobs}
             for f in concurrent.futures.as_completed(futures):
                 results[futures[f]] = f.result()
                 print(f"reproduce: {futures[f]} done", flush=True)
+    seeds = [results.pop(j.name) for j in jobs if j.kind == "state_seed"]
+    results["state"] = finite(state_results([s["run"] for s in seeds], seeds[0]["profile"],
+                                             out / "runs"))
+    (out / "runs" / "state.json").write_text(
+        json.dumps(results["state"], indent=1, sort_keys=True, allow_nan=False) + "\n")
     wall = time.perf_counter() - t0
     cliff_png = plot_cliff_top_view(
         {"with_cbf": results["cliff_cbf"], "without_cbf": results["cliff_no_cbf"]},

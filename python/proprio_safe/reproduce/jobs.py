@@ -1,5 +1,6 @@
-"""The jobs of ``reproduce``: one per experiment, and one per cliff run (with and without CBFs),
-each a top-level function of plain arguments so that a process pool can run it.
+"""The jobs of ``reproduce``: one per experiment, one per seed of the state experiment and one per
+cliff run (with and without CBFs), each run by a top-level function of plain arguments so that a
+process pool can run it.
 
 Durations: the experiments' own (full) or short ones (``quick``: a smoke run of every
 experiment for CI, whose numbers are not expected to meet the paper's bounds). The cliff runs
@@ -22,35 +23,44 @@ FULL_STATE_SEEDS = 10
 
 @dataclass(frozen=True)
 class Job:
-    """One unit of work: ``kind`` (terrain, contact, state, cliff_cbf, cliff_no_cbf)."""
+    """One unit of work: ``kind`` (terrain, contact, state_seed, cliff_cbf, cliff_no_cbf) and
+    the seed of a ``state_seed`` job."""
 
     kind: str
     quick: bool
     out_dir: str
+    seed: int = 0
+
+    @property
+    def name(self) -> str:
+        return f"state_seed{self.seed}" if self.kind == "state_seed" else self.kind
 
 
 def plan(out_dir: str, quick: bool) -> list[Job]:
     """Every job of the report, longest first (so a pool starts them first)."""
-    kinds = ("cliff_cbf", "cliff_no_cbf", "state", "terrain", "contact")
-    return [Job(k, quick, str(Path(out_dir) / "runs")) for k in kinds]
+    runs = str(Path(out_dir) / "runs")
+    n_seeds = QUICK_STATE_SEEDS if quick else FULL_STATE_SEEDS
+    return ([Job("cliff_cbf", quick, runs), Job("cliff_no_cbf", quick, runs)]
+            + [Job("state_seed", quick, runs, seed) for seed in range(n_seeds)]
+            + [Job("terrain", quick, runs), Job("contact", quick, runs)])
 
 
-def _finite(value: Any) -> Any:
+def finite(value: Any) -> Any:
     """``value`` with non-finite floats as None (strict JSON), numpy scalars as Python ones."""
     if isinstance(value, dict):
-        return {str(k): _finite(v) for k, v in value.items()}
+        return {str(k): finite(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_finite(v) for v in value]
+        return [finite(v) for v in value]
     if hasattr(value, "tolist"):
-        return _finite(value.tolist())
+        return finite(value.tolist())
     if isinstance(value, float) and not math.isfinite(value):
         return None
     return value
 
 
 def run_job(job: Job) -> dict[str, Any]:
-    """Runs ``job``; returns its results (strict-JSON-ready) and writes them to
-    ``<out_dir>/<kind>.json``; figures go to ``out_dir``."""
+    """Runs ``job``; returns its results (strict-JSON-ready; a state seed's also carry its
+    height profiles) and writes them to ``<out_dir>/<name>.json``; figures go to ``out_dir``."""
     out = Path(job.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     if job.kind == "terrain":
@@ -63,19 +73,23 @@ def run_job(job: Job) -> dict[str, Any]:
 
         kw = {"seconds": QUICK_SECONDS["contact"]} if job.quick else {}
         results = run_contact_experiment(seed=0, out_dir=out, **kw)
-    elif job.kind == "state":
-        from ..experiments.state_estimation import run_state_experiment
+    elif job.kind == "state_seed":
+        from ..experiments.state_estimation import run_state_seed
 
         kw = {"seconds": QUICK_SECONDS["state"]} if job.quick else {}
-        seeds = range(QUICK_STATE_SEEDS if job.quick else FULL_STATE_SEEDS)
-        results = run_state_experiment(seeds=seeds, out_dir=out, **kw)
+        run, profile = run_state_seed(job.seed, **kw)
+        # the profiles (arrays) go back to the parent for the figure; the scores to JSON
+        results = {"run": finite(run), "profile": profile}
+        (out / f"{job.name}.json").write_text(
+            json.dumps(results["run"], indent=1, sort_keys=True, allow_nan=False) + "\n")
+        return results
     elif job.kind in ("cliff_cbf", "cliff_no_cbf"):
         from ..experiments.safety import run_cliff
 
         results = run_cliff(0, cbf=job.kind == "cliff_cbf", heading_deg=0.0)
     else:
         raise ValueError(f"job.kind: {job.kind!r} is not a reproduce job")
-    results = _finite(results)
-    (out / f"{job.kind}.json").write_text(
+    results = finite(results)
+    (out / f"{job.name}.json").write_text(
         json.dumps(results, indent=1, sort_keys=True, allow_nan=False) + "\n")
     return results
