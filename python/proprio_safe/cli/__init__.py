@@ -1,8 +1,8 @@
 """The ``proprio-safe`` command line.
 
 One module per command family (:mod:`.scene`, :mod:`.stand`, :mod:`.walk`, :mod:`.demo`,
-:mod:`.go1`, :mod:`.replay`, :mod:`.experiment`; ``reproduce`` and ``campaign`` live with their
-packages, :mod:`proprio_safe.reproduce.cli`, :mod:`proprio_safe.campaign.cli`), each with
+:mod:`.go1`, :mod:`.replay`, :mod:`.experiment`; ``view``, ``reproduce`` and
+``campaign`` live with their packages, e.g. :mod:`proprio_safe.viewer.cli`), each with
 ``register(subparsers)`` that adds its parser and sets ``func`` to its handler; argument types
 and options shared between them are in :mod:`.args`. Each sub-command is a thin layer over a
 library function; results that a script may want are written as strict JSON (``--json FILE``,
@@ -18,11 +18,12 @@ from typing import Sequence
 
 from ..campaign import cli as campaign
 from ..reproduce import cli as reproduce
+from ..viewer import cli as view
 from . import demo, experiment, go1, replay, scene, stand, walk
 from .version import add_version_option
 
 #: The command modules in the order of ``proprio-safe --help``.
-COMMAND_MODULES = (scene, stand, walk, demo, go1, replay, experiment, reproduce, campaign)
+COMMAND_MODULES = (scene, stand, walk, demo, go1, replay, view, experiment, reproduce, campaign)
 
 
 def build_parser() -> argparse.ArgumentParser:
