@@ -126,6 +126,7 @@ class LogWriter:
         self._max_pending = int(max_pending_chunks)
         self._free: list[np.ndarray] = [np.zeros(chunk_records, dtype) for _ in range(2)]
         self._chunk = self._free.pop()
+        self._chunk_bytes = self._chunk.view(np.uint8).data
         self._n = 0
         self.records = 0
         self._dropped_loop = 0
@@ -154,6 +155,15 @@ class LogWriter:
         if self._n == self._chunk_records:
             self._hand_off()
 
+    def append(self, record: bytes | bytearray | memoryview) -> None:
+        """Copies one whole record (``dtype.itemsize`` bytes of this writer's dtype) into the
+        chunk and commits it: one copy, for a caller that builds its record in a buffer of its
+        own (:class:`~proprio_safe.go1.logs.runner_row.RunnerRow`)."""
+        size = self.dtype.itemsize
+        at = self._n * size
+        self._chunk_bytes[at : at + size] = record
+        self.commit()
+
     def _hand_off(self) -> None:
         chunk, n = self._chunk, self._n
         self._n = 0
@@ -165,6 +175,7 @@ class LogWriter:
         with self._lock:
             free = self._free.pop() if self._free else None
         self._chunk = free if free is not None else np.zeros(self._chunk_records, self.dtype)
+        self._chunk_bytes = self._chunk.view(np.uint8).data
 
     def _write_loop(self) -> None:
         while True:

@@ -44,15 +44,9 @@ from ...route import Route
 from ..link.connection import LinkCounters
 from ..link.rate import FixedRateClock, LoopTiming
 from ..logs.log import LogWriter
-from ..logs.records import (
-    RUNNER_RECORD,
-    RunnerState,
-    fill_link,
-    fill_motor_command,
-    fill_state,
-    fill_status,
-)
+from ..logs.records import RUNNER_RECORD, RunnerState
 from ..logs.run_result import RunResult
+from ..logs.runner_row import RunnerRow
 from ..protocol.wire import BadValueError
 from ..safety.guard import (
     SAFETY_CONTROLLER,
@@ -76,7 +70,7 @@ CONTROL_DT = 0.002
 SENT_COMMAND = 1  # the computed command went out
 SENT_DAMPING = 2  # the damping command went out
 
-_NO_GAIT = 255
+_GAIT_INDEX = {gait: i for i, gait in enumerate(GAITS)}
 
 
 class Link(Protocol):
@@ -179,7 +173,7 @@ class OnboardRunner:
         self._final = False
         self._damping_reason: Optional[str] = None
         self._controller_error: Optional[str] = None
-        self._status_missing: set[str] = set()
+        self._row = RunnerRow()  # the log record of the current tick, built in place
         self._ticks_per_state = {s.name: 0 for s in RunnerState}
         self._timing = LoopTiming(CONTROL_DT)
         self._clock = FixedRateClock(CONTROL_DT, cfg.spin_s)
@@ -311,9 +305,9 @@ class OnboardRunner:
 
     def _compute(
         self, latest: Optional[LowState], events: Optional[RemoteEvents], now: float
-    ) -> tuple[Optional[MotorCommand], Optional[Command], Optional[dict[str, Any]], int]:
+    ) -> tuple[Optional[MotorCommand], Optional[Command], bool, int]:
         """The command of the current state: (motor command or None for damping, user
-        command, controller status, safety bits)."""
+        command, whether the controller status was read into the log row, safety bits)."""
         toggle = events is not None and events.toggle and self._route is None
         if self._state == RunnerState.STAND_UP and latest is not None:
             assert self._standup is not None
@@ -324,21 +318,22 @@ class OnboardRunner:
                 if (self._route is not None and settled) or toggle:
                     toggle = False  # this press started walking
                     if not self._enter_walk(latest, now):
-                        return cmd, None, None, SAFETY_CONTROLLER
+                        return cmd, None, False, SAFETY_CONTROLLER
             if self._state == RunnerState.STAND_UP:
-                return cmd, None, None, 0
+                return cmd, None, False, 0
         if self._state == RunnerState.WALK and latest is not None:
             if toggle:
                 self._walking = not self._walking
             user = self._user_command(now)
             try:
                 cmd = self._controller.step(latest, user)
-                status = self._controller.status() if self._log is not None else None
+                if self._log is not None:
+                    self._row.status.read(self._controller)
             except Exception as exc:  # any controller failure ends in damping
                 self._controller_failed(exc, now)
-                return None, user, None, SAFETY_CONTROLLER
-            return cmd, user, status, 0
-        return None, None, None, 0
+                return None, user, False, SAFETY_CONTROLLER
+            return cmd, user, self._log is not None, 0
+        return None, None, False, 0
 
     def _user_command(self, now: float) -> Command:
         if self._route is not None:
@@ -380,32 +375,27 @@ class OnboardRunner:
         cmd: Optional[MotorCommand],
         sent: int,
         code: int,
-        status: Optional[dict[str, Any]],
+        status: bool,
     ) -> None:
+        """Builds this tick's record in :attr:`_row` (the status columns were read in
+        :meth:`_compute` when ``status``) and appends it to the log."""
         log = self._log
         if log is None:
             return
-        row = log.next_record()
-        row["t"] = now - self._t0
-        row["t_scheduled"] = scheduled - self._t0
-        row["work_s"] = time.perf_counter() - now
-        row["loop_tick"] = self._loop_tick
-        row["runner_state"] = int(self._state)
-        row["sent"] = sent
-        row["safety"] = code
-        row["state_fresh"] = fresh
-        row["state_age_s"] = self._watchdog.age(now)
-        fill_state(row, latest)
+        row = self._row
+        row.head(now - self._t0, scheduled - self._t0, time.perf_counter() - now,
+                 self._loop_tick, int(self._state), sent, code, fresh, self._watchdog.age(now),
+                 0 if latest is None else latest.tick)
+        row.state(latest)
         if user is None:
-            row["user_vx"] = row["user_vy"] = row["user_yaw_rate"] = np.nan
-            row["user_gait"] = _NO_GAIT
+            row.no_user()
         else:
-            row["user_vx"], row["user_vy"], row["user_yaw_rate"] = user.vx, user.vy, user.yaw_rate
-            row["user_gait"] = GAITS.index(user.gait)
-        fill_motor_command(row, cmd)
-        fill_status(row, status, self._status_missing)
-        fill_link(row, self._conn.counters)
-        log.commit()
+            row.user(user.vx, user.vy, user.yaw_rate, _GAIT_INDEX[user.gait])
+        row.command(cmd)
+        if not status:
+            row.status.clear()
+        row.link(self._conn.counters)
+        log.append(row.buffer)
 
     # ---- the loop -----------------------------------------------------------------------------
     def run(self, seconds: Optional[float] = None, *, max_ticks: Optional[int] = None) -> RunResult:
@@ -491,7 +481,7 @@ class OnboardRunner:
             self._conn.send(self._damping)
             self._ticks_per_state[RunnerState.DAMPING.name] += 1
             self._write_log(scheduled, now, state is not None, self._latest, None, None,
-                            SENT_DAMPING, 0, None)
+                            SENT_DAMPING, 0, False)
         except Exception:  # keep sending damping whatever the log or the link does
             _log.exception("runner: error during the shutdown damping")
         self._loop_tick += 1
@@ -506,7 +496,7 @@ class OnboardRunner:
             "timing": self._timing.summary(self._clock.missed).as_dict(),
             "counters": dataclasses.asdict(self._conn.counters),
             "safety_trips": dict(self._safety.trips),
-            "status_keys_missing": sorted(self._status_missing),
+            "status_keys_missing": sorted(self._row.status.missing),
         }
         try:
             self._log.close(footer)
@@ -530,5 +520,5 @@ class OnboardRunner:
             log_path=self._log_path,
             log_records=0 if log is None else log.records,
             log_dropped=0 if log is None else log.dropped,
-            status_keys_missing=sorted(self._status_missing),
+            status_keys_missing=sorted(self._row.status.missing),
         )
