@@ -1,5 +1,6 @@
 """Go1 safety layer: the SDK's Safety functions reproduced exactly (checked against the
-unitree_legged_sdk 3.8 binding on the same random inputs), and the outgoing-command guards."""
+unitree_legged_sdk 3.8 binding on the same random inputs), and the outgoing-command guards (the
+runner's fused pass deciding as the guards do)."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import pytest
 from proprio_safe.controller import Command, Controller
 from proprio_safe.go1.protocol.wire import POS_STOP_F
 from proprio_safe.go1.runner.standup import STAND_Q
+from proprio_safe.go1.safety.guard import SAFETY_NAN, SAFETY_TORQUE, CommandSafety
 from proprio_safe.go1.safety.sdk import (
     GO1_LIMITS,
     SAFETY_OK,
@@ -296,3 +298,77 @@ def test_position_protect_equals_the_sdk_near_every_bound():
         assert cmd.mode.tolist() == sdk_modes(low_cmd)
         trips += expected == SAFETY_TRIPPED
     assert 40 < trips < 360
+
+
+def _exact_guards(cmd: MotorCommand, state: LowState) -> bool:
+    """The NaN and torque guards themselves (what the fused pass must agree with)."""
+    try:
+        check_finite_command(cmd)
+        TorqueGuard().check(cmd, state)
+    except UnsafeCommandError:
+        return False
+    return True
+
+
+def _adversarial_commands(rng: np.random.Generator):
+    """Good commands, and each way a command can fail or confuse a fast path."""
+    stand = np.tile([0.0, 0.9, -1.8], 4)
+    for _ in range(200):
+        scale = rng.choice([0.2, 3.0])  # within the limits, and often beyond them
+        cmd = MotorCommand(tau=rng.uniform(-5, 5, 12) * scale, q=stand + rng.normal(0, 0.1, 12),
+                           dq=rng.normal(0, 0.5, 12), kp=rng.uniform(0, 30, 12),
+                           kd=rng.uniform(0, 2, 12))
+        yield cmd
+        i, field = int(rng.integers(12)), str(rng.choice(["tau", "q", "dq", "kp", "kd"]))
+        for bad in (np.nan, np.inf, -np.inf, -1.0):
+            c = cmd.copy()
+            getattr(c, field)[i] = bad
+            c.kp[(i + 1) % 12] = 0.0
+            yield c
+        c = cmd.copy()
+        c.kp[i], c.q[i] = 0.0, np.nan  # 0 * NaN: still NaN
+        yield c
+        c = cmd.copy()
+        c.mode[i] = 0x00  # a damping motor: only the guards judge it
+        yield c
+        c = cmd.copy()
+        c.tau = np.float32(c.tau)  # another dtype
+        yield c
+        c = cmd.copy()
+        c.kd = np.array([0.5])  # would broadcast
+        yield c
+
+
+def test_the_fused_guard_pass_decides_as_the_nan_and_torque_guards_do():
+    rng = np.random.default_rng(11)
+    stand = np.tile([0.0, 0.9, -1.8], 4)
+    passed = failed = 0
+    for cmd in _adversarial_commands(rng):
+        state = make_state(q=stand + rng.normal(0, 0.1, 12), dq=rng.normal(0, 0.5, 12))
+        if rng.random() < 0.05:
+            state.dq[int(rng.integers(12))] = np.nan
+        safety = CommandSafety(power_factor=10, position_limit=0.087)
+        expected = _exact_guards(cmd, state)
+        fast = safety._guards_pass(cmd, state)
+        assert not fast or expected  # the fused pass never admits what the guards reject
+        plain = all(getattr(cmd, f).dtype == np.float64 and getattr(cmd, f).shape == (12,)
+                    for f in ("tau", "q", "dq", "kp", "kd")) and (cmd.mode == 0x0A).all()
+        assert fast == expected or not plain  # and takes every plain command the guards pass
+        code = safety.check(cmd, state, position_protect=False)
+        assert (code not in (SAFETY_NAN, SAFETY_TORQUE)) == expected
+        passed += expected
+        failed += not expected
+    assert passed > 150 and failed > 900
+
+
+def test_the_fused_guard_pass_admits_a_command_clamped_exactly_at_the_limit():
+    state = make_state(q=np.tile([0.0, 0.9, -1.8], 4), dq=np.full(12, 0.7))
+    cmd = MotorCommand(tau=np.zeros(12), q=state.q + 0.1, dq=np.zeros(12),
+                       kp=np.full(12, 40.0), kd=np.full(12, 0.9))
+    # tau_ff = limit - (kp (q_des - q) + kd (dq_des - dq)), as a clamping controller computes it
+    cmd.tau = TORQUE_LIMITS - (cmd.kp * (cmd.q - state.q) + cmd.kd * (cmd.dq - state.dq))
+    safety = CommandSafety(power_factor=10, position_limit=0.087)
+    assert safety._guards_pass(cmd, state) and _exact_guards(cmd, state)
+    cmd.tau[4] += 1e-3
+    assert not safety._guards_pass(cmd, state) and not _exact_guards(cmd, state)
+    assert safety.check(cmd, state, position_protect=False) == SAFETY_TORQUE

@@ -13,11 +13,12 @@
 Any failure is reported as a bit in the returned code (the caller then sends damping); a
 command is never modified into something else.
 
-Checks 1 and 2 run first as one fused pass over preallocated buffers (every value finite, gains
->= 0, every motor in servo mode, the motor-law torque within its limit, evaluated as
-:func:`~proprio_safe.lowlevel.motor_law_torque` does); a command that passes it passes both
-guards. Anything else (a damping-mode motor, a failure, a wrong shape or type) goes through the
-two guards themselves, which decide and name the bad value.
+Checks 1 and 2 run first as one fused pass over preallocated buffers (float64 arrays of 12,
+every motor in servo mode, gains >= 0, the motor-law torque within its limit, evaluated as
+:func:`~proprio_safe.lowlevel.motor_law_torque` does, which also proves every value finite); a
+command that passes it passes both guards. Anything else (a damping-mode motor, a failure, a
+wrong shape or type) goes through the two guards themselves, which decide and name the bad
+value.
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ SAFETY_CONTROLLER = 32
 SAFETY_ENCODE = 64
 
 _ALL_SERVO = bytes([MODE_SERVO]) * NUM_MOTORS
+_ALL_TRUE_12 = b"\x01" * NUM_MOTORS
 
 SAFETY_NAMES = {
     SAFETY_NAN: "nan_guard",
@@ -83,10 +85,10 @@ class CommandSafety:
         self._limit = float(position_limit)
         self._torque = torque_guard or TorqueGuard()
         self._bound = self._torque.limits + TORQUE_LIMIT_TOLERANCE
-        self._staged = np.zeros((5, NUM_MOTORS))  # tau, q, dq, kp, kd
         self._law = np.zeros(NUM_MOTORS)
         self._tmp = np.zeros(NUM_MOTORS)
         self._ok = np.zeros(NUM_MOTORS, dtype=bool)
+        self._gains = np.zeros(NUM_MOTORS, dtype=bool)
         self.trips = {SAFETY_NAMES[b]: 0 for b in (SAFETY_NAN, SAFETY_TORQUE, SAFETY_POWER,
                                                     SAFETY_POSITION)}
         self.last_message: str | None = None
@@ -131,28 +133,32 @@ class CommandSafety:
     def _guards_pass(self, cmd: MotorCommand, state: LowState) -> bool:
         """The fused NaN + torque guard (see the module docs): True only if both pass; False
         also when it cannot tell (the guards then decide)."""
-        s = self._staged
         arrays = (cmd.tau, cmd.q, cmd.dq, cmd.kp, cmd.kd, state.q, state.dq)
         for a in arrays:  # no broadcasting: a wrong shape or type is the guards' to name
             if not (type(a) is np.ndarray and a.shape == (NUM_MOTORS,) and a.dtype == np.float64):
                 return False
-        s[0], s[1], s[2], s[3], s[4] = arrays[:5]
         mode = cmd.mode
-        if not (type(mode) is np.ndarray and mode.dtype == np.uint8 and mode.shape == (NUM_MOTORS,)
-                and mode.tobytes() == _ALL_SERVO):
+        if not (type(mode) is np.ndarray and mode.dtype == np.uint8
+                and mode.shape == (NUM_MOTORS,) and mode.tobytes() == _ALL_SERVO):
             return False
-        # A finite sum means finite values (an overflow to inf only sends it to the guards).
-        if not (math.isfinite(s.sum()) and s[3:].min() >= 0.0):
+        tau, q, dq, kp, kd, q_meas, dq_meas = arrays
+        # Gains >= 0 (NaN fails), by a byte compare of a boolean buffer (cheaper than .all()).
+        gains = self._gains
+        if (np.greater_equal(kp, 0.0, out=gains).tobytes() != _ALL_TRUE_12
+                or np.greater_equal(kd, 0.0, out=gains).tobytes() != _ALL_TRUE_12):
             return False
-        law, tmp = self._law, self._tmp  # tau + kp (q_des - q) + kd (dq_des - dq), in that order
-        np.subtract(s[1], arrays[5], out=law)
-        law *= s[3]
-        law += s[0]
-        np.subtract(s[2], arrays[6], out=tmp)
-        tmp *= s[4]
+        # tau + kp (q_des - q) + kd (dq_des - dq), in motor_law_torque's order. A NaN or inf
+        # anywhere in it makes the torque NaN or inf, which fails the bound: within the bound
+        # means every value was finite.
+        law, tmp = self._law, self._tmp
+        np.subtract(q, q_meas, out=law)
+        law *= kp
+        law += tau
+        np.subtract(dq, dq_meas, out=tmp)
+        tmp *= kd
         law += tmp
         np.abs(law, out=law)
-        return bool(np.less_equal(law, self._bound, out=self._ok).all())
+        return np.less_equal(law, self._bound, out=self._ok).tobytes() == _ALL_TRUE_12
 
 
 class CommWatchdog:

@@ -51,7 +51,8 @@ SAFETY_TRIPPED = -1
 # around the limit the float64 sum gives the SDK's decision, inside it the exact sum decides.
 _POWER_EXACT_BAND = 1e-5
 
-_RIGHT_LEGS = ("FR", "RR")  # their hip range is mirrored: [-hip_max, -hip_min]
+_RIGHT_LEGS = ("FR", "RR")
+_NONE_OUTSIDE = bytes(NUM_MOTORS)  # their hip range is mirrored: [-hip_max, -hip_min]
 
 
 @dataclass(frozen=True)
@@ -117,6 +118,10 @@ class Go1Safety:
         self._clamp_hi = ranges[:, 1].astype(np.float64)
         self._bounds_limit: float | None = None
         self._lower = self._upper = np.empty(0)
+        self._abs_tau = np.zeros(NUM_MOTORS)  # per-call buffers of the hot path
+        self._abs_dq = np.zeros(NUM_MOTORS)
+        self._below = np.zeros(NUM_MOTORS, dtype=bool)
+        self._above = np.zeros(NUM_MOTORS, dtype=bool)
 
     def position_limit(self, cmd: MotorCommand) -> None:
         """Clamps ``cmd.q`` of all 12 motors into the joint ranges, in place (SDK
@@ -159,10 +164,13 @@ class Go1Safety:
             return SAFETY_TRIPPED
         return SAFETY_OK
 
-    @staticmethod
-    def _power_float64(state: LowState) -> float:
+    def _power_float64(self, state: LowState) -> float:
         """sum |tauEst dq| in float64 (W): within 1e-6 relative of the SDK's float32 sum."""
-        return float(np.abs(state.tau_est) @ np.abs(state.dq))
+        tau, dq = state.tau_est, state.dq
+        if (type(tau) is np.ndarray and type(dq) is np.ndarray and tau.dtype == dq.dtype
+                == np.float64 and tau.shape == dq.shape == (NUM_MOTORS,)):  # no temporaries
+            return float(np.abs(tau, out=self._abs_tau) @ np.abs(dq, out=self._abs_dq))
+        return float(np.abs(tau) @ np.abs(dq))
 
     @staticmethod
     def _power_float32(state: LowState) -> float:
@@ -184,9 +192,16 @@ class Go1Safety:
             self._lower, self._upper = self.limits.protect_bounds(limit)
             self._bounds_limit = limit
         q = np.asarray(state.q, dtype=np.float64)
-        outside = (q < self._lower) | (q > self._upper)
-        if not outside.any():
-            return SAFETY_OK
+        if q.shape == (NUM_MOTORS,):  # into preallocated buffers; one byte compare
+            np.less(q, self._lower, out=self._below)
+            outside = np.logical_or(np.greater(q, self._upper, out=self._above), self._below,
+                                    out=self._above)
+            if outside.tobytes() == _NONE_OUTSIDE:
+                return SAFETY_OK
+        else:
+            outside = (q < self._lower) | (q > self._upper)
+            if not outside.any():
+                return SAFETY_OK
         cmd.mode[:NUM_MOTORS] = MODE_DAMPING
         for i in np.flatnonzero(outside):
             _log.warning(
