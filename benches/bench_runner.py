@@ -22,7 +22,9 @@ Reported per mode (table + ``--json PATH``):
 setting. The machine's load is printed: on a shared machine the figures are only comparable
 within one run.
 
-Run: ``python benches/bench_runner.py --seconds 60 --json bench_runner.json``.
+Run: ``python benches/bench_runner.py --seconds 60 --json bench_runner.json``. The per-stage
+cost of one tick (decode, controller, status, safety, encode, log), old tree vs new, is
+``benches/bench_runner_tick.py``.
 """
 
 from __future__ import annotations

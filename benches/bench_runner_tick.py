@@ -136,7 +136,11 @@ def worker(walk_ticks: int, cprofile: str | None) -> dict[str, Any]:
         log = read_log(log_path)
     relay.close()
     emulator.send_signal(signal.SIGINT)
-    emulator.communicate(timeout=30)
+    try:
+        emulator.communicate(timeout=60)
+    except subprocess.TimeoutExpired:  # a loaded machine: its summary does not matter here
+        emulator.kill()
+        emulator.communicate()
     if profiler is not None:
         profiler.dump_stats(cprofile)
     state = log["runner_state"][:ticks]

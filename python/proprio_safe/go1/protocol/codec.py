@@ -108,6 +108,7 @@ _CMD_INV_SCALES = np.repeat(1.0 / _CMD_FIXED_SCALES[:, 0], NUM_MOTORS)
 # Inner bounds of the fast check (|q|, |dq| <= float32 max; |tau| < 127.99, |Kp| < 1023.9,
 # |Kd| < 2047.9): inside them every value encodes; outside, the exact check decides.
 _CMD_FAST_BOUNDS = np.array([[F32_MAX], [F32_MAX], [127.99], [1023.9], [2047.9]])
+_ALL_INSIDE_CMD = b"\x01" * (5 * NUM_MOTORS)
 
 
 class LowCmdEncoder:
@@ -125,6 +126,7 @@ class LowCmdEncoder:
         self._fixed = _slot_view(buf, np.dtype("<i2"), _CMD_SLOT + 9, stride, (NUM_MOTORS, 3))
         self._stage = np.empty((5, NUM_MOTORS))  # q, dq, tau, kp, kd
         self._check = np.empty((5, NUM_MOTORS))
+        self._inside = np.empty((5, NUM_MOTORS), dtype=bool)
         self._stage32 = np.empty((5, NUM_MOTORS), dtype=np.float32)
         self._inv_bounds = np.repeat(1.0 / _CMD_FAST_BOUNDS, NUM_MOTORS, axis=1)
         self._scales32 = np.repeat(_CMD_FIXED_SCALES, NUM_MOTORS, axis=1).astype(np.float32)
@@ -149,7 +151,8 @@ class LowCmdEncoder:
         mode = mode_array(cmd.mode, "MotorCommand.mode")
         check = np.abs(s, out=self._check)
         check *= self._inv_bounds
-        if check.max() <= 1.0:  # False for NaN
+        # every value inside (False for NaN); a byte compare is cheaper than a .max() reduction
+        if np.less_equal(check, 1.0, out=self._inside).tobytes() == _ALL_INSIDE_CMD:
             s32 = self._stage32
             np.copyto(s32, s, casting="same_kind")
             fixed = s32[2:]
@@ -283,8 +286,9 @@ class LowStateDecoder:
         every field; float32 NaN bit patterns (signalling ones too) convert without a warning.
         """
         values = LOW_STATE_STRUCT.unpack_from(self._packet.buffer)
-        if not math.isfinite(sum(values[:LOW_STATE_NUMERIC])):  # float32 values cannot overflow
-            floats = np.array(values[:LOW_STATE_NUMERIC])[LOW_STATE_ORDER]
+        numeric = values[:LOW_STATE_NUMERIC]
+        if not math.isfinite(sum(numeric)):  # float32 values cannot overflow
+            floats = np.array(numeric)[LOW_STATE_ORDER]
             raise BadValueError(
                 first_nonfinite(
                     "LowState",
@@ -293,7 +297,7 @@ class LowStateDecoder:
                 )
             )
         check_unit_norm(values[0:4])
-        arr = np.array(values[:LOW_STATE_NUMERIC])[LOW_STATE_ORDER]
+        arr = np.array(numeric)[LOW_STATE_ORDER]
         tau_est = arr[34:46]
         tau_est *= 1.0 / 256.0  # exact: a power of two
         return LowState(
@@ -332,6 +336,8 @@ class LowStateEncoder:
         n = _STATE_STAGE[-1][1] + _STATE_STAGE[-1][2]
         self._stage = np.empty(n)  # quaternion, gyroscope, accelerometer, q, dq, tau_est, ff
         self._check = np.empty(n)
+        self._inside = np.empty(n, dtype=bool)
+        self._all_inside = b"\x01" * n
         self._fixed32 = np.empty(n - _IMU_FLOATS - 2 * NUM_MOTORS, dtype=np.float32)
         self._inv_bounds = 1.0 / _STATE_FAST_BOUNDS
         self.set_base(base if base is not None else LowStatePacket())
@@ -352,7 +358,8 @@ class LowStateEncoder:
         check = np.abs(stage, out=self._check)
         check *= self._inv_bounds
         tick = state.tick
-        if not (check.max() <= 1.0 and type(tick) is int and 0 <= tick < 2**32):  # NaN: False
+        inside = np.less_equal(check, 1.0, out=self._inside).tobytes() == self._all_inside
+        if not (inside and type(tick) is int and 0 <= tick < 2**32):  # NaN: not inside
             return self._encode_checked(state)
         v, buf = self._views, self._packet.buffer
         v.imu[...] = stage[:_IMU_FLOATS]

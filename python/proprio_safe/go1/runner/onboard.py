@@ -71,6 +71,10 @@ SENT_COMMAND = 1  # the computed command went out
 SENT_DAMPING = 2  # the damping command went out
 
 _GAIT_INDEX = {gait: i for i, gait in enumerate(GAITS)}
+# The states as module constants: the tick compares them by identity (members are singletons).
+_WAIT_STATE, _STAND_UP, _WALK, _DAMPING = (
+    RunnerState.WAIT_STATE, RunnerState.STAND_UP, RunnerState.WALK, RunnerState.DAMPING
+)
 
 
 class Link(Protocol):
@@ -174,7 +178,7 @@ class OnboardRunner:
         self._damping_reason: Optional[str] = None
         self._controller_error: Optional[str] = None
         self._row = RunnerRow()  # the log record of the current tick, built in place
-        self._ticks_per_state = {s.name: 0 for s in RunnerState}
+        self._state_ticks = [0] * len(RunnerState)  # indexed by state
         self._timing = LoopTiming(CONTROL_DT)
         self._clock = FixedRateClock(CONTROL_DT, cfg.spin_s)
         self._realtime = RealtimeSettings(cfg.rt_priority, cfg.cpu)
@@ -248,7 +252,7 @@ class OnboardRunner:
         code = self._transitions(latest, events, now)
         cmd, user, status, more = self._compute(latest, events, now)
         code |= more
-        if cmd is not None and latest is not None and self._state != RunnerState.DAMPING:
+        if cmd is not None and latest is not None and self._state is not _DAMPING:
             failed = self._safety.check(
                 cmd, latest, position_protect=self._standing(now)
             )
@@ -259,7 +263,7 @@ class OnboardRunner:
                         f"safety: {safety_names(failed)[0]}: {self._safety.last_message}",
                         now, final=True,
                     )
-        send_cmd = self._state != RunnerState.DAMPING and cmd is not None and not self._dry_run
+        send_cmd = self._state is not _DAMPING and cmd is not None and not self._dry_run
         sent = SENT_COMMAND if send_cmd else SENT_DAMPING
         try:
             self._conn.send(cmd if send_cmd and cmd is not None else self._damping)
@@ -268,14 +272,14 @@ class OnboardRunner:
             self._enter_damping(f"encode error: {exc}", now, final=True)
             self._conn.send(self._damping)
             sent = SENT_DAMPING
-        self._ticks_per_state[self._state.name] += 1
+        self._state_ticks[self._state] += 1
         self._write_log(scheduled, now, fresh, latest, user, cmd, sent, code, status)
 
     def _standing(self, now: float) -> bool:
-        if self._state == RunnerState.WALK:
+        if self._state is _WALK:
             return True
         return (
-            self._state == RunnerState.STAND_UP
+            self._state is _STAND_UP
             and self._standup is not None
             and self._standup.done(now - self._t_enter)
         )
@@ -288,15 +292,15 @@ class OnboardRunner:
         if events is not None and events.stop:
             self._enter_damping("remote stop (B)", now, final=True)
             return 0
-        if s == RunnerState.WAIT_STATE and latest is not None:
+        if s is _WAIT_STATE and latest is not None:
             self._enter_standup(latest, now)
-        elif s in (RunnerState.STAND_UP, RunnerState.WALK) and self._watchdog.expired(now):
+        elif (s is _STAND_UP or s is _WALK) and self._watchdog.expired(now):
             age_ms = 1e3 * self._watchdog.age(now)
             self._enter_damping(
                 f"watchdog: no valid LowState for {age_ms:.1f} ms", now, final=False
             )
             return SAFETY_WATCHDOG
-        elif s == RunnerState.DAMPING and not self._final and latest is not None:
+        elif s is _DAMPING and not self._final and latest is not None:
             wants = self._rearm.is_set() or (events is not None and events.rearm)
             if wants and not self._watchdog.expired(now):
                 self._rearm.clear()
@@ -309,7 +313,7 @@ class OnboardRunner:
         """The command of the current state: (motor command or None for damping, user
         command, whether the controller status was read into the log row, safety bits)."""
         toggle = events is not None and events.toggle and self._route is None
-        if self._state == RunnerState.STAND_UP and latest is not None:
+        if self._state is _STAND_UP and latest is not None:
             assert self._standup is not None
             t = now - self._t_enter
             cmd = self._standup.command(t)
@@ -319,9 +323,9 @@ class OnboardRunner:
                     toggle = False  # this press started walking
                     if not self._enter_walk(latest, now):
                         return cmd, None, False, SAFETY_CONTROLLER
-            if self._state == RunnerState.STAND_UP:
+            if self._state is _STAND_UP:
                 return cmd, None, False, 0
-        if self._state == RunnerState.WALK and latest is not None:
+        if self._state is _WALK and latest is not None:
             if toggle:
                 self._walking = not self._walking
             user = self._user_command(now)
@@ -479,7 +483,7 @@ class OnboardRunner:
                 self._latest = state
                 self._watchdog.feed(now)
             self._conn.send(self._damping)
-            self._ticks_per_state[RunnerState.DAMPING.name] += 1
+            self._state_ticks[_DAMPING] += 1
             self._write_log(scheduled, now, state is not None, self._latest, None, None,
                             SENT_DAMPING, 0, False)
         except Exception:  # keep sending damping whatever the log or the link does
@@ -509,7 +513,7 @@ class OnboardRunner:
             exit_reason=reason,
             damping_reason=self._damping_reason,
             ticks=ticks,
-            ticks_per_state=dict(self._ticks_per_state),
+            ticks_per_state={st.name: self._state_ticks[st] for st in RunnerState},
             timing=self._timing.summary(self._clock.missed),
             counters=dataclasses.replace(self._conn.counters),
             safety_trips=dict(self._safety.trips),
