@@ -12,6 +12,13 @@
 
 Any failure is reported as a bit in the returned code (the caller then sends damping); a
 command is never modified into something else.
+
+Checks 1 and 2 run first as one fused pass over preallocated buffers (float64 arrays of 12,
+every motor in servo mode, gains >= 0, the motor-law torque within its limit, evaluated as
+:func:`~proprio_safe.lowlevel.motor_law_torque` does, which also proves every value finite); a
+command that passes it passes both guards. Anything else (a damping-mode motor, a failure, a
+wrong shape or type) goes through the two guards themselves, which decide and name the bad
+value.
 """
 
 from __future__ import annotations
@@ -21,7 +28,7 @@ import math
 
 import numpy as np
 
-from ...lowlevel import LowState, MotorCommand
+from ...lowlevel import MODE_SERVO, NUM_MOTORS, TORQUE_LIMIT_TOLERANCE, LowState, MotorCommand
 from .sdk import SAFETY_OK, Go1Safety, TorqueGuard, UnsafeCommandError, check_finite_command
 
 _log = logging.getLogger(__name__)
@@ -34,6 +41,9 @@ SAFETY_POSITION = 8
 SAFETY_WATCHDOG = 16
 SAFETY_CONTROLLER = 32
 SAFETY_ENCODE = 64
+
+_ALL_SERVO = bytes([MODE_SERVO]) * NUM_MOTORS
+_ALL_TRUE_12 = b"\x01" * NUM_MOTORS
 
 SAFETY_NAMES = {
     SAFETY_NAN: "nan_guard",
@@ -74,6 +84,11 @@ class CommandSafety:
         self._factor = int(power_factor)
         self._limit = float(position_limit)
         self._torque = torque_guard or TorqueGuard()
+        self._bound = self._torque.limits + TORQUE_LIMIT_TOLERANCE
+        self._law = np.zeros(NUM_MOTORS)
+        self._tmp = np.zeros(NUM_MOTORS)
+        self._ok = np.zeros(NUM_MOTORS, dtype=bool)
+        self._gains = np.zeros(NUM_MOTORS, dtype=bool)
         self.trips = {SAFETY_NAMES[b]: 0 for b in (SAFETY_NAN, SAFETY_TORQUE, SAFETY_POWER,
                                                     SAFETY_POSITION)}
         self.last_message: str | None = None
@@ -89,14 +104,15 @@ class CommandSafety:
         PowerProtect runs (and keeps its counter) whenever the NaN and torque guards pass; it
         may set the modes of ``cmd`` to damping, as in the SDK, when it trips.
         """
-        try:
-            check_finite_command(cmd)
-        except UnsafeCommandError as exc:
-            return self._fail(SAFETY_NAN, str(exc))
-        try:
-            self._torque.check(cmd, state)
-        except UnsafeCommandError as exc:
-            return self._fail(SAFETY_TORQUE, str(exc))
+        if not self._guards_pass(cmd, state):
+            try:
+                check_finite_command(cmd)
+            except UnsafeCommandError as exc:
+                return self._fail(SAFETY_NAN, str(exc))
+            try:
+                self._torque.check(cmd, state)
+            except UnsafeCommandError as exc:
+                return self._fail(SAFETY_TORQUE, str(exc))
         if self.sdk.power_protect(cmd, state, self._factor) != SAFETY_OK:
             return self._fail(
                 SAFETY_POWER,
@@ -113,6 +129,36 @@ class CommandSafety:
                 f"[{lo[i]:.4f}, {hi[i]:.4f}]",
             )
         return 0
+
+    def _guards_pass(self, cmd: MotorCommand, state: LowState) -> bool:
+        """The fused NaN + torque guard (see the module docs): True only if both pass; False
+        also when it cannot tell (the guards then decide)."""
+        arrays = (cmd.tau, cmd.q, cmd.dq, cmd.kp, cmd.kd, state.q, state.dq)
+        for a in arrays:  # no broadcasting: a wrong shape or type is the guards' to name
+            if not (type(a) is np.ndarray and a.shape == (NUM_MOTORS,) and a.dtype == np.float64):
+                return False
+        mode = cmd.mode
+        if not (type(mode) is np.ndarray and mode.dtype == np.uint8
+                and mode.shape == (NUM_MOTORS,) and mode.tobytes() == _ALL_SERVO):
+            return False
+        tau, q, dq, kp, kd, q_meas, dq_meas = arrays
+        # Gains >= 0 (NaN fails), by a byte compare of a boolean buffer (cheaper than .all()).
+        gains = self._gains
+        if (np.greater_equal(kp, 0.0, out=gains).tobytes() != _ALL_TRUE_12
+                or np.greater_equal(kd, 0.0, out=gains).tobytes() != _ALL_TRUE_12):
+            return False
+        # tau + kp (q_des - q) + kd (dq_des - dq), in motor_law_torque's order. A NaN or inf
+        # anywhere in it makes the torque NaN or inf, which fails the bound: within the bound
+        # means every value was finite.
+        law, tmp = self._law, self._tmp
+        np.subtract(q, q_meas, out=law)
+        law *= kp
+        law += tau
+        np.subtract(dq, dq_meas, out=tmp)
+        tmp *= kd
+        law += tmp
+        np.abs(law, out=law)
+        return np.less_equal(law, self._bound, out=self._ok).tobytes() == _ALL_TRUE_12
 
 
 class CommWatchdog:
