@@ -241,9 +241,10 @@ def main() -> int:
             print(line)
             summary[kind][stage] = row
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump({"walk_ticks": args.walk_ticks, "rounds": args.rounds,
-                       "kinds": summary}, f, allow_nan=True, indent=1)
+        from proprio_safe.jsonio import write_json
+
+        write_json(args.json, {"walk_ticks": args.walk_ticks, "rounds": args.rounds,
+                               "kinds": summary}, non_finite="null")
     return 0
 
 
