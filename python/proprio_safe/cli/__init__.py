@@ -1,10 +1,9 @@
 """The ``proprio-safe`` command line.
 
 One module per command family (:mod:`.scene`, :mod:`.stand`, :mod:`.walk`, :mod:`.demo`,
-:mod:`.go1`, :mod:`.replay`, :mod:`.experiment`; ``view``, ``reproduce`` and
-``campaign`` live with their packages, e.g. :mod:`proprio_safe.viewer.cli`), each with
-``register(subparsers)`` that adds its parser and sets ``func`` to its handler; argument types
-and options shared between them are in :mod:`.args`. Each sub-command is a thin layer over a
+:mod:`.view`, :mod:`.go1`, :mod:`.replay`, :mod:`.experiment`, :mod:`.reproduce`,
+:mod:`.campaign`), each with ``register(subparsers)`` that adds its parser and sets ``func``
+to its handler; argument types and options shared between them are in :mod:`.args`. Each sub-command is a thin layer over a
 library function; results that a script may want are written as strict JSON (``--json FILE``,
 :mod:`proprio_safe.jsonio`) and summarised on stdout.
 """
@@ -16,10 +15,7 @@ import os
 import sys
 from typing import Sequence
 
-from ..campaign import cli as campaign
-from ..reproduce import cli as reproduce
-from ..viewer import cli as view
-from . import demo, experiment, go1, replay, scene, stand, walk
+from . import campaign, demo, experiment, go1, replay, reproduce, scene, stand, view, walk
 from .version import add_version_option
 
 #: The command modules in the order of ``proprio-safe --help``.

@@ -43,6 +43,17 @@ def positive_seconds(text: str) -> float:
     return value
 
 
+def nonnegative_seconds(text: str) -> float:
+    """argparse type of a duration that may be zero (s, finite, >= 0)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite duration >= 0 in s")
+    return value
+
+
 def positive_int(text: str) -> int:
     """argparse type of a count (an integer >= 1)."""
     try:

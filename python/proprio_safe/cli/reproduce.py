@@ -11,21 +11,12 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-
-def _jobs(text: str) -> int:
-    """argparse type of ``--jobs`` (an integer >= 1)."""
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number of processes >= 1")
-    return value
+from .args import positive_int
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from .plan import FULL, QUICK
-    from .run import reproduce
+    from ..reproduce.plan import FULL, QUICK
+    from ..reproduce.run import reproduce
 
     outcome = reproduce(args.out, QUICK if args.quick else FULL, jobs=args.jobs,
                         quiet=args.quiet)
@@ -52,7 +43,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--out", default="out/reproduce", metavar="DIR",
                    help="output folder DIR of DIR/report.md, DIR/report.html (figures embedded), "
                    "DIR/report.json and DIR/figures/ (default out/reproduce)")
-    p.add_argument("--jobs", type=_jobs, default=1, metavar="N",
+    p.add_argument("--jobs", type=positive_int, default=1, metavar="N",
                    help="worker processes for the independent runs (default 1)")
     p.add_argument("--quick", action="store_true",
                    help="short walks and 2 state seeds: a smoke run of the whole pipeline "

@@ -6,7 +6,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .deps import require
+from ..campaign.deps import require
+from .args import positive_int
 
 EXAMPLES_DIR = Path(__file__).with_name("specs")
 
@@ -30,7 +31,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="Ray cluster address ('auto', HOST:PORT); default: a local Ray")
     p.add_argument("--out", default=None,
                    help="campaign folder (default out/campaigns/<campaign name>)")
-    p.add_argument("--jobs", type=int, default=None,
+    p.add_argument("--jobs", type=positive_int, default=None,
                    help="parallel runs (default: the CPUs of this machine or of the cluster)")
     p.add_argument("--retries", type=int, default=1,
                    help="new attempts of a run whose worker died (default 1)")
@@ -55,9 +56,9 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
         raise ValueError(f"--retries: {args.retries} (expected >= 0)")
     require("pyarrow", "the campaign command")
     require("pebble" if args.backend == "local" else "ray", f"the {args.backend} backend")
-    from .backends import make_backend
-    from .driver import describe, run_campaign
-    from .spec import load_spec
+    from ..campaign.backends import make_backend
+    from ..campaign.driver import describe, run_campaign
+    from ..campaign.spec import load_spec
 
     path = Path(args.spec)
     if not path.is_file() and (EXAMPLES_DIR / f"{args.spec}.toml").is_file():
@@ -75,7 +76,7 @@ def _cmd_summary(args: argparse.Namespace) -> int:
     if args.folder is None:
         raise ValueError("campaign summary: expected the campaign folder (DIR)")
     require("pyarrow", "campaign summary")
-    from .summary import load_results, plot_summary, summary_text
+    from ..campaign.summary import load_results, plot_summary, summary_text
 
     res = load_results(args.folder)
     if res.n == 0:

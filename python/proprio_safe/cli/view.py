@@ -1,4 +1,4 @@
-"""``proprio-safe view``: the live viewer's command line (``register(subparsers)``)."""
+"""``proprio-safe view``: the live viewer's command line (:mod:`proprio_safe.viewer`)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,8 @@ from pathlib import Path
 from typing import Any
 
 from ..jsonio import dumps
-from .keys import KEY_HELP, KEY_NAMES
+from ..viewer.keys import KEY_HELP, KEY_NAMES
+from .args import nonnegative_seconds, positive_seconds
 
 
 def _speed(text: str) -> float:
@@ -19,16 +20,6 @@ def _speed(text: str) -> float:
         value = math.nan
     if not (math.isfinite(value) and 0.01 <= value <= 10.0):
         raise argparse.ArgumentTypeError(f"{text!r} is not a speed in [0.01, 10] (1 = real time)")
-    return value
-
-
-def _seconds(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value >= 0):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a duration >= 0 in s")
     return value
 
 
@@ -66,9 +57,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
     p.add_argument("--script", default=None,
                    help="timed key presses, one 'SECONDS KEY' a line (see below)")
-    p.add_argument("--seconds", type=_seconds, default=None,
+    p.add_argument("--seconds", type=positive_seconds, default=None,
                    help="stop after this simulated time (default: run until the window closes)")
-    p.add_argument("--hold", type=_seconds, default=0.0,
+    p.add_argument("--hold", type=nonnegative_seconds, default=0.0,
                    help="with --seconds: keep the window open this many wall s after the end")
     p.add_argument("--json", default=None, help="write a summary of the run here at its end")
     p.set_defaults(func=_cmd_view)
@@ -77,9 +68,9 @@ def register(subparsers: Any) -> None:
 def _cmd_view(args: argparse.Namespace) -> int:
     from ..config import ControllerConfig, load_config
     from ..sim.scene import SceneError, load_scene
-    from .app import ViewOptions, run_view
-    from .keys import load_script
-    from .session import Session
+    from ..viewer.app import ViewOptions, run_view
+    from ..viewer.keys import load_script
+    from ..viewer.session import Session
 
     try:
         scene = load_scene(args.scene)
