@@ -26,7 +26,7 @@ def test_defaults_are_sync_without_latency():
     cfg = ControllerConfig()
     assert (cfg.mpc.execution, cfg.mpc.latency_ticks) == ("sync", None)
     status = Controller(cfg).status()
-    assert (status["mpc_execution"], status["mpc_latency_ticks"]) == ("sync", None)
+    assert (status.mpc_execution, status.mpc_latency_ticks) == ("sync", None)
 
 
 def test_execution_keys_round_trip_from_toml(tmp_path):
@@ -36,7 +36,7 @@ def test_execution_keys_round_trip_from_toml(tmp_path):
     assert (cfg.mpc.execution, cfg.mpc.latency_ticks) == ("async", 3)
     assert config_from_dict(cfg.to_dict()) == cfg
     status = Controller(cfg).status()
-    assert (status["mpc_execution"], status["mpc_latency_ticks"]) == ("async", 3)
+    assert (status.mpc_execution, status.mpc_latency_ticks) == ("async", 3)
     # Leaving latency_ticks out keeps None (real time).
     p.write_text('[mpc]\nexecution = "async"\n')
     assert load_config(p).mpc.latency_ticks is None
@@ -106,13 +106,13 @@ def test_async_status_reports_the_execution_counters():
     for _ in range(100):
         state = sim.step(controller.step(state, Command(vx=0.3)))
     st = controller.status()
-    assert st["mpc_problems"] == st["mpc_solves"] >= 12
-    assert st["mpc_dropped_problems"] == 0
+    assert st.mpc_problems == st.mpc_solves >= 12
+    assert st.mpc_dropped_problems == 0
     # The first 3 ticks have no solution yet (equal load); later ticks apply a solution at
     # least 3 ticks old, never one past its horizon.
-    assert st["mpc_fallback_count"] >= 3
-    assert st["mpc_stale_count"] == 0
-    assert 3 * 0.002 - 1e-12 <= st["mpc_solution_age_s"] < 0.034
+    assert st.mpc_fallback_count >= 3
+    assert st.mpc_stale_count == 0
+    assert 3 * 0.002 - 1e-12 <= st.mpc_solution_age_s < 0.034
 
 
 def test_trots_on_estimates_with_the_mpc_on_its_thread_three_ticks_late():

@@ -41,9 +41,9 @@ def test_bad_lowstate_field_is_refused_naming_the_field(standing, field, value, 
 @pytest.mark.parametrize(
     "command, message",
     [
-        (Command(vx=float("nan")), r"command\.vx: nan is not a finite number"),
-        (Command(vy=3.0), r"command\.vy: 3\.0 is outside"),
-        (Command(gait="gallop"), r"command\.gait: 'gallop' is not one of"),
+        (Command(vx=float("nan")), r"command\.vx: value NaN is not finite"),
+        (Command(vy=3.0), r"command\.vy: value 3 is outside the allowed range \[-1, 1\]"),
+        (Command(gait="gallop"), r'command\.gait: "gallop" is not one of'),
         (Command(body_height=0.5), r"command\.body_height"),
     ],
 )

@@ -20,7 +20,7 @@ def test_replayed_estimates_equal_the_online_ones_on_a_slope_walk():
         recorded.append(state.copy())
         motor = controller.step(state, Command(vx=0.4))
         swing.append(controller.scheduled_swing())
-        online.append(controller.status()["estimate_position"])
+        online.append(controller.status().estimate_position)
         state = sim.step(motor)
     assert any(any(s) for s in swing), "the walk swung no leg"
     offline = replay(recorded, start, ControllerConfig(), swing)

@@ -202,7 +202,7 @@ def test_controller_commands_stay_within_the_motor_limits_at_the_state_they_were
     guard = TorqueGuard()
     checked = 0
     for _ in range(60):
-        swing = np.asarray(controller.status()["scheduled_swing"], dtype=bool)
+        swing = np.asarray(controller.status().scheduled_swing, dtype=bool)
         state = make_state(q=STAND_Q.copy())
         state.foot_force[:] = 30.0
         for leg in np.flatnonzero(swing):  # a swing thigh moving fast (a stumble, a kick)

@@ -4,14 +4,79 @@ Conventions: SI units, radians; world frame z up; body frame x forward, y left; 
 FR, FL, RR, RL; quaternions (w, x, y, z), body to world. Feet are foot-sphere centres.
 """
 
-from typing import Any, Optional, Sequence, Tuple, Union
+from typing import Any, Optional, Protocol, Sequence, Tuple, Union, final
+
+from typing_extensions import Self
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+__all__ = [
+    "ConfigError",
+    "Controller",
+    "Estimator",
+    "InputError",
+    "Mpc",
+    "ProprioSafeError",
+    "Proprioception",
+    "SolverError",
+    "Status",
+    "TerrainMap",
+    "__build__",
+    "__version__",
+    "check_command",
+    "command_defaults",
+    "composite_inertia",
+    "config_schema",
+    "find_hazard",
+    "foot_jacobian",
+    "foot_position",
+    "inverse_kinematics",
+    "normalize_config",
+]
 __version__: str
 #: The core's build: version, target (triple), profile (release/debug), features.
 __build__: dict[str, str]
+
+class ProprioSafeError(Exception):
+    """Base class of every error raised by proprio_safe."""
+
+class ConfigError(ProprioSafeError, ValueError):
+    """A configuration value was unknown, of the wrong kind, out of range or inconsistent."""
+
+class InputError(ProprioSafeError, ValueError):
+    """A per-tick input (sensor reading, command, base state) was missing, mis-shaped or bad."""
+
+class SolverError(ProprioSafeError):
+    """The QP solver failed to set up or to return a usable solution."""
+
+def config_schema() -> dict[str, dict[str, dict[str, Any]]]:
+    """The configuration schema: {table ("" = top-level keys): {key: spec}}. Each spec has
+    ``kind`` ("bool", "int", "float", "optional_int", "floats", "choice"), ``default``,
+    ``unit``, ``doc``, ``bounds`` (lo, hi) and ``open`` (lo open, hi open) for numbers,
+    ``choices`` for names, ``length`` for arrays (None where it does not apply)."""
+
+def normalize_config(config: Optional[dict[str, Any]] = None) -> dict[str, Any]:
+    """The full, validated configuration of a partial nested dict (absent keys take the
+    defaults), as the controller will run it. Raises ConfigError naming an unknown key (and
+    the valid ones), a value of the wrong kind, or a value outside its bounds."""
+
+class _CommandLike(Protocol):
+    """What the core reads of a command (``proprio_safe.Command``), by attribute."""
+
+    vx: float
+    vy: float
+    yaw_rate: float
+    body_height: float
+    gait: str
+    pitch: float
+    roll: float
+
+def check_command(command: _CommandLike) -> None:
+    """Checks a command: finite, in the documented ranges, a known gait. Raises InputError."""
+
+def command_defaults() -> dict[str, Any]:
+    """The default command: vx, vy, yaw_rate, body_height, gait, pitch, roll."""
 
 def foot_position(leg: int, q: ArrayLike) -> NDArray[np.float64]:
     """Foot-centre position of one leg in the trunk frame, m, shape (3,).
@@ -47,6 +112,7 @@ def composite_inertia(
     in trunk axes in kg m^2, shape (3, 3). Includes trunk, IMU link, hips, thighs, calves, feet and
     the 12 rotors.
     """
+@final
 class Estimator:
     """Contact + 18-state Kalman filter + terrain map (paper Sec. III), one ``step`` per tick.
 
@@ -83,14 +149,14 @@ class Estimator:
         ValueError: for an unknown keyword or an invalid value (the message names the field).
     """
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         mode: str = "coupled",
         map_method: str = "fusion",
         resolution: float = 0.05,
         contact_source: Optional[str] = None,
         **kwargs: float,
-    ) -> None: ...
+    ) -> Self: ...
     def reset(self, position: ArrayLike, quaternion: ArrayLike, foot_pos_body: ArrayLike) -> None:
         """Restart at trunk ``position`` (3,) world m, ``quaternion`` (4,), feet ``foot_pos_body``
         (4, 3) in the body frame, at rest, empty map; the robot is assumed to stand on its feet."""
@@ -142,6 +208,7 @@ class Estimator:
         """Hazard along ``direction`` (2,) from the current position on the current plane; see
         :func:`find_hazard`."""
 
+@final
 class TerrainMap:
     """Standalone terrain estimator: footholds + map method + support plane.
 
@@ -152,9 +219,9 @@ class TerrainMap:
             :class:`Estimator`.
     """
 
-    def __init__(
-        self, method: str = "fusion", resolution: float = 0.05, **kwargs: float
-    ) -> None: ...
+    def __new__(
+        cls, method: str = "fusion", resolution: float = 0.05, **kwargs: float
+    ) -> Self: ...
     def recentre(self, x: float, y: float) -> None:
         """Scroll the window if (x, y) is farther than ``recentre_distance`` from its centre."""
     def update(self, feet: ArrayLike, prob: ArrayLike) -> None:
@@ -200,6 +267,7 @@ def find_hazard(
     Returns ``{"s": (3,), "s_prime": (3,), "distance": l}`` or None when no known cell qualifies."""
 
 
+@final
 class Mpc:
     """Convex single-rigid-body MPC over ground reaction forces with global and local CBF rows
     (paper Sec. IV, eq. MPC), solved by clarabel; set up once, updated in place every solve.
@@ -208,18 +276,19 @@ class Mpc:
     frame except the Euler angles); forces in the world frame, N, leg order FR, FL, RR, RL.
     Every argument left at None takes the Rust default:
     horizon 10, dt 0.034 s, q_weights (50, 50, 50, 50, 50, 200, 1, 1, 10, 10, 20, 10),
-    r_weight 1e-5, mass 12.743 kg, inertia Go1 composite at the home pose (body frame, kg m^2),
+    r_weight 1e-5, mass and inertia the robot model's Go1 composite at the home pose (13.100 kg;
+    body frame, kg m^2),
     mu 0.5, f_min 0 N, f_max 150 N, gamma 0.15 m, alpha_global 1.5 1/s, alpha_local 0.5 1/s,
     delta_pitch = delta_roll = 10 deg (in rad), global_cbf = local_cbf = True,
     slack_linear 1e5, slack_quadratic 1e6 (penalty per CBF slack: lin s + quad s^2),
-    tol 1e-7 (clarabel gap/feasibility tolerance), max_iter 50, formulation "full" ("full",
+    tol 1e-7 (clarabel gap/feasibility tolerance), max_iter 100, formulation "full" ("full",
     "sparse" or "condensed": the same QP with all variables, without swing forces and inactive
     CBF rows, or with the states also eliminated; see docs/mpc_qp.md).
     Raises ValueError naming the field for an invalid configuration.
     """
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         horizon: Optional[int] = None,
         dt: Optional[float] = None,
         q_weights: Optional[Sequence[float]] = None,
@@ -241,7 +310,7 @@ class Mpc:
         tol: Optional[float] = None,
         max_iter: Optional[int] = None,
         formulation: Optional[str] = None,
-    ) -> None: ...
+    ) -> Self: ...
     @property
     def config(self) -> dict[str, Any]:
         """The effective configuration (constructor keys; q_weights (12,), inertia (3, 3))."""
@@ -281,21 +350,118 @@ class Mpc:
         """
 
 
-CommandTuple = Tuple[float, float, float, float, str, float, float]
-BaseTuple = Tuple[ArrayLike, ArrayLike, ArrayLike, ArrayLike, ArrayLike, float]
+_BaseTuple = Tuple[ArrayLike, ArrayLike, ArrayLike, ArrayLike, ArrayLike, float]
 
 
+@final
+class Status:
+    """Diagnostics of one controller tick, read by attribute (each converted when read).
+    Vectors are lists: positions m, velocities m/s, forces N (world, leg order), angles rad."""
+
+    @property
+    def state_source(self) -> str: ...
+    @property
+    def tick(self) -> int: ...
+    @property
+    def base_position(self) -> list[float]: ...
+    @property
+    def base_velocity(self) -> list[float]: ...
+    @property
+    def rpy(self) -> list[float]: ...
+    @property
+    def plane_normal(self) -> list[float]: ...
+    @property
+    def plane_d(self) -> float: ...
+    @property
+    def contacts(self) -> list[bool]: ...
+    @property
+    def scheduled_swing(self) -> list[bool]: ...
+    @property
+    def forces(self) -> list[list[float]]: ...
+    @property
+    def mpc_solves(self) -> int: ...
+    @property
+    def qp_relaxed_count(self) -> int: ...
+    @property
+    def mpc_failures(self) -> int: ...
+    @property
+    def last_solve_time_s(self) -> float: ...
+    @property
+    def last_iterations(self) -> int: ...
+    @property
+    def last_mpc_status(self) -> str:
+        """"not_solved", "solved", "almost_solved" or "failed:<solver status>"."""
+    @property
+    def torque_saturations(self) -> int: ...
+    @property
+    def estimate_position(self) -> list[float]: ...
+    @property
+    def estimate_velocity(self) -> list[float]: ...
+    @property
+    def estimate_plane_normal(self) -> list[float]: ...
+    @property
+    def estimate_plane_d(self) -> float: ...
+    @property
+    def contact_prob(self) -> list[float]: ...
+    @property
+    def contact_estimate(self) -> list[bool]: ...
+    @property
+    def plane_cells(self) -> int: ...
+    @property
+    def hazard_solves(self) -> int: ...
+    @property
+    def hazard(self) -> Optional[dict[str, Any]]:
+        """The hazard found: ``s`` and ``s_prime`` (3,) m, ``distance`` m; or None."""
+    @property
+    def disturbance_linear(self) -> list[float]: ...
+    @property
+    def disturbance_angular(self) -> list[float]: ...
+    @property
+    def mpc_x0(self) -> list[float]: ...
+    @property
+    def mpc_x_ref0(self) -> list[float]: ...
+    @property
+    def mpc_x_pred0(self) -> list[float]: ...
+    @property
+    def mpc_execution(self) -> str:
+        """"sync" or "async"."""
+    @property
+    def mpc_latency_ticks(self) -> Optional[int]: ...
+    @property
+    def mpc_problems(self) -> int: ...
+    @property
+    def mpc_dropped_problems(self) -> int: ...
+    @property
+    def mpc_stale_count(self) -> int: ...
+    @property
+    def mpc_fallback_count(self) -> int: ...
+    @property
+    def mpc_applied_step(self) -> Optional[int]: ...
+    @property
+    def mpc_fallback(self) -> Optional[str]:
+        """None, "last_good" or "equal_load"."""
+    @property
+    def mpc_solution_age_s(self) -> Optional[float]: ...
+    @property
+    def mpc_wait_time_s(self) -> float: ...
+    def to_dict(self) -> dict[str, Any]:
+        """Every attribute in one dict (for logs)."""
+
+@final
 class Controller:
     """The Go1 locomotion controller: one 0.002 s tick per :meth:`step`.
 
     ``config`` is the nested dict of :meth:`proprio_safe.config.ControllerConfig.to_dict`
     (absent keys keep the defaults; ``mpc.execution`` "sync" | "async" and
     ``mpc.latency_ticks`` int | None choose where and when the MPC is solved). Raises
-    ValueError naming the key for a bad value. With ``mpc.execution = "async"`` the controller
+    ConfigError naming the key for an unknown key or a bad value. With ``mpc.execution = "async"`` the controller
     owns a solver thread, stopped and joined when the object is freed.
     """
 
-    def __init__(self, config: Optional[dict[str, Any]] = None) -> None: ...
+    def __new__(
+cls, config: Optional[dict[str, Any]] = None) -> Self: ...
+    def config(self) -> dict[str, Any]:
+        """The configuration the controller runs, as the full nested dict."""
     def reset(self, quaternion: ArrayLike, q: ArrayLike, position: ArrayLike) -> None:
         """Restarts gait, reference, MPC and estimator at trunk ``position`` (world, m), with the
         IMU ``quaternion`` (w, x, y, z) and the 12 joint angles ``q`` (rad) of a robot standing
@@ -308,8 +474,8 @@ class Controller:
         q: ArrayLike,
         dq: ArrayLike,
         foot_force: ArrayLike,
-        command: CommandTuple,
-        base: Optional[BaseTuple] = None,
+        command: _CommandLike,
+        base: Optional[_BaseTuple] = None,
     ) -> Tuple[
         NDArray[np.float64],
         NDArray[np.float64],
@@ -318,35 +484,29 @@ class Controller:
         NDArray[np.float64],
     ]:
         """One tick from the LowState fields (SI units, motor order FR, FL, RR, RL x hip, thigh,
-        calf) and ``command`` = (vx m/s, vy m/s, yaw rate rad/s, body height m, gait name,
-        pitch offset rad, roll offset rad). ``base`` = (position, quaternion, velocity (world),
+        calf) and ``command`` (read by attribute: vx m/s, vy m/s, yaw_rate rad/s, body_height m,
+        gait name, pitch and roll offsets rad). ``base`` = (position, quaternion, velocity (world),
         omega (body), plane normal, plane d) is required when the state source is "truth".
         Returns (tau N m, q rad, dq rad/s, kp, kd), each (12,), finite and within the torque
-        limits. Raises ValueError naming the field for a non-finite or mis-shaped input.
+        limits. Raises InputError naming the field for a non-finite or mis-shaped input.
         Releases the GIL while the tick runs (the inputs are copied first)."""
     def mpc_stats(self) -> dict[str, Any]:
         """``solves``, ``last_solve_time_s``, ``last_iterations``, ``qp_relaxed_count``."""
     def scheduled_swing(self) -> Tuple[bool, bool, bool, bool]:
         """Legs the estimator was told the controller swung in the last tick (leg order)."""
-    def status(self) -> dict[str, Any]:
-        """Diagnostics of the last tick: state source, base state used, contacts, forces (world,
-        N), MPC counters and the last initial state / reference / prediction, disturbance
-        estimates, estimator outputs (position, velocity, plane, contact probabilities and
-        decisions, plane cells), the hazard found (``s``, ``s_prime``, ``distance``) or None,
-        ``hazard_solves`` and ``torque_saturations``; the MPC execution: ``mpc_execution``
-        ("sync" | "async"), ``mpc_latency_ticks`` (int | None), ``mpc_problems``,
-        ``mpc_dropped_problems``, ``mpc_stale_count``, ``mpc_fallback_count``,
-        ``mpc_applied_step`` (int | None), ``mpc_fallback`` (None | "last_good" |
-        "equal_load"), ``mpc_solution_age_s`` (s | None) and ``mpc_wait_time_s`` (s)."""
+    def status(self) -> Status:
+        """Diagnostics of the last tick (a copy; see :class:`Status`)."""
     def map_arrays(self) -> dict[str, Any]:
         """The estimator's terrain map window (see :meth:`Estimator.map_arrays`)."""
 
 
+@final
 class Proprioception:
     """The controller's estimation pipeline alone (contact fusion, coupled Kalman filter,
     terrain map, support plane), for replaying recorded LowState streams."""
 
-    def __init__(self, config: Optional[dict[str, Any]] = None) -> None: ...
+    def __new__(
+cls, config: Optional[dict[str, Any]] = None) -> Self: ...
     def reset(self, quaternion: ArrayLike, q: ArrayLike, position: ArrayLike) -> None:
         """Restarts at trunk ``position`` (world, m), standing on four feet."""
     def step(

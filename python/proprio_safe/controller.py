@@ -17,6 +17,7 @@ import numpy as np
 
 from . import _core
 from .config import ControllerConfig
+from .errors import InputError
 from .lowlevel import LowState, MotorCommand
 
 GAITS = ("stand", "trot", "walk", "pace", "bound")
@@ -43,9 +44,12 @@ def latency_ticks_for(solve_time_s: float, dt: float = 0.002) -> int:
     return max(0, math.ceil(solve_time_s / dt - 1e-9))
 
 
+_COMMAND_DEFAULTS: dict[str, Any] = _core.command_defaults()
+
+
 @dataclass(frozen=True)
 class Command:
-    """A user command.
+    """A user command; defaults (trotting in place at 0.28 m) and ranges are the core's.
 
     Attributes:
         vx: forward velocity in the heading frame, m/s.
@@ -57,31 +61,24 @@ class Command:
         roll: body roll offset from the slope-aligned attitude, rad.
     """
 
-    vx: float = 0.0
-    vy: float = 0.0
-    yaw_rate: float = 0.0
-    body_height: float = 0.28
-    gait: str = "trot"
-    pitch: float = 0.0
-    roll: float = 0.0
+    vx: float = _COMMAND_DEFAULTS["vx"]
+    vy: float = _COMMAND_DEFAULTS["vy"]
+    yaw_rate: float = _COMMAND_DEFAULTS["yaw_rate"]
+    body_height: float = _COMMAND_DEFAULTS["body_height"]
+    gait: str = _COMMAND_DEFAULTS["gait"]
+    pitch: float = _COMMAND_DEFAULTS["pitch"]
+    roll: float = _COMMAND_DEFAULTS["roll"]
 
     def validate(self) -> Command:
-        """Checks the command; returns self. Raises ValueError naming the field."""
-        for name, lo, hi in (
-            ("vx", -2.0, 2.0),
-            ("vy", -1.0, 1.0),
-            ("yaw_rate", -3.0, 3.0),
-            ("body_height", 0.15, 0.40),
-            ("pitch", -0.6, 0.6),
-            ("roll", -0.6, 0.6),
-        ):
+        """Checks the command by the core (finite, in range, a known gait); returns self.
+        Raises :class:`~proprio_safe.errors.InputError` (a ValueError) naming the field."""
+        for name in ("vx", "vy", "yaw_rate", "body_height", "pitch", "roll"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ValueError(f"command.{name}: {v!r} is not a finite number")
-            if not lo <= v <= hi:
-                raise ValueError(f"command.{name}: {v} is outside [{lo}, {hi}]")
-        if self.gait not in GAITS:
-            raise ValueError(f"command.gait: {self.gait!r} is not one of {', '.join(GAITS)}")
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise InputError(f"command.{name}: {v!r} is not a finite number")
+        if not isinstance(self.gait, str):
+            raise InputError(f"command.gait: {self.gait!r} is not one of {', '.join(GAITS)}")
+        _core.check_command(self)
         return self
 
 
@@ -157,12 +154,12 @@ class Controller:
     ) -> MotorCommand:
         """One control tick (0.002 s). Returns the 12 motor commands.
 
-        Raises ValueError naming the field when an input is missing, mis-shaped or not finite;
-        never returns a non-finite command.
+        Raises :class:`~proprio_safe.errors.InputError` (a ValueError) naming the field when an
+        input is missing, mis-shaped or not finite (the command is checked by the core); never
+        returns a non-finite command.
         """
-        command.validate()
         if self.state_source == "truth" and base is None:
-            raise ValueError("base: state_source is 'truth' but no base state was supplied")
+            raise InputError("base: state_source is 'truth' but no base state was supplied")
         base_tuple = None
         if base is not None and self.state_source == "truth":
             base_tuple = (
@@ -180,15 +177,7 @@ class Controller:
             np.asarray(state.q, float),
             np.asarray(state.dq, float),
             np.asarray(state.foot_force, float),
-            (
-                float(command.vx),
-                float(command.vy),
-                float(command.yaw_rate),
-                float(command.body_height),
-                command.gait,
-                float(command.pitch),
-                float(command.roll),
-            ),
+            command,
             base_tuple,
         )
         st = self._core.mpc_stats()
@@ -213,12 +202,13 @@ class Controller:
         cell (r, c) has its centre at (x0 + (c + 0.5) res, y0 + (r + 0.5) res)."""
         return dict(self._core.map_arrays())
 
-    def status(self) -> dict[str, Any]:
-        """Diagnostics of the last tick: state source, base estimate, plane, MPC counters;
+    def status(self) -> _core.Status:
+        """Diagnostics of the last tick, read by attribute (``status.estimate_position``;
+        ``status.to_dict()`` for logs): state source, base estimate, plane, MPC counters;
         among them the MPC execution (``mpc_execution``, ``mpc_latency_ticks``), problems built
         (``mpc_problems``) and superseded unsolved (``mpc_dropped_problems``), ticks on a
         fallback (``mpc_fallback_count``; ``mpc_fallback`` of this tick: None, "last_good" or
         "equal_load") and past the horizon (``mpc_stale_count``), the applied horizon step
         (``mpc_applied_step``), the applied solution's age (``mpc_solution_age_s``, s) and the
         time the tick waited for the solver thread (``mpc_wait_time_s``, s)."""
-        return dict(self._core.status())
+        return self._core.status()

@@ -13,6 +13,7 @@ import numpy as np
 
 from . import _core
 from .config import ControllerConfig
+from .errors import InputError
 from .lowlevel import LowState
 
 
@@ -53,7 +54,7 @@ class Proprioception:
         if scheduled_swing is not None:
             swing = [bool(v) for v in np.asarray(scheduled_swing).reshape(-1)]
             if len(swing) != 4:
-                raise ValueError(
+                raise InputError(
                     f"scheduled_swing: {len(swing)} values (expected 4, leg order FR, FL, RR, RL)"
                 )
         return dict(
@@ -111,7 +112,7 @@ def replay(
         if swings is not None:
             swing = next(swings, None)
             if swing is None:
-                raise ValueError(
+                raise InputError(
                     f"scheduled_swing: ends at tick {k} (expected one entry per state)"
                 )
         est = pipe.step(state, swing)

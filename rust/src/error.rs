@@ -31,8 +31,59 @@ pub enum Error {
         field: &'static str,
         reason: &'static str,
     },
+    /// A configuration key that the schema does not have; `expected` lists the valid ones.
+    UnknownKey { path: String, expected: String },
+    /// A name (of an enum-like configuration value) that is not one of `expected`.
+    UnknownName {
+        field: &'static str,
+        got: String,
+        expected: String,
+    },
+    /// A configuration value of the wrong kind (a string for a number, ...).
+    WrongType {
+        field: &'static str,
+        expected: &'static str,
+        got: String,
+    },
+    /// A configuration value outside its schema bounds; `bounds` is written as an interval,
+    /// e.g. `(0, 3]` (round bracket: open end).
+    OutOfBounds {
+        field: &'static str,
+        value: f64,
+        bounds: String,
+    },
     /// The QP solver failed to set up or to return a usable solution.
     Solver { stage: &'static str, detail: String },
+}
+
+/// The three families of errors, one Python exception class each (`proprio_safe.errors`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ErrorKind {
+    /// The configuration was unknown, of the wrong kind, out of range or inconsistent.
+    Config,
+    /// A per-tick input (sensor reading, command, base state) was missing, mis-shaped or bad.
+    Input,
+    /// The QP solver failed.
+    Solver,
+}
+
+impl Error {
+    /// The family of this error. Range and finiteness errors are input errors here; a
+    /// configuration path reports every error of its own as [`ErrorKind::Config`].
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            Error::InvalidConfig { .. }
+            | Error::UnknownKey { .. }
+            | Error::UnknownName { .. }
+            | Error::WrongType { .. }
+            | Error::OutOfBounds { .. } => ErrorKind::Config,
+            Error::Solver { .. } => ErrorKind::Solver,
+            Error::NonFinite { .. }
+            | Error::NonFiniteAt { .. }
+            | Error::OutOfRange { .. }
+            | Error::BadLength { .. } => ErrorKind::Input,
+        }
+    }
 }
 
 impl fmt::Display for Error {
@@ -67,6 +118,24 @@ impl fmt::Display for Error {
                 expected,
             } => write!(f, "{field}: got {got} values, expected {expected}"),
             Error::InvalidConfig { field, reason } => write!(f, "{field}: {reason}"),
+            Error::UnknownKey { path, expected } => {
+                write!(f, "{path}: unknown key (expected one of {expected})")
+            }
+            Error::UnknownName {
+                field,
+                got,
+                expected,
+            } => write!(f, "{field}: {got:?} is not one of {expected}"),
+            Error::WrongType {
+                field,
+                expected,
+                got,
+            } => write!(f, "{field}: expected {expected}, got {got}"),
+            Error::OutOfBounds {
+                field,
+                value,
+                bounds,
+            } => write!(f, "{field}: value {value} is outside {bounds}"),
             Error::Solver { stage, detail } => {
                 write!(f, "QP solver failed during {stage}: {detail}")
             }
@@ -88,10 +157,15 @@ pub fn check_finite(field: &'static str, value: f64) -> Result<f64> {
     }
 }
 
-/// Checks every element of `values` is finite; the error names `field` and the bad value.
+/// Checks every element of `values` is finite; the error names `field`, the index and the bad
+/// value.
 pub fn check_all_finite(field: &'static str, values: &[f64]) -> Result<()> {
-    match values.iter().find(|v| !v.is_finite()) {
-        Some(&value) => Err(Error::NonFinite { field, value }),
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(index) => Err(Error::NonFiniteAt {
+            field,
+            index,
+            value: values[index],
+        }),
         None => Ok(()),
     }
 }
@@ -116,7 +190,7 @@ mod tests {
     #[test]
     fn non_finite_error_names_field_and_value() {
         let e = check_all_finite("state.q", &[0.0, f64::NAN]).unwrap_err();
-        assert!(e.to_string().starts_with("state.q: value NaN"));
+        assert!(e.to_string().starts_with("state.q[1]: value NaN"), "{e}");
     }
 
     #[test]

@@ -631,7 +631,7 @@ impl LegChain {
 }
 
 /// Joint torques that hold the links of `leg` against gravity at joint angles `q`, N m, given
-/// gravity in the trunk frame (`R^T (0, 0, -9.81)`). Adding them to a stance leg's
+/// gravity in the trunk frame (`R^T (0, 0, -GRAVITY)`). Adding them to a stance leg's
 /// `-J^T R^T f` makes the ground force equal `f` (the MPC's model carries the legs' mass in
 /// the whole-body mass); without them each stance foot also pushes the leg's own weight.
 pub fn leg_gravity_compensation(
@@ -720,6 +720,15 @@ pub fn composite_inertia(q: &[Vector3<f64>; NUM_LEGS]) -> CompositeInertia {
 
 /// The menagerie / SDK home pose (hip, thigh, calf) = (0, 0.9, -1.8) rad.
 pub const HOME_POSE: [f64; JOINTS_PER_LEG] = [0.0, 0.9, -1.8];
+
+/// Gravitational acceleration, m/s^2 (world -z): the one value every model of the crate uses.
+pub const GRAVITY: f64 = 9.81;
+
+/// Mass, CoM and composite inertia of the robot at [`HOME_POSE`]: the defaults of the MPC's
+/// rigid-body model and of the controller's CoM offset.
+pub fn home_composite() -> CompositeInertia {
+    composite_inertia(&[Vector3::from(HOME_POSE); NUM_LEGS])
+}
 
 #[cfg(test)]
 mod tests {

@@ -9,7 +9,7 @@ use nalgebra::{Matrix3, Rotation3, Vector2, Vector3};
 
 use crate::error::{check_all_finite, check_finite, Error, Result};
 use crate::plane::Plane;
-use crate::robot::{is_reachable, nominal_foot_anchor, Leg, FOOT_RADIUS};
+use crate::robot::{is_reachable, nominal_foot_anchor, Leg, FOOT_RADIUS, GRAVITY};
 
 /// Default swing apex above the higher of lift-off and touchdown, m (feasibility study: 0.08;
 /// 0.04-0.12 also worked).
@@ -25,7 +25,7 @@ pub struct RaibertParams {
     /// Clamp of each component (forward, lateral in the heading frame) of the offset from the hip
     /// point, m. Default 0.2.
     pub max_offset_m: f64,
-    /// Gravity, m/s^2. Default 9.81.
+    /// Gravity, m/s^2. Default [`GRAVITY`].
     pub gravity: f64,
     /// Foot sphere radius, m: targets are foot-centre positions. Default 0.02 (URDF; the
     /// menagerie model uses 0.023).
@@ -41,7 +41,7 @@ impl Default for RaibertParams {
             velocity_gain_s: 0.1,
             centrifugal_gain: 0.5,
             max_offset_m: 0.2,
-            gravity: 9.81,
+            gravity: GRAVITY,
             foot_radius_m: FOOT_RADIUS,
             reach_margin_rad: 0.05,
         }
@@ -437,7 +437,7 @@ mod tests {
             .unwrap();
         let angle = 1.0 * (T_ST / 2.0);
         let hip = turning.position.xy() + rot2(angle, nominal_foot_anchor(Leg::FL).xy());
-        let expected = hip + Vector2::new(vx * T_ST / 2.0, -0.5 * h / 9.81 * vx * 1.0);
+        let expected = hip + Vector2::new(vx * T_ST / 2.0, -0.5 * h / GRAVITY * vx * 1.0);
         assert!((f.position.xy() - expected).norm() < 1e-12);
     }
 

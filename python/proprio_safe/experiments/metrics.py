@@ -100,23 +100,23 @@ class WalkScorer:
         self.ticks = 0
         self.maps = MapArchive()
 
-    def update(self, truth: Any, status: dict[str, Any]) -> None:
+    def update(self, truth: Any, status: Any) -> None:
         """One tick: ``truth`` from ``Go1Sim.truth()``, ``status`` from ``Controller.status()``."""
         self.ticks += 1
         p = np.asarray(truth.base_pos)
         self.path.append(p[:2].copy())
-        self.pos_err.append(np.abs(np.asarray(status["estimate_position"]) - p))
+        self.pos_err.append(np.abs(np.asarray(status.estimate_position) - p))
         self.vel_err.append(
-            np.abs(np.asarray(status["estimate_velocity"]) - np.asarray(truth.base_lin_vel_world))
+            np.abs(np.asarray(status.estimate_velocity) - np.asarray(truth.base_lin_vel_world))
         )
         n_true = np.asarray(self.scene.normal_at(float(p[0]), float(p[1])), dtype=float)
-        n_est = np.asarray(status["estimate_plane_normal"], dtype=float)
+        n_est = np.asarray(status.estimate_plane_normal, dtype=float)
         cosang = _clip_unit(float(n_true @ n_est / np.linalg.norm(n_est)))
         self.plane_err_deg.append(math.degrees(math.acos(cosang)))
-        est_c = np.asarray(status["contact_estimate"], dtype=bool)
+        est_c = np.asarray(status.contact_estimate, dtype=bool)
         self.contact_hits += int(np.sum(est_c == np.asarray(truth.foot_contact, dtype=bool)))
         self.contact_total += 4
-        if status.get("hazard") is not None:
+        if status.hazard is not None:
             self.hazard_ticks += 1
         if self.scene.cliff_edges:
             margin = self._edge_margin(p[:2])
@@ -178,15 +178,15 @@ class WalkScorer:
         out.update(self.maps.score(self.scene, np.asarray(self.path)))
         return out
 
-    def safety(self, status: dict[str, Any]) -> dict[str, Any]:
+    def safety(self, status: Any) -> dict[str, Any]:
         """The ``safety`` block of the walk JSON."""
-        solves = max(1, int(status["mpc_solves"]))
+        solves = max(1, int(status.mpc_solves))
         return {
             "hazard_detected": self.hazard_ticks > 0,
             "min_margin_to_edge_m": float(min(self.margins)) if self.margins else None,
-            "cbf_active_fraction": int(status["hazard_solves"]) / solves,
+            "cbf_active_fraction": int(status.hazard_solves) / solves,
             "max_pitch_roll_error_deg": float(max(self.attitude_err_deg))
             if self.attitude_err_deg
             else math.nan,
-            "qp_relaxed_count": int(status["qp_relaxed_count"]),
+            "qp_relaxed_count": int(status.qp_relaxed_count),
         }

@@ -273,15 +273,15 @@ class CliffLog:
             self.speed.append(float(np.linalg.norm(truth.base_lin_vel_world[:2])))
         if self.tick % STATUS_EVERY == 0:
             st = controller.status()
-            hz = st["hazard"]
+            hz = st.hazard
             self.status_t.append(float(sim.time))
             self.hazard.append(
                 None
                 if hz is None
                 else ([float(v) for v in hz["s"]], [float(v) for v in hz["s_prime"]])
             )
-            self.relaxed.append(int(st["qp_relaxed_count"]))
-            forces = np.asarray(st["forces"], dtype=float)
+            self.relaxed.append(int(st.qp_relaxed_count))
+            forces = np.asarray(st.forces, dtype=float)
             self.max_abs_force = max(self.max_abs_force, float(np.max(np.abs(forces))))
         if self.forward is not None and self.tick % self.forward_every == 0:
             self.forward(sim, controller)

@@ -192,7 +192,7 @@ def run_walk(
             recorder.base_pos.append(np.array(truth.base_pos))
             recorder.base_rpy.append(rpy_of(truth.base_quat))
             recorder.base_vel_body.append(r.T @ truth.base_lin_vel_world)
-            recorder.est_pos.append(np.array(controller.status()["estimate_position"]))
+            recorder.est_pos.append(np.array(controller.status().estimate_position))
             recorder.command.append((cmd.vx, cmd.vy, cmd.yaw_rate))
             recorder.terrain_z.append(truth.terrain_height_under_base)
         if sim.fell():
@@ -229,12 +229,12 @@ def run_walk(
             "max": float(np.max(solve_ms)) if solve_ms.size else math.nan,
             "count": int(solve_ms.size),
         },
-        "qp_relaxed_count": int(status["qp_relaxed_count"]),
+        "qp_relaxed_count": int(status.qp_relaxed_count),
         "realtime_factor": sim_time / wall if wall > 0 else math.nan,
         "max_abs_torque_nm": max_tau,
         "state_source": cfg.state_source,
         "estimator": {"mode": cfg.estimator.mode, "map_method": cfg.estimator.map_method},
-        "torque_saturations": int(status["torque_saturations"]),
+        "torque_saturations": int(status.torque_saturations),
         "seed": seed,
         "estimation": scorer.estimation(),
         "safety": scorer.safety(status),

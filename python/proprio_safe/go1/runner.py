@@ -103,7 +103,7 @@ class StepController(Protocol):
 
     def step(self, state: LowState, command: Command) -> MotorCommand: ...
 
-    def status(self) -> dict[str, Any]: ...
+    def status(self) -> Any: ...
 
 
 def _peer_of(link: Link) -> Optional[list[Any]]:
@@ -335,7 +335,8 @@ class OnboardRunner:
             user = self._user_command(now)
             try:
                 cmd = self._controller.step(latest, user)
-                status = self._controller.status() if self._log is not None else None
+                st = self._controller.status() if self._log is not None else None
+                status = st if st is None or isinstance(st, Mapping) else st.to_dict()
             except Exception as exc:  # any controller failure ends in damping
                 self._controller_failed(exc, now)
                 return None, user, None, SAFETY_CONTROLLER

@@ -7,8 +7,8 @@ use crate::error::{check_finite, Error, Result};
 use crate::estimator::EstimatorConfig;
 use crate::gait::{GaitKind, GaitParams};
 use crate::mpc::MpcConfig;
-use crate::robot::{composite_inertia, HOME_POSE, NUM_LEGS};
-use crate::swing::RaibertParams;
+use crate::robot::home_composite;
+use crate::swing::{RaibertParams, DEFAULT_APEX_HEIGHT_M};
 use crate::terrain::HazardConfig;
 
 use super::disturbance::DisturbanceConfig;
@@ -140,25 +140,18 @@ pub struct ControllerConfig {
 
 impl Default for ControllerConfig {
     fn default() -> Self {
-        let home = [Vector3::from(HOME_POSE); NUM_LEGS];
-        let body = composite_inertia(&home);
-        let mpc = MpcConfig {
-            mass: body.mass,
-            inertia: body.inertia,
-            ..MpcConfig::default()
-        };
         Self {
             dt: 0.002,
             state_source: StateSource::Estimate,
-            mpc,
+            mpc: MpcConfig::default(),
             solve_every_ticks: 8,
             mpc_execution: MpcExecution::Sync,
             mpc_latency_ticks: None,
-            com_offset: body.com,
+            com_offset: home_composite().com,
             gaits: GaitTable::default(),
             raibert: RaibertParams::default(),
             swing: SwingGains::default(),
-            apex_height: 0.08,
+            apex_height: DEFAULT_APEX_HEIGHT_M,
             xy_clamp: 0.10,
             yaw_clamp: 0.20,
             max_accel: 1.0,
@@ -186,7 +179,14 @@ fn positive(field: &'static str, value: f64, max: f64) -> Result<()> {
 
 impl ControllerConfig {
     /// Checks every value; errors name the field.
+    /// The schema's bounds first (`controller::schema`), then the components' own checks and
+    /// the cross-field rules; errors name the schema key where there is one.
     pub fn validate(&self) -> Result<()> {
+        super::schema::check_bounds(self)?;
+        self.validate_components().map_err(super::schema::user_error)
+    }
+
+    fn validate_components(&self) -> Result<()> {
         positive("controller.dt", self.dt, 0.02)?;
         self.mpc.validate()?;
         if self.mpc.dt < self.dt {

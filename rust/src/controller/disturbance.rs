@@ -124,7 +124,7 @@ mod tests {
             levers: &levers,
             inv_inertia_world: &inv,
             mass: 13.0,
-            gravity: 9.81,
+            gravity: crate::robot::GRAVITY,
         };
         // True dynamics: the model plus a -0.5 m/s^2 drag along x.
         let a_true = Vector3::new(-0.5, 0.0, 128.0 / 13.0 - 9.81);

@@ -31,7 +31,7 @@ impl Default for SensorInput {
         Self {
             quaternion: [1.0, 0.0, 0.0, 0.0],
             gyroscope: [0.0; 3],
-            accelerometer: [0.0, 0.0, 9.81],
+            accelerometer: [0.0, 0.0, crate::robot::GRAVITY],
             q: [0.0; NUM_JOINTS],
             dq: [0.0; NUM_JOINTS],
             foot_force: [0.0; 4],
@@ -110,13 +110,15 @@ pub struct UserCommand {
 }
 
 impl Default for UserCommand {
+    /// Zero velocity at 0.28 m in a trot (trotting in place): the default every Python
+    /// `Command` has carried into the controller, so walks that leave `gait` out trot.
     fn default() -> Self {
         Self {
             vx: 0.0,
             vy: 0.0,
             yaw_rate: 0.0,
             body_height: 0.28,
-            gait: GaitKind::Stand,
+            gait: GaitKind::Trot,
             pitch: 0.0,
             roll: 0.0,
         }

@@ -15,6 +15,7 @@ mod mpc_worker;
 pub mod plan;
 pub mod proprioception;
 pub mod reference;
+pub mod schema;
 mod status;
 
 use nalgebra::{Matrix3, Rotation3, SVector, Vector2, Vector3};

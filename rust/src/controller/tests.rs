@@ -72,7 +72,10 @@ fn a_late_solution_is_applied_at_the_horizon_step_of_its_age() {
     let s0 = sensors(0);
     c.reset(Vector3::new(0.0, 0.0, 0.285), s0.quaternion, &s0.q)
         .unwrap();
-    let stand = UserCommand::default();
+    let stand = UserCommand {
+        gait: crate::gait::GaitKind::Stand,
+        ..UserCommand::default()
+    };
     let mut seen = [false; 3];
     for k in 0..400u64 {
         c.step(&sensors(k), &stand, None).unwrap();

@@ -45,8 +45,8 @@ use process::KalmanState;
 use stance::StanceTrust;
 pub use stance::StanceTrustConfig;
 
-/// Standard gravity, m/s^2 (world z up).
-pub const GRAVITY: f64 = 9.81;
+/// Standard gravity, m/s^2 (world z up; the robot model's value).
+pub use crate::robot::GRAVITY;
 
 /// Whether terrain information feeds back into contact and state estimation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

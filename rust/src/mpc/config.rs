@@ -1,12 +1,20 @@
-//! MPC parameters with documented defaults (paper Table I for the CBFs; the Go1 trot numbers
-//! from the project's MPC feasibility study for the rest).
+//! MPC parameters with documented defaults (paper Table I for the CBFs; a parameter set known
+//! to trot a Go1 in MuJoCo for the rest; mass and inertia from the robot model).
 
 use nalgebra::Matrix3;
 
 use crate::error::{Error, Result};
+use crate::robot::home_composite;
 
 /// Gravitational acceleration used by the model's affine term C_d, m/s^2 (world -z).
-pub const GRAVITY: f64 = 9.81;
+pub use crate::robot::GRAVITY;
+
+/// Largest prediction horizon N (the condensed formulation allows [`CONDENSED_MAX_HORIZON`]).
+pub const MAX_HORIZON: usize = 200;
+
+/// Largest friction coefficient accepted: above 3 the pyramid no longer limits any force a
+/// 150 N foot can push, and no surface the robot walks on comes near it.
+pub const MAX_MU: f64 = 3.0;
 
 /// Control-barrier-function rows of the QP (paper Sec. IV-A and IV-B, Table I).
 #[derive(Debug, Clone, PartialEq)]
@@ -100,11 +108,11 @@ pub struct MpcConfig {
     pub q_weights: [f64; 12],
     /// Weight R on every force component (force in N). Default 1e-5.
     pub r_weight: f64,
-    /// Total robot mass, kg. Default 12.743 (Go1 model).
+    /// Total robot mass, kg. Default: the Go1 composite of the robot model
+    /// ([`crate::robot::home_composite`]).
     pub mass: f64,
     /// Composite inertia of the whole robot about its COM in the body frame, kg m^2 (full,
-    /// symmetric positive definite). Default: Go1 at the home pose, Ixx 0.1268, Iyy 0.3940,
-    /// Izz 0.4229, Ixy -0.0004, Ixz -0.0143, Iyz -0.0001.
+    /// symmetric positive definite). Default: the robot model's Go1 at the home pose.
     pub inertia: Matrix3<f64>,
     /// Friction coefficient of the pyramid in the plane frame. Default 0.5.
     pub mu: f64,
@@ -120,7 +128,7 @@ pub struct MpcConfig {
     pub slack_quadratic: f64,
     /// Clarabel gap and feasibility tolerance (tol_gap_abs, tol_gap_rel, tol_feas). Default 1e-7.
     pub tol: f64,
-    /// Clarabel iteration limit. Default 50.
+    /// Clarabel iteration limit. Default 100 (the value every controller run so far used).
     pub max_iter: u32,
     /// QP formulation. Default [`MpcFormulation::Full`] (the reduced ones did not measure faster
     /// with the CBF rows active, see docs/mpc_qp.md); `Condensed` needs horizon <=
@@ -130,12 +138,12 @@ pub struct MpcConfig {
 
 /// Go1 composite inertia about the whole-robot COM at the home pose, body frame, kg m^2.
 pub fn go1_composite_inertia() -> Matrix3<f64> {
-    let (ixx, iyy, izz, ixy, ixz, iyz) = (0.1268, 0.3940, 0.4229, -0.0004, -0.0143, -0.0001);
-    Matrix3::new(ixx, ixy, ixz, ixy, iyy, iyz, ixz, iyz, izz)
+    home_composite().inertia
 }
 
 impl Default for MpcConfig {
     fn default() -> Self {
+        let body = home_composite();
         Self {
             horizon: 10,
             dt: 0.034,
@@ -143,8 +151,8 @@ impl Default for MpcConfig {
                 50.0, 50.0, 50.0, 50.0, 50.0, 200.0, 1.0, 1.0, 10.0, 10.0, 20.0, 10.0,
             ],
             r_weight: 1e-5,
-            mass: 12.743,
-            inertia: go1_composite_inertia(),
+            mass: body.mass,
+            inertia: body.inertia,
             mu: 0.5,
             f_min: 0.0,
             f_max: 150.0,
@@ -152,7 +160,7 @@ impl Default for MpcConfig {
             slack_linear: 1e5,
             slack_quadratic: 1e6,
             tol: 1e-7,
-            max_iter: 50,
+            max_iter: 100,
             formulation: MpcFormulation::default(),
         }
     }
@@ -187,12 +195,12 @@ fn non_negative(field: &'static str, value: f64, max: f64) -> Result<()> {
 impl MpcConfig {
     /// Checks every parameter; the error names the field (e.g. `mpc.mu`).
     pub fn validate(&self) -> Result<()> {
-        if !(1..=200).contains(&self.horizon) {
+        if !(1..=MAX_HORIZON).contains(&self.horizon) {
             return Err(Error::OutOfRange {
                 field: "mpc.horizon",
                 value: self.horizon as f64,
                 min: 1.0,
-                max: 200.0,
+                max: MAX_HORIZON as f64,
             });
         }
         if self.formulation == MpcFormulation::Condensed && self.horizon > CONDENSED_MAX_HORIZON {
@@ -211,7 +219,7 @@ impl MpcConfig {
         positive("mpc.r_weight", self.r_weight, 1e8)?;
         positive("mpc.mass", self.mass, 1e4)?;
         self.validate_inertia()?;
-        positive("mpc.mu", self.mu, 10.0)?;
+        positive("mpc.mu", self.mu, MAX_MU)?;
         non_negative("mpc.f_min", self.f_min, 1e5)?;
         positive("mpc.f_max", self.f_max, 1e5)?;
         if self.f_min >= self.f_max {

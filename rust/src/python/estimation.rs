@@ -3,11 +3,10 @@
 
 use nalgebra::{Vector2, Vector3};
 use numpy::{AllowTypeChange, PyArray1, PyArrayLike1, PyArrayLike2, PyArrayMethods};
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use super::to_py_err;
+use super::{config_err_msg, input_err, to_py_err};
 use crate::contact::ContactSource;
 use crate::estimator::{EstimatorConfig, EstimatorInput, EstimatorMode, StateEstimator};
 use crate::terrain::{
@@ -22,7 +21,7 @@ type Array1<'py> = PyArrayLike1<'py, f64, AllowTypeChange>;
 fn feet4(field: &str, a: &Array2<'_>) -> PyResult<[Vector3<f64>; 4]> {
     let v = a.as_array();
     if v.shape() != [4, 3] {
-        return Err(PyValueError::new_err(format!(
+        return Err(input_err(format!(
             "{field}: shape {:?}, expected (4, 3) (legs FR, FL, RR, RL x xyz)",
             v.shape()
         )));
@@ -35,7 +34,7 @@ fn feet4(field: &str, a: &Array2<'_>) -> PyResult<[Vector3<f64>; 4]> {
 fn vec_n<const N: usize>(field: &str, a: &Array1<'_>) -> PyResult<[f64; N]> {
     let v = a.as_array();
     if v.len() != N {
-        return Err(PyValueError::new_err(format!(
+        return Err(input_err(format!(
             "{field}: got {} values, expected {N}",
             v.len()
         )));
@@ -45,7 +44,7 @@ fn vec_n<const N: usize>(field: &str, a: &Array1<'_>) -> PyResult<[f64; N]> {
 
 fn bools4(field: &str, v: &[bool]) -> PyResult<[bool; 4]> {
     <[bool; 4]>::try_from(v)
-        .map_err(|_| PyValueError::new_err(format!("{field}: got {} values, expected 4", v.len())))
+        .map_err(|_| input_err(format!("{field}: got {} values, expected 4", v.len())))
 }
 
 fn parse_method(s: &str) -> PyResult<MapMethod> {
@@ -53,7 +52,7 @@ fn parse_method(s: &str) -> PyResult<MapMethod> {
         "fusion" => Ok(MapMethod::Fusion),
         "point" => Ok(MapMethod::PointUpdate),
         "local-slope" => Ok(MapMethod::LocalSlope),
-        _ => Err(PyValueError::new_err(format!(
+        _ => Err(config_err_msg(format!(
             "map_method: {s:?}, expected \"fusion\", \"point\" or \"local-slope\""
         ))),
     }
@@ -69,7 +68,7 @@ fn set_terrain(cfg: &mut TerrainConfig, key: &str, v: f64) -> PyResult<bool> {
         }
         "min_plane_cells" => {
             if !(v.fract() == 0.0 && (0.0..=1e6).contains(&v)) {
-                return Err(PyValueError::new_err(format!(
+                return Err(config_err_msg(format!(
                     "min_plane_cells: {v}, expected a whole number >= 3"
                 )));
             }
@@ -130,7 +129,7 @@ fn set_estimator(cfg: &mut EstimatorConfig, key: &str, v: f64) -> bool {
 }
 
 fn unknown_key(key: &str) -> PyErr {
-    PyValueError::new_err(format!(
+    config_err_msg(format!(
         "unknown keyword argument {key:?} (see the _core.pyi stub)"
     ))
 }
@@ -221,7 +220,7 @@ impl PyEstimator {
             "coupled" => EstimatorMode::Coupled,
             "decoupled" => EstimatorMode::Decoupled,
             _ => {
-                return Err(PyValueError::new_err(format!(
+                return Err(config_err_msg(format!(
                     "mode: {mode:?}, expected \"coupled\" or \"decoupled\""
                 )))
             }
@@ -233,7 +232,7 @@ impl PyEstimator {
             Some("fused") => cfg.contact.source = ContactSource::Fused,
             Some("force-only") => cfg.contact.source = ContactSource::ForceOnly,
             Some(s) => {
-                return Err(PyValueError::new_err(format!(
+                return Err(config_err_msg(format!(
                     "contact_source: {s:?}, expected \"fused\" or \"force-only\""
                 )))
             }
@@ -503,8 +502,8 @@ fn find_hazard<'py>(
         let e = e.borrow();
         return hazard_dict(py, e.inner.map(), position, direction, &plane, &cfg);
     }
-    Err(PyValueError::new_err(
-        "terrain_map: expected a TerrainMap or an Estimator",
+    Err(input_err(
+        "terrain_map: expected a TerrainMap or an Estimator".into(),
     ))
 }
 

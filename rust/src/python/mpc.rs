@@ -2,11 +2,10 @@
 
 use nalgebra::{Matrix3, SVector, Vector2, Vector3};
 use numpy::{AllowTypeChange, PyArray1, PyArrayLike1, PyArrayLike2, PyArrayLike3, PyArrayMethods};
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use super::to_py_err;
+use super::{input_err, to_py_err};
 use crate::mpc::{
     CbfConfig, CscParts, GlobalCbfInput, LocalCbfInput, Mpc, MpcConfig, MpcFormulation,
 };
@@ -16,7 +15,7 @@ type Array1<'py> = PyArrayLike1<'py, f64, AllowTypeChange>;
 type Array2<'py> = PyArrayLike2<'py, f64, AllowTypeChange>;
 
 fn shape_error(field: &str, got: &[usize], expected: &str) -> PyErr {
-    PyValueError::new_err(format!("{field}: got shape {got:?}, expected {expected}"))
+    input_err(format!("{field}: got shape {got:?}, expected {expected}"))
 }
 
 /// Convex single-rigid-body MPC with global and local CBF rows (see `_core.pyi`).
