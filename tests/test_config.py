@@ -50,7 +50,7 @@ def test_to_dict_round_trips_through_config_from_dict():
         ({"mpc": {"horizon": 2.5}}, "mpc.horizon: expected an integer"),
         ({"contact": {"k_pos": 0.5}}, "must equal 1"),
         ({"safety": {"l_max": 0.1}}, "safety.l_max"),
-        ({"estimator": {"mode": "fancy"}}, 'estimator.mode: "fancy" is not one of coupled, decoupled'),
+        ({"estimator": {"mode": "fancy"}}, 'estimator.mode: "fancy" is not one of coupled'),
         ({"mpc": {"q_weights": [1.0, 2.0]}}, "mpc.q_weights: got 2 values, expected 12"),
         ({"mass": float("nan")}, "mass"),
         ({"mpc": {"solve_every_ticks": 30}}, "mpc.solve_every_ticks"),

@@ -6,10 +6,9 @@ FR, FL, RR, RL; quaternions (w, x, y, z), body to world. Feet are foot-sphere ce
 
 from typing import Any, Optional, Protocol, Sequence, Tuple, Union, final
 
-from typing_extensions import Self
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from typing_extensions import Self
 
 __all__ = [
     "ConfigError",
@@ -199,11 +198,11 @@ class Estimator:
     def find_hazard(
         self,
         direction: ArrayLike,
-        h_thr: float = 0.5,
-        l_min: float = 0.5,
-        l_max: float = 1.2,
-        theta_thr: float = ...,
-        half_width: float = 0.15,
+        h_thr: Optional[float] = None,
+        l_min: Optional[float] = None,
+        l_max: Optional[float] = None,
+        theta_thr: Optional[float] = None,
+        half_width: Optional[float] = None,
     ) -> Optional[dict[str, Any]]:
         """Hazard along ``direction`` (2,) from the current position on the current plane; see
         :func:`find_hazard`."""
@@ -254,16 +253,18 @@ def find_hazard(
     direction: ArrayLike,
     plane_normal: ArrayLike,
     plane_d: float,
-    h_thr: float = 0.5,
-    l_min: float = 0.5,
-    l_max: float = 1.2,
-    theta_thr: float = ...,
-    half_width: float = 0.15,
+    h_thr: Optional[float] = None,
+    l_min: Optional[float] = None,
+    l_max: Optional[float] = None,
+    theta_thr: Optional[float] = None,
+    half_width: Optional[float] = None,
 ) -> Optional[dict[str, Any]]:
     """Hazard search (paper Sec. IV-A): from P = (position xy, support-plane height there) along
     ``direction`` (2,), the closest known cell S within ``half_width`` m of the ray with
     ``l_min <= |S_xy - P_xy| <= l_max`` and ``|P_z - S_z| > h_thr``; S' is S moved towards the
-    robot onto the plane by ``|S_z - plane(S_xy)| / tan(theta_thr)`` (default 60 deg).
+    robot onto the plane by ``|S_z - plane(S_xy)| / tan(theta_thr)``. Parameters left at None
+    take the core's defaults (the ``[safety]`` keys of the same names, ``half_width`` being
+    ``corridor_half_width``; see ``config_schema()``).
     Returns ``{"s": (3,), "s_prime": (3,), "distance": l}`` or None when no known cell qualifies."""
 
 
@@ -454,8 +455,9 @@ class Controller:
     ``config`` is the nested dict of :meth:`proprio_safe.config.ControllerConfig.to_dict`
     (absent keys keep the defaults; ``mpc.execution`` "sync" | "async" and
     ``mpc.latency_ticks`` int | None choose where and when the MPC is solved). Raises
-    ConfigError naming the key for an unknown key or a bad value. With ``mpc.execution = "async"`` the controller
-    owns a solver thread, stopped and joined when the object is freed.
+    ConfigError naming the key for an unknown key or a bad value. With
+    ``mpc.execution = "async"`` the controller owns a solver thread, stopped and joined when
+    the object is freed.
     """
 
     def __new__(

@@ -183,7 +183,8 @@ impl ControllerConfig {
     /// the cross-field rules; errors name the schema key where there is one.
     pub fn validate(&self) -> Result<()> {
         super::schema::check_bounds(self)?;
-        self.validate_components().map_err(super::schema::user_error)
+        self.validate_components()
+            .map_err(super::schema::user_error)
     }
 
     fn validate_components(&self) -> Result<()> {

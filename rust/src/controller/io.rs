@@ -3,7 +3,7 @@
 
 use nalgebra::{UnitQuaternion, Vector3};
 
-use crate::error::{check_finite, Error, Result};
+use crate::error::{check_all_finite, check_finite, Error, Result};
 use crate::gait::GaitKind;
 use crate::plane::Plane;
 use crate::robot::NUM_JOINTS;
@@ -39,28 +39,15 @@ impl Default for SensorInput {
     }
 }
 
-fn check_slice(field: &'static str, values: &[f64]) -> Result<()> {
-    for (index, &value) in values.iter().enumerate() {
-        if !value.is_finite() {
-            return Err(Error::NonFiniteAt {
-                field,
-                index,
-                value,
-            });
-        }
-    }
-    Ok(())
-}
-
 impl SensorInput {
     /// Checks that every field is finite and the quaternion has unit norm (within 10 %).
     pub fn validate(&self) -> Result<()> {
-        check_slice("low_state.quaternion", &self.quaternion)?;
-        check_slice("low_state.gyroscope", &self.gyroscope)?;
-        check_slice("low_state.accelerometer", &self.accelerometer)?;
-        check_slice("low_state.q", &self.q)?;
-        check_slice("low_state.dq", &self.dq)?;
-        check_slice("low_state.foot_force", &self.foot_force)?;
+        check_all_finite("low_state.quaternion", &self.quaternion)?;
+        check_all_finite("low_state.gyroscope", &self.gyroscope)?;
+        check_all_finite("low_state.accelerometer", &self.accelerometer)?;
+        check_all_finite("low_state.q", &self.q)?;
+        check_all_finite("low_state.dq", &self.dq)?;
+        check_all_finite("low_state.foot_force", &self.foot_force)?;
         let n = self.quaternion.iter().map(|v| v * v).sum::<f64>().sqrt();
         if !(0.9..=1.1).contains(&n) {
             return Err(Error::OutOfRange {
@@ -169,11 +156,11 @@ pub struct SuppliedBaseState {
 impl SuppliedBaseState {
     /// Checks that every value is finite.
     pub fn validate(&self) -> Result<()> {
-        check_slice("base.position", self.position.as_slice())?;
-        check_slice("base.quaternion", &self.quaternion)?;
-        check_slice("base.velocity", self.velocity.as_slice())?;
-        check_slice("base.omega_body", self.omega_body.as_slice())?;
-        check_slice("base.plane_normal", self.plane.normal.as_slice())?;
+        check_all_finite("base.position", self.position.as_slice())?;
+        check_all_finite("base.quaternion", &self.quaternion)?;
+        check_all_finite("base.velocity", self.velocity.as_slice())?;
+        check_all_finite("base.omega_body", self.omega_body.as_slice())?;
+        check_all_finite("base.plane_normal", self.plane.normal.as_slice())?;
         check_finite("base.plane_d", self.plane.d)?;
         Ok(())
     }
@@ -210,11 +197,11 @@ impl Default for MotorOutput {
 impl MotorOutput {
     /// Fails if any field is not finite: the last line of defence before a motor.
     pub fn check_finite(&self) -> Result<()> {
-        check_slice("motor_output.tau", &self.tau)?;
-        check_slice("motor_output.q", &self.q)?;
-        check_slice("motor_output.dq", &self.dq)?;
-        check_slice("motor_output.kp", &self.kp)?;
-        check_slice("motor_output.kd", &self.kd)?;
+        check_all_finite("motor_output.tau", &self.tau)?;
+        check_all_finite("motor_output.q", &self.q)?;
+        check_all_finite("motor_output.dq", &self.dq)?;
+        check_all_finite("motor_output.kp", &self.kp)?;
+        check_all_finite("motor_output.kd", &self.kd)?;
         Ok(())
     }
 }

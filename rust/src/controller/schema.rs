@@ -92,8 +92,16 @@ const fn above(lo: f64, hi: f64) -> Option<Bounds> {
 impl Bounds {
     /// Whether `v` is finite and inside.
     pub fn contains(&self, v: f64) -> bool {
-        let lo_ok = if self.lo_open { v > self.lo } else { v >= self.lo };
-        let hi_ok = if self.hi_open { v < self.hi } else { v <= self.hi };
+        let lo_ok = if self.lo_open {
+            v > self.lo
+        } else {
+            v >= self.lo
+        };
+        let hi_ok = if self.hi_open {
+            v < self.hi
+        } else {
+            v <= self.hi
+        };
         v.is_finite() && lo_ok && hi_ok
     }
 }
@@ -679,7 +687,10 @@ mod tests {
         let e = apply(&mut c, "mpc", "horizn", &Value::Int(3))
             .unwrap_err()
             .to_string();
-        assert!(e.starts_with("mpc.horizn: unknown key (expected one of horizon, dt,"), "{e}");
+        assert!(
+            e.starts_with("mpc.horizn: unknown key (expected one of horizon, dt,"),
+            "{e}"
+        );
         let e = apply(&mut c, "", "mpc_x", &Value::Int(3)).unwrap_err();
         assert!(e.to_string().contains("state_source, mass, contact"), "{e}");
     }
@@ -690,9 +701,16 @@ mod tests {
         let e = apply(&mut c, "mpc", "mu", &Value::Float(0.0)).unwrap_err();
         assert_eq!(e.to_string(), "mpc.mu: value 0 is outside (0, 3]");
         let e = apply(&mut c, "mpc", "horizon", &Value::Float(3.0)).unwrap_err();
-        assert!(e.to_string().starts_with("mpc.horizon: expected an integer"), "{e}");
+        assert!(
+            e.to_string()
+                .starts_with("mpc.horizon: expected an integer"),
+            "{e}"
+        );
         let e = apply(&mut c, "mpc", "execution", &Value::Str("fast".into())).unwrap_err();
-        assert_eq!(e.to_string(), "mpc.execution: \"fast\" is not one of sync, async");
+        assert_eq!(
+            e.to_string(),
+            "mpc.execution: \"fast\" is not one of sync, async"
+        );
     }
 
     #[test]

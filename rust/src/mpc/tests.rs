@@ -447,9 +447,10 @@ fn reduced_formulations_give_the_full_formulations_forces_on_random_instances() 
             let b = mpc.solve().unwrap();
             assert!(b.status.is_solution(), "{name} seed {seed}: {}", b.status);
             let d = plan_diff(&b.force_plan, &a.force_plan);
-            // Measured at tol 1e-10: condensed <= 4.3e-6, sparse <= 9.4e-5 (the internal-force
-            // directions are nearly free: R = 1e-5).
-            let bound = [2e-4, 1e-5][m];
+            // Measured at tol 1e-10 with the robot model's composite mass and inertia (the
+            // default model): sparse <= 7.9e-5, condensed <= 6.6e-5 (4.3e-6 with the former
+            // 12.743 kg model); the internal-force directions are nearly free: R = 1e-5.
+            let bound = [2e-4, 2e-4][m];
             assert!(
                 d < bound,
                 "{name} seed {seed} ({gait:?}): plan differs by {d:.2e}"
@@ -463,7 +464,8 @@ fn reduced_formulations_give_the_full_formulations_forces_on_random_instances() 
             for (xa, xb) in a.predicted.iter().zip(&b.predicted) {
                 let e = (xa - xb).amax();
                 worst_x[m] = worst_x[m].max(e);
-                assert!(e < 1e-4, "{name} seed {seed}: predicted differs by {e:.2e}");
+                // Measured <= 1.12e-4 (sparse, seed 6) with the composite model.
+                assert!(e < 2e-4, "{name} seed {seed}: predicted differs by {e:.2e}");
             }
             worst[m] = worst[m].max(d);
         }

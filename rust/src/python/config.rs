@@ -60,10 +60,7 @@ fn value_from_py(f: &FieldSpec, obj: &Bound<'_, PyAny>) -> Result<Value, Error> 
             }
             Ok(Value::Floats(xs))
         }
-        Kind::Choice(_) => obj
-            .extract::<String>()
-            .map(Value::Str)
-            .map_err(|_| wrong()),
+        Kind::Choice(_) => obj.extract::<String>().map(Value::Str).map_err(|_| wrong()),
     }
 }
 
@@ -79,11 +76,12 @@ fn value_to_py<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>> {
 }
 
 fn key_str(k: &Bound<'_, PyAny>) -> PyResult<String> {
-    k.extract::<String>()
-        .map_err(|_| config_err(Error::InvalidConfig {
+    k.extract::<String>().map_err(|_| {
+        config_err(Error::InvalidConfig {
             field: "config",
             reason: "keys must be strings",
-        }))
+        })
+    })
 }
 
 fn apply_py(
@@ -149,7 +147,9 @@ pub(crate) fn config_to_py<'py>(
         let v = value_to_py(py, &(f.get)(cfg))?;
         match f.section() {
             "" => out.set_item(f.name(), v)?,
-            s => out.get_item(s)?.map_or(Ok(()), |t| t.set_item(f.name(), v))?,
+            s => out
+                .get_item(s)?
+                .map_or(Ok(()), |t| t.set_item(f.name(), v))?,
         }
     }
     Ok(out)

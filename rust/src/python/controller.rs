@@ -56,7 +56,10 @@ pub(crate) fn gait_from_name(name: &str) -> PyResult<GaitKind> {
 }
 
 fn gait_name(g: GaitKind) -> &'static str {
-    GAITS.iter().find(|(_, k)| *k == g).map_or("stand", |(n, _)| n)
+    GAITS
+        .iter()
+        .find(|(_, k)| *k == g)
+        .map_or("stand", |(n, _)| n)
 }
 
 /// The user command, read by attribute from any object with the fields of

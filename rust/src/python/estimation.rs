@@ -181,21 +181,23 @@ fn hazard_dict<'py>(
     .transpose()
 }
 
+/// The hazard search's parameters: each argument left at None keeps the core's default.
 fn hazard_config(
-    h_thr: f64,
-    l_min: f64,
-    l_max: f64,
-    theta_thr: f64,
-    half_width: f64,
+    h_thr: Option<f64>,
+    l_min: Option<f64>,
+    l_max: Option<f64>,
+    theta_thr: Option<f64>,
+    half_width: Option<f64>,
 ) -> PyResult<HazardConfig> {
+    let d = HazardConfig::default();
     let cfg = HazardConfig {
-        h_thr,
-        l_min,
-        l_max,
-        theta_thr,
-        half_width,
+        h_thr: h_thr.unwrap_or(d.h_thr),
+        l_min: l_min.unwrap_or(d.l_min),
+        l_max: l_max.unwrap_or(d.l_max),
+        theta_thr: theta_thr.unwrap_or(d.theta_thr),
+        half_width: half_width.unwrap_or(d.half_width),
     };
-    cfg.validate().map_err(to_py_err)?;
+    cfg.validate().map_err(super::config_err)?;
     Ok(cfg)
 }
 
@@ -349,17 +351,17 @@ impl PyEstimator {
     }
 
     /// Hazard ahead of the current position along `direction` (xy), on the current plane.
-    #[pyo3(signature = (direction, h_thr = 0.5, l_min = 0.5, l_max = 1.2, theta_thr = 60f64.to_radians(), half_width = 0.15))]
+    #[pyo3(signature = (direction, h_thr = None, l_min = None, l_max = None, theta_thr = None, half_width = None))]
     #[allow(clippy::too_many_arguments)]
     fn find_hazard<'py>(
         &self,
         py: Python<'py>,
         direction: Array1<'_>,
-        h_thr: f64,
-        l_min: f64,
-        l_max: f64,
-        theta_thr: f64,
-        half_width: f64,
+        h_thr: Option<f64>,
+        l_min: Option<f64>,
+        l_max: Option<f64>,
+        theta_thr: Option<f64>,
+        half_width: Option<f64>,
     ) -> PyResult<Option<Bound<'py, PyDict>>> {
         let cfg = hazard_config(h_thr, l_min, l_max, theta_thr, half_width)?;
         let o = self.inner.output();
@@ -471,7 +473,7 @@ impl PyTerrainMap {
 
 /// Hazard search in a `TerrainMap` or an `Estimator`'s map (see the stub).
 #[pyfunction]
-#[pyo3(signature = (terrain_map, position, direction, plane_normal, plane_d, h_thr = 0.5, l_min = 0.5, l_max = 1.2, theta_thr = 60f64.to_radians(), half_width = 0.15))]
+#[pyo3(signature = (terrain_map, position, direction, plane_normal, plane_d, h_thr = None, l_min = None, l_max = None, theta_thr = None, half_width = None))]
 #[allow(clippy::too_many_arguments)]
 fn find_hazard<'py>(
     py: Python<'py>,
@@ -480,11 +482,11 @@ fn find_hazard<'py>(
     direction: Array1<'_>,
     plane_normal: Array1<'_>,
     plane_d: f64,
-    h_thr: f64,
-    l_min: f64,
-    l_max: f64,
-    theta_thr: f64,
-    half_width: f64,
+    h_thr: Option<f64>,
+    l_min: Option<f64>,
+    l_max: Option<f64>,
+    theta_thr: Option<f64>,
+    half_width: Option<f64>,
 ) -> PyResult<Option<Bound<'py, PyDict>>> {
     let cfg = hazard_config(h_thr, l_min, l_max, theta_thr, half_width)?;
     let plane = Plane::from_coefficients(

@@ -133,11 +133,17 @@ impl PyStatus {
             "mpc_stale_count" => s.mpc_stale_count.into_pyobject(py)?.into_any(),
             "mpc_fallback_count" => s.mpc_fallback_count.into_pyobject(py)?.into_any(),
             "mpc_applied_step" => s.mpc_applied_step.into_pyobject(py)?.into_any(),
-            "mpc_fallback" => s.mpc_fallback.map(fallback_name).into_pyobject(py)?.into_any(),
+            "mpc_fallback" => s
+                .mpc_fallback
+                .map(fallback_name)
+                .into_pyobject(py)?
+                .into_any(),
             "mpc_solution_age_s" => s.mpc_solution_age_s.into_pyobject(py)?.into_any(),
             "mpc_wait_time_s" => s.mpc_wait_time_s.into_pyobject(py)?.into_any(),
             other => {
-                return Err(pyo3::exceptions::PyAttributeError::new_err(other.to_string()))
+                return Err(pyo3::exceptions::PyAttributeError::new_err(
+                    other.to_string(),
+                ))
             }
         };
         Ok(obj)
