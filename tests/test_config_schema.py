@@ -214,3 +214,26 @@ def test_wrong_kinds_are_config_errors_naming_the_key():
         with pytest.raises(ConfigError) as info:
             _core.normalize_config(data)
         assert needle in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "module, name, base",
+    [
+        ("proprio_safe.cli", "UsageError", ValueError),
+        ("proprio_safe.lowlevel", "LowLevelError", ValueError),
+        ("proprio_safe.sim.go1sim", "SimulationDivergedError", RuntimeError),
+        ("proprio_safe.sim.instrument", "ModelAdaptError", ValueError),
+        ("proprio_safe.sim.terrain.errors", "SceneError", ValueError),
+        ("proprio_safe.experiments.route", "RouteError", ValueError),
+        ("proprio_safe.go1.replay", "ReplayError", ValueError),
+        ("proprio_safe.go1.log", "LogFormatError", ValueError),
+        ("proprio_safe.go1.realtime", "RealtimeSetupError", RuntimeError),
+        ("proprio_safe.go1.safety", "UnsafeCommandError", ValueError),
+        ("proprio_safe.go1.wire", "ProtocolError", ValueError),
+    ],
+)
+def test_the_packages_exception_classes_derive_from_the_base(module, name, base):
+    import importlib
+
+    cls = getattr(importlib.import_module(module), name)
+    assert issubclass(cls, errors.ProprioSafeError) and issubclass(cls, base)

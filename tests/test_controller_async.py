@@ -45,9 +45,9 @@ def test_execution_keys_round_trip_from_toml(tmp_path):
 @pytest.mark.parametrize(
     "mpc, needle",
     [
-        ({"execution": "fast"}, r"mpc\.execution: 'fast' is not one of 'sync', 'async'"),
-        ({"latency_ticks": -1}, r"mpc\.latency_ticks: -1 is not None or an integer in \[0, 170\]"),
-        ({"latency_ticks": 171}, r"mpc\.latency_ticks: 171"),
+        ({"execution": "fast"}, r'mpc\.execution: "fast" is not one of sync, async'),
+        ({"latency_ticks": -1}, r"mpc\.latency_ticks: value -1 is outside \[0, inf\]"),
+        ({"latency_ticks": 171}, r"mpc\.latency_ticks: value 171 is outside .* \[0, 170\]"),
         ({"latency_ticks": 2.5}, r"mpc\.latency_ticks: expected an integer"),
     ],
 )

@@ -15,6 +15,8 @@ import sys
 from pathlib import Path
 from typing import Any, Optional, Sequence
 
+from .errors import ProprioSafeError
+
 #: The demo: a trot at 0.4 m/s across the paper's slope course (about 8.6 m long).
 DEMO_SCENE = "paper_slopes"
 DEMO_COMMAND = (0.4, 0.0, 0.0)
@@ -22,7 +24,7 @@ DEMO_COMMAND = (0.4, 0.0, 0.0)
 DEMO_SECONDS = 25.0
 
 
-class UsageError(ValueError):
+class UsageError(ProprioSafeError, ValueError):
     """A command-line argument was malformed or inconsistent; the message names it."""
 
     def __init__(self, arg: str, message: str) -> None:

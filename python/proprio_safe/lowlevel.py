@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .errors import ProprioSafeError
+
 NUM_MOTORS = 12
 NUM_LEGS = 4
 LEG_NAMES = ("FR", "FL", "RR", "RL")
@@ -35,7 +37,7 @@ MODE_SERVO = 0x0A
 MODE_DAMPING = 0x00
 
 
-class LowLevelError(ValueError):
+class LowLevelError(ProprioSafeError, ValueError):
     """A low-level message had a missing, mis-shaped or non-finite field."""
 
 

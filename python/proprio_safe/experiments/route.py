@@ -25,9 +25,10 @@ from typing import Any, Mapping, Sequence
 
 from ..config import read_toml_file
 from ..controller import Command
+from ..errors import ProprioSafeError
 
 
-class RouteError(ValueError):
+class RouteError(ProprioSafeError, ValueError):
     """A route file or segment was malformed; the message names the file and the key."""
 
 

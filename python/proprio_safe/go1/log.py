@@ -33,6 +33,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from ..errors import ProprioSafeError
+
 MAGIC = b"PSGO1LOG"
 TRAILER_MAGIC = b"PSLOGEND"
 LOG_FORMAT_VERSION = 1
@@ -43,7 +45,7 @@ _TRAILER = struct.Struct("<I8s")
 _log = logging.getLogger(__name__)
 
 
-class LogFormatError(ValueError):
+class LogFormatError(ProprioSafeError, ValueError):
     """A file is not a Go1 log or its header is malformed; the message says where."""
 
 

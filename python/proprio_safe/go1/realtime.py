@@ -13,8 +13,10 @@ from __future__ import annotations
 import os
 from typing import Optional
 
+from ..errors import ProprioSafeError
 
-class RealtimeSetupError(RuntimeError):
+
+class RealtimeSetupError(ProprioSafeError, RuntimeError):
     """The OS refused a real-time setting; the message names the option and the fix."""
 
 

@@ -17,13 +17,14 @@ import numpy as np
 
 from ..config import ControllerConfig, config_from_dict
 from ..controller import standing_position
+from ..errors import ProprioSafeError
 from ..estimation import replay
 from ..lowlevel import LowState
 from .log import read_log
 from .runner import RunnerState
 
 
-class ReplayError(ValueError):
+class ReplayError(ProprioSafeError, ValueError):
     """The log has nothing to replay (no WALK segment) or is not a runner log."""
 
 

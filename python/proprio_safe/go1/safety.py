@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import ProprioSafeError
 from ..lowlevel import (
     JOINT_NAMES,
     LEG_NAMES,
@@ -199,7 +200,7 @@ class Go1Safety:
         return SAFETY_TRIPPED
 
 
-class UnsafeCommandError(ValueError):
+class UnsafeCommandError(ProprioSafeError, ValueError):
     """An outgoing motor command failed a guard; the message names motor, value and limit."""
 
 

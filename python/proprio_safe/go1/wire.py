@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import ProprioSafeError
+
 HEAD = b"\xfe\xef"
 LEVEL_LOWLEVEL = 0xFF
 LEVEL_HIGHLEVEL = 0xEE
@@ -152,7 +154,7 @@ LOW_CMD_CRC_WORDS = (LOW_CMD_LENGTH >> 2) - 1
 LOW_STATE_CRC_WORDS = (LOW_STATE_LENGTH >> 2) - 1
 
 
-class ProtocolError(ValueError):
+class ProtocolError(ProprioSafeError, ValueError):
     """A packet could not be encoded or decoded: wrong length, head, level flag or CRC, a value
     outside what its wire field can hold, or a non-finite number where a finite one is required.
     The message names the field (and motor index), the value and what was expected."""

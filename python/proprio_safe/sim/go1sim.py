@@ -24,6 +24,7 @@ from typing import Optional, Sequence, Union
 import mujoco
 import numpy as np
 
+from ..errors import ProprioSafeError
 from ..lowlevel import (
     MODE_SERVO,
     NUM_LEGS,
@@ -92,7 +93,7 @@ def _is_float12(a: object) -> bool:
     return type(a) is np.ndarray and a.shape == _SHAPE12 and a.dtype is _F64  # type: ignore
 
 
-class SimulationDivergedError(RuntimeError):
+class SimulationDivergedError(ProprioSafeError, RuntimeError):
     """MuJoCo reported a non-finite or huge state and reset it: the run is invalid."""
 
 

@@ -32,6 +32,7 @@ from typing import List, Tuple, Union
 import mujoco
 import numpy as np
 
+from ..errors import ProprioSafeError
 from ..lowlevel import JOINT_NAMES, LEG_NAMES, MOTOR_NAMES, TORQUE_LIMITS
 
 #: Model joint names in motor order (FR, FL, RR, RL x hip, thigh, calf).
@@ -65,7 +66,7 @@ def foot_force_sensor(leg: str) -> str:
     return f"{leg}_foot_force"
 
 
-class ModelAdaptError(ValueError):
+class ModelAdaptError(ProprioSafeError, ValueError):
     """A Go1 MJCF lacks something the simulator needs (names the missing element)."""
 
 

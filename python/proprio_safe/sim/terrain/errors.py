@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from ...errors import ProprioSafeError
 
-class SceneError(ValueError):
+
+class SceneError(ProprioSafeError, ValueError):
     """A scene file or dict is malformed or out of range.
 
     The message names the source (file path, ``builtin:NAME`` or ``<dict>``), the offending key
