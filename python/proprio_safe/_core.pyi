@@ -63,13 +63,20 @@ def normalize_config(config: Optional[dict[str, Any]] = None) -> dict[str, Any]:
 class _CommandLike(Protocol):
     """What the core reads of a command (``proprio_safe.Command``), by attribute."""
 
-    vx: float
-    vy: float
-    yaw_rate: float
-    body_height: float
-    gait: str
-    pitch: float
-    roll: float
+    @property
+    def vx(self) -> float: ...
+    @property
+    def vy(self) -> float: ...
+    @property
+    def yaw_rate(self) -> float: ...
+    @property
+    def body_height(self) -> float: ...
+    @property
+    def gait(self) -> str: ...
+    @property
+    def pitch(self) -> float: ...
+    @property
+    def roll(self) -> float: ...
 
 def check_command(command: _CommandLike) -> None:
     """Checks a command: finite, in the documented ranges, a known gait. Raises InputError."""

@@ -271,9 +271,8 @@ class ControllerConfig:
         :class:`ConfigError` naming it."""
         data = self.to_dict()
         for key, value in changes.items():
-            data[key] = _to_plain(
-                dataclasses.asdict(value) if dataclasses.is_dataclass(value) else value
-            )
+            is_table = dataclasses.is_dataclass(value) and not isinstance(value, type)
+            data[key] = _to_plain(dataclasses.asdict(value) if is_table else value)
         return ControllerConfig.from_dict(data)
 
 

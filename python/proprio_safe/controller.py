@@ -190,7 +190,8 @@ class Controller:
         """The legs (order FR, FL, RR, RL) the estimator was told the controller swung in the last
         :meth:`step`. Record them beside the LowStates: :func:`proprio_safe.estimation.replay`
         needs them to reproduce the online estimates."""
-        return tuple(self._core.scheduled_swing())
+        fr, fl, rr, rl = self._core.scheduled_swing()
+        return (bool(fr), bool(fl), bool(rr), bool(rl))
 
     def solve_times_ms(self) -> list[float]:
         """Wall times of the MPC solves since reset, ms."""

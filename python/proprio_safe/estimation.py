@@ -116,10 +116,10 @@ def replay(
                     f"scheduled_swing: ends at tick {k} (expected one entry per state)"
                 )
         est = pipe.step(state, swing)
-        for k in keys:
-            out[k].append(est[k])
+        for key in keys:
+            out[key].append(est[key])
         out["plane_d"].append(est["plane_d"])
-    arrays = {k: np.asarray(v) for k, v in out.items()}
+    arrays: dict[str, Any] = {k: np.asarray(v) for k, v in out.items()}
     arrays["map"] = pipe.map_arrays()
     return arrays
 
