@@ -2,10 +2,11 @@
 //! the command in, arrays and a typed status (`python::status`) out.
 
 use nalgebra::Vector3;
-use numpy::{AllowTypeChange, PyArray1, PyArrayLike1};
+use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::{PyAny, PyDict};
 
+use super::arrays::{fixed, Array1};
 use super::config::{config_from_py, config_to_py};
 use super::status::PyStatus;
 use super::{config_err, input_err, to_py_err};
@@ -15,24 +16,6 @@ use crate::controller::{Controller, SensorInput, SuppliedBaseState, UserCommand}
 use crate::gait::GaitKind;
 use crate::robot::NUM_LEGS;
 use crate::Plane;
-
-type Array1<'py> = PyArrayLike1<'py, f64, AllowTypeChange>;
-
-/// Copies a 1-D array of exactly N values, naming `field` on a wrong length.
-fn fixed<const N: usize>(field: &str, a: &Array1<'_>) -> PyResult<[f64; N]> {
-    let view = a.as_array();
-    if view.len() != N {
-        return Err(input_err(format!(
-            "{field}: got {} values, expected {N}",
-            view.len()
-        )));
-    }
-    let mut out = [0.0; N];
-    for (o, v) in out.iter_mut().zip(view.iter()) {
-        *o = *v;
-    }
-    Ok(out)
-}
 
 /// Gait names of the command, in the order of [`GaitKind`]'s variants.
 const GAITS: [(&str, GaitKind); 5] = [

@@ -2,10 +2,11 @@
 //! Conversion only: arrays in, the core's structs, dicts of arrays out.
 
 use nalgebra::{Vector2, Vector3};
-use numpy::{AllowTypeChange, PyArray1, PyArrayLike1, PyArrayLike2, PyArrayMethods};
+use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use super::arrays::{bools4, feet4, fixed, Array1, Array2};
 use super::{config_err_msg, input_err, to_py_err};
 use crate::contact::ContactSource;
 use crate::estimator::{EstimatorConfig, EstimatorInput, EstimatorMode, StateEstimator};
@@ -14,38 +15,6 @@ use crate::terrain::{
     TerrainMap,
 };
 use crate::Plane;
-
-type Array2<'py> = PyArrayLike2<'py, f64, AllowTypeChange>;
-type Array1<'py> = PyArrayLike1<'py, f64, AllowTypeChange>;
-
-fn feet4(field: &str, a: &Array2<'_>) -> PyResult<[Vector3<f64>; 4]> {
-    let v = a.as_array();
-    if v.shape() != [4, 3] {
-        return Err(input_err(format!(
-            "{field}: shape {:?}, expected (4, 3) (legs FR, FL, RR, RL x xyz)",
-            v.shape()
-        )));
-    }
-    Ok(std::array::from_fn(|i| {
-        Vector3::new(v[[i, 0]], v[[i, 1]], v[[i, 2]])
-    }))
-}
-
-fn vec_n<const N: usize>(field: &str, a: &Array1<'_>) -> PyResult<[f64; N]> {
-    let v = a.as_array();
-    if v.len() != N {
-        return Err(input_err(format!(
-            "{field}: got {} values, expected {N}",
-            v.len()
-        )));
-    }
-    Ok(std::array::from_fn(|i| v[i]))
-}
-
-fn bools4(field: &str, v: &[bool]) -> PyResult<[bool; 4]> {
-    <[bool; 4]>::try_from(v)
-        .map_err(|_| input_err(format!("{field}: got {} values, expected 4", v.len())))
-}
 
 fn parse_method(s: &str) -> PyResult<MapMethod> {
     match s {
@@ -268,8 +237,8 @@ impl PyEstimator {
         quaternion: Array1<'_>,
         foot_pos_body: Array2<'_>,
     ) -> PyResult<()> {
-        let p = vec_n::<3>("position", &position)?;
-        let q = vec_n::<4>("quaternion", &quaternion)?;
+        let p = fixed::<3>("position", &position)?;
+        let q = fixed::<4>("quaternion", &quaternion)?;
         let feet = feet4("foot_pos_body", &foot_pos_body)?;
         self.inner
             .reset(Vector3::from(p), q, &feet)
@@ -299,13 +268,13 @@ impl PyEstimator {
             None => [Vector3::zeros(); 4],
         };
         let input = EstimatorInput {
-            quaternion: vec_n::<4>("quaternion", &quaternion)?,
-            gyro: Vector3::from(vec_n::<3>("gyro", &gyro)?),
-            accel: Vector3::from(vec_n::<3>("accel", &accel)?),
+            quaternion: fixed::<4>("quaternion", &quaternion)?,
+            gyro: Vector3::from(fixed::<3>("gyro", &gyro)?),
+            accel: Vector3::from(fixed::<3>("accel", &accel)?),
             foot_pos_body: feet4("foot_pos_body", &foot_pos_body)?,
             foot_vel_body: feet4("foot_vel_body", &foot_vel_body)?,
             foot_roll_velocity,
-            foot_force: vec_n::<4>("foot_force", &foot_force)?,
+            foot_force: fixed::<4>("foot_force", &foot_force)?,
             scheduled_swing: scheduled_swing.unwrap_or([false; 4]),
             dt,
         };
@@ -369,7 +338,7 @@ impl PyEstimator {
             py,
             self.inner.map(),
             [o.position.x, o.position.y],
-            vec_n::<2>("direction", &direction)?,
+            fixed::<2>("direction", &direction)?,
             &o.plane,
             &cfg,
         )
@@ -413,7 +382,7 @@ impl PyTerrainMap {
     /// One update from foot centres `feet` (4, 3), world, and contact probabilities `prob` (4).
     fn update(&mut self, feet: Array2<'_>, prob: Array1<'_>) -> PyResult<()> {
         let f = feet4("feet", &feet)?;
-        let p = vec_n::<4>("prob", &prob)?;
+        let p = fixed::<4>("prob", &prob)?;
         self.inner.update(&f, &p).map_err(to_py_err)
     }
 
@@ -427,7 +396,7 @@ impl PyTerrainMap {
         feet: Option<Array2<'_>>,
         contact: Option<Vec<bool>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let b = vec_n::<2>("base_xy", &base_xy)?;
+        let b = fixed::<2>("base_xy", &base_xy)?;
         let f = match feet {
             Some(a) => feet4("feet", &a)?,
             None => self.inner.footholds().position,
@@ -490,12 +459,12 @@ fn find_hazard<'py>(
 ) -> PyResult<Option<Bound<'py, PyDict>>> {
     let cfg = hazard_config(h_thr, l_min, l_max, theta_thr, half_width)?;
     let plane = Plane::from_coefficients(
-        Vector3::from(vec_n::<3>("plane_normal", &plane_normal)?),
+        Vector3::from(fixed::<3>("plane_normal", &plane_normal)?),
         plane_d,
     )
     .map_err(to_py_err)?;
-    let position = vec_n::<2>("position", &position)?;
-    let direction = vec_n::<2>("direction", &direction)?;
+    let position = fixed::<2>("position", &position)?;
+    let direction = fixed::<2>("direction", &direction)?;
     if let Ok(t) = terrain_map.cast::<PyTerrainMap>() {
         let t = t.borrow();
         return hazard_dict(py, t.inner.map(), position, direction, &plane, &cfg);

@@ -8,6 +8,7 @@ use pyo3::types::{PyDict, PyTuple, PyType};
 use crate::error::ErrorKind;
 use crate::Error;
 
+mod arrays;
 mod config;
 mod controller;
 mod estimation;

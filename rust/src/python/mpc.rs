@@ -1,22 +1,16 @@
 //! Python binding of the MPC: conversions only.
 
 use nalgebra::{Matrix3, SVector, Vector2, Vector3};
-use numpy::{AllowTypeChange, PyArray1, PyArrayLike1, PyArrayLike2, PyArrayLike3, PyArrayMethods};
+use numpy::{AllowTypeChange, PyArray1, PyArrayLike2, PyArrayLike3, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use super::{input_err, to_py_err};
+use super::arrays::{shape_error, Array1, Array2};
+use super::to_py_err;
 use crate::mpc::{
     CbfConfig, CscParts, GlobalCbfInput, LocalCbfInput, Mpc, MpcConfig, MpcFormulation,
 };
 use crate::Plane;
-
-type Array1<'py> = PyArrayLike1<'py, f64, AllowTypeChange>;
-type Array2<'py> = PyArrayLike2<'py, f64, AllowTypeChange>;
-
-fn shape_error(field: &str, got: &[usize], expected: &str) -> PyErr {
-    input_err(format!("{field}: got shape {got:?}, expected {expected}"))
-}
 
 /// Convex single-rigid-body MPC with global and local CBF rows (see `_core.pyi`).
 #[pyclass(name = "Mpc", module = "proprio_safe._core")]

@@ -1,0 +1,50 @@
+//! The one set of array conversions of the bindings: numpy (or any sequence) in, fixed-size
+//! values out, an `InputError` naming the field on a wrong shape.
+
+use nalgebra::Vector3;
+use numpy::{AllowTypeChange, PyArrayLike1, PyArrayLike2};
+use pyo3::prelude::*;
+
+use super::input_err;
+
+/// A 1-D float array argument (ints and lists converted).
+pub(crate) type Array1<'py> = PyArrayLike1<'py, f64, AllowTypeChange>;
+/// A 2-D float array argument.
+pub(crate) type Array2<'py> = PyArrayLike2<'py, f64, AllowTypeChange>;
+
+/// Copies a 1-D array of exactly N values, naming `field` on a wrong length.
+pub(crate) fn fixed<const N: usize>(field: &str, a: &Array1<'_>) -> PyResult<[f64; N]> {
+    let v = a.as_array();
+    if v.len() != N {
+        return Err(input_err(format!(
+            "{field}: got {} values, expected {N}",
+            v.len()
+        )));
+    }
+    Ok(std::array::from_fn(|i| v[i]))
+}
+
+/// A (4, 3) array as one vector per leg (FR, FL, RR, RL).
+pub(crate) fn feet4(field: &str, a: &Array2<'_>) -> PyResult<[Vector3<f64>; 4]> {
+    let v = a.as_array();
+    if v.shape() != [4, 3] {
+        return Err(input_err(format!(
+            "{field}: shape {:?}, expected (4, 3) (legs FR, FL, RR, RL x xyz)",
+            v.shape()
+        )));
+    }
+    Ok(std::array::from_fn(|i| {
+        Vector3::new(v[[i, 0]], v[[i, 1]], v[[i, 2]])
+    }))
+}
+
+/// Four flags, one per leg.
+pub(crate) fn bools4(field: &str, v: &[bool]) -> PyResult<[bool; 4]> {
+    <[bool; 4]>::try_from(v)
+        .map_err(|_| input_err(format!("{field}: got {} values, expected 4", v.len())))
+}
+
+/// The error of an array of the wrong shape.
+pub(crate) fn shape_error(field: &str, got: &[usize], expected: &str) -> PyErr {
+    input_err(format!("{field}: got shape {got:?}, expected {expected}"))
+}
