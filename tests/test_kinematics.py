@@ -100,7 +100,7 @@ def test_inverse_kinematics_inverts_foot_position_and_rejects_unreachable_target
         _core.inverse_kinematics(3, [-0.1881, 0.12675, -0.6])
     with pytest.raises(ValueError, match="leg"):
         _core.foot_position(4, [0.0, 0.9, -1.8])
-    with pytest.raises(ValueError, match="q: value NaN"):
+    with pytest.raises(ValueError, match=r"q\[1\]: value NaN"):
         _core.foot_jacobian(0, [0.0, float("nan"), -1.8])
 
 

@@ -304,8 +304,10 @@ def test_reduced_formulations_match_the_full_one_and_fill_the_force_plan(formula
         problem = random_problem(rng, params)
         a, b = solve_rust(full, problem), solve_rust(reduced, problem)
         assert solved(a) and solved(b)
-        # Whole plan, all N steps: measured up to 3.6e-4 (u_0 alone agrees as in the other tests).
-        assert rel_diff(b["force_plan"], a["force_plan"]) < 1e-3
-        assert rel_diff(b["forces"], a["forces"]) < 1e-4
+        # Measured with the robot model's composite mass and inertia (the default model): whole
+        # plan up to 1.7e-3 sparse, 8.7e-6 condensed; u_0 up to 4.0e-4 sparse, 2.7e-7 condensed
+        # (3.6e-4 and < 1e-4 with the former 12.743 kg model).
+        assert rel_diff(b["force_plan"], a["force_plan"]) < 4e-3
+        assert rel_diff(b["forces"], a["forces"]) < 1e-3
         assert np.all(b["force_plan"][~problem.contact] == 0.0)
         assert np.array_equal(b["force_plan"][0], b["forces"])
