@@ -13,6 +13,7 @@ import numpy as np
 
 from . import _core
 from .config import ControllerConfig
+from .errors import InputError
 from .lowlevel import LowState
 
 
@@ -53,7 +54,7 @@ class Proprioception:
         if scheduled_swing is not None:
             swing = [bool(v) for v in np.asarray(scheduled_swing).reshape(-1)]
             if len(swing) != 4:
-                raise ValueError(
+                raise InputError(
                     f"scheduled_swing: {len(swing)} values (expected 4, leg order FR, FL, RR, RL)"
                 )
         return dict(
@@ -111,14 +112,14 @@ def replay(
         if swings is not None:
             swing = next(swings, None)
             if swing is None:
-                raise ValueError(
+                raise InputError(
                     f"scheduled_swing: ends at tick {k} (expected one entry per state)"
                 )
         est = pipe.step(state, swing)
-        for k in keys:
-            out[k].append(est[k])
+        for key in keys:
+            out[key].append(est[key])
         out["plane_d"].append(est["plane_d"])
-    arrays = {k: np.asarray(v) for k, v in out.items()}
+    arrays: dict[str, Any] = {k: np.asarray(v) for k, v in out.items()}
     arrays["map"] = pipe.map_arrays()
     return arrays
 

@@ -23,11 +23,13 @@ from typing import Any, Literal, Mapping, Optional
 
 import numpy as np
 
+from .errors import ProprioSafeError
+
 #: What a non-finite float becomes: an error naming its path, or ``null``.
 NonFinite = Literal["error", "null"]
 
 
-class JsonValueError(ValueError):
+class JsonValueError(ProprioSafeError, ValueError):
     """A value cannot be written as strict JSON; the message names its path (``$.a[2].b``)."""
 
     def __init__(self, where: str, message: str) -> None:

@@ -21,6 +21,8 @@ from typing import Any, Mapping, Sequence, Union
 
 import numpy as np
 
+from ..errors import ProprioSafeError
+
 Value = Union[bool, int, float, str]
 
 #: Decimal digits kept on computed floats (ranges, linspace, uniform draws), so 0.1 + 0.2 is
@@ -31,7 +33,7 @@ _GRID_FORMS = ("values", "range", "linspace")
 _SAMPLED_FORMS = ("uniform", "randint", "choice")
 
 
-class AxisError(ValueError):
+class AxisError(ProprioSafeError, ValueError):
     """A malformed axis; the message names the axis key."""
 
 

@@ -6,11 +6,13 @@ from __future__ import annotations
 import importlib
 from types import ModuleType
 
+from ..errors import ProprioSafeError
+
 #: The install command named by the error.
 INSTALL_HINT = "pip install 'proprio_safe[campaign]'"
 
 
-class MissingExtraError(ValueError):
+class MissingExtraError(ProprioSafeError, ValueError):
     """A package of the ``campaign`` extra is not installed."""
 
 

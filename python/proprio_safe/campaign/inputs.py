@@ -27,6 +27,7 @@ from typing import Any, Mapping
 
 from ..config import ConfigError, ControllerConfig, config_from_dict
 from ..controller import Command
+from ..errors import ProprioSafeError
 from ..route import Route, route_from_segments
 from ..sim.scene import Scene, load_scene
 from .templates import fill
@@ -45,7 +46,7 @@ CLIFF_FIELDS = {
 }
 
 
-class InputError(ValueError):
+class InputError(ProprioSafeError, ValueError):
     """Parameters that do not make a run; the message names the key."""
 
 

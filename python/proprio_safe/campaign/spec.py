@@ -46,6 +46,7 @@ from typing import Any, Mapping, Optional, Union
 import numpy as np
 
 from ..config import read_toml_file
+from ..errors import ProprioSafeError
 from ..jsonio import dumps
 from .axes import Axis, AxisError, Value, flatten_axes, parse_axis
 from .inputs import EXPERIMENTS, InputError, check_key, check_row
@@ -65,7 +66,7 @@ _CAMPAIGN_KEYS = {
 }
 
 
-class SpecError(ValueError):
+class SpecError(ProprioSafeError, ValueError):
     """A campaign spec that cannot be expanded; the message names the file and the key."""
 
 

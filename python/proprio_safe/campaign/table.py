@@ -24,6 +24,7 @@ import time
 from pathlib import Path
 from typing import Any, Optional, Sequence
 
+from ..errors import ProprioSafeError
 from ..jsonio import write_json
 from .deps import require
 from .runs import BOOKKEEPING, METRICS
@@ -32,7 +33,7 @@ from .spec import CampaignSpec
 _PA_TYPES = {"bool": "bool_", "int": "int64", "float": "float64", "str": "string"}
 
 
-class FolderError(ValueError):
+class FolderError(ProprioSafeError, ValueError):
     """A folder that holds another spec's results or no campaign at all."""
 
 

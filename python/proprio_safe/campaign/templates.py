@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 from typing import Any, Mapping, Optional
 
+from ..errors import ProprioSafeError
 from ..sim.scene import SCENES_DIR, Scene, scene_from_dict
 
 if sys.version_info >= (3, 11):
@@ -29,7 +30,7 @@ TEMPLATES_DIR = Path(__file__).with_name("templates")
 _PLACEHOLDER = re.compile(r"\$\{([A-Za-z_][A-Za-z0-9_]*)\}")
 
 
-class TemplateError(ValueError):
+class TemplateError(ProprioSafeError, ValueError):
     """A template that cannot be found, read or filled; the message names the key."""
 
 

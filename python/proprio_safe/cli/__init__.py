@@ -3,9 +3,9 @@
 One module per command family (:mod:`.scene`, :mod:`.stand`, :mod:`.walk`, :mod:`.demo`,
 :mod:`.view`, :mod:`.go1`, :mod:`.replay`, :mod:`.experiment`, :mod:`.reproduce`,
 :mod:`.campaign`), each with ``register(subparsers)`` that adds its parser and sets ``func``
-to its handler; argument types and options shared between them are in :mod:`.args`. Each sub-command is a thin layer over a
-library function; results that a script may want are written as strict JSON (``--json FILE``,
-:mod:`proprio_safe.jsonio`) and summarised on stdout.
+to its handler; argument types and options shared between them are in :mod:`.args`. Each
+sub-command is a thin layer over a library function; results that a script may want are
+written as strict JSON (``--json FILE``, :mod:`proprio_safe.jsonio`) and summarised on stdout.
 """
 
 from __future__ import annotations

@@ -10,8 +10,10 @@ from __future__ import annotations
 import argparse
 import math
 
+from ..errors import ProprioSafeError
 
-class UsageError(ValueError):
+
+class UsageError(ProprioSafeError, ValueError):
     """A command-line argument was malformed or inconsistent; the message names it."""
 
     def __init__(self, arg: str, message: str) -> None:

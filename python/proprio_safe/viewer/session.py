@@ -53,7 +53,7 @@ class Session:
         self.controller.reset(self.state, position=self.sim.base_truth()[0])
         self.teleop = Teleop(cbf=self.teleop.cbf)
         self.fell = False
-        self.status = self.controller.status()
+        self.status = self.controller.status().to_dict()
 
     def press(self, key: int) -> None:
         """Applies key ``key`` (GLFW code) and serves a reset or CBF toggle it asks for."""
@@ -70,7 +70,7 @@ class Session:
         position = np.asarray(self.status["estimate_position"], dtype=float)
         self.controller = Controller(with_cbf(self.config, self.teleop.cbf))
         self.controller.reset(self.state, position=position)
-        self.status = self.controller.status()
+        self.status = self.controller.status().to_dict()
 
     @property
     def running(self) -> bool:
@@ -92,7 +92,7 @@ class Session:
 
     def refresh_status(self) -> dict[str, Any]:
         """Reads the controller's status of the last tick (kept in :attr:`status`)."""
-        self.status = self.controller.status()
+        self.status = self.controller.status().to_dict()
         return self.status
 
     def true_velocity_body(self) -> tuple[float, float, float]:

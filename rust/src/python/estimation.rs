@@ -2,12 +2,12 @@
 //! Conversion only: arrays in, the core's structs, dicts of arrays out.
 
 use nalgebra::{Vector2, Vector3};
-use numpy::{AllowTypeChange, PyArray1, PyArrayLike1, PyArrayLike2, PyArrayMethods};
-use pyo3::exceptions::PyValueError;
+use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use super::to_py_err;
+use super::arrays::{bools4, feet4, fixed, Array1, Array2};
+use super::{config_err_msg, input_err, to_py_err};
 use crate::contact::ContactSource;
 use crate::estimator::{EstimatorConfig, EstimatorInput, EstimatorMode, StateEstimator};
 use crate::terrain::{
@@ -16,44 +16,12 @@ use crate::terrain::{
 };
 use crate::Plane;
 
-type Array2<'py> = PyArrayLike2<'py, f64, AllowTypeChange>;
-type Array1<'py> = PyArrayLike1<'py, f64, AllowTypeChange>;
-
-fn feet4(field: &str, a: &Array2<'_>) -> PyResult<[Vector3<f64>; 4]> {
-    let v = a.as_array();
-    if v.shape() != [4, 3] {
-        return Err(PyValueError::new_err(format!(
-            "{field}: shape {:?}, expected (4, 3) (legs FR, FL, RR, RL x xyz)",
-            v.shape()
-        )));
-    }
-    Ok(std::array::from_fn(|i| {
-        Vector3::new(v[[i, 0]], v[[i, 1]], v[[i, 2]])
-    }))
-}
-
-fn vec_n<const N: usize>(field: &str, a: &Array1<'_>) -> PyResult<[f64; N]> {
-    let v = a.as_array();
-    if v.len() != N {
-        return Err(PyValueError::new_err(format!(
-            "{field}: got {} values, expected {N}",
-            v.len()
-        )));
-    }
-    Ok(std::array::from_fn(|i| v[i]))
-}
-
-fn bools4(field: &str, v: &[bool]) -> PyResult<[bool; 4]> {
-    <[bool; 4]>::try_from(v)
-        .map_err(|_| PyValueError::new_err(format!("{field}: got {} values, expected 4", v.len())))
-}
-
 fn parse_method(s: &str) -> PyResult<MapMethod> {
     match s {
         "fusion" => Ok(MapMethod::Fusion),
         "point" => Ok(MapMethod::PointUpdate),
         "local-slope" => Ok(MapMethod::LocalSlope),
-        _ => Err(PyValueError::new_err(format!(
+        _ => Err(config_err_msg(format!(
             "map_method: {s:?}, expected \"fusion\", \"point\" or \"local-slope\""
         ))),
     }
@@ -69,7 +37,7 @@ fn set_terrain(cfg: &mut TerrainConfig, key: &str, v: f64) -> PyResult<bool> {
         }
         "min_plane_cells" => {
             if !(v.fract() == 0.0 && (0.0..=1e6).contains(&v)) {
-                return Err(PyValueError::new_err(format!(
+                return Err(config_err_msg(format!(
                     "min_plane_cells: {v}, expected a whole number >= 3"
                 )));
             }
@@ -130,7 +98,7 @@ fn set_estimator(cfg: &mut EstimatorConfig, key: &str, v: f64) -> bool {
 }
 
 fn unknown_key(key: &str) -> PyErr {
-    PyValueError::new_err(format!(
+    config_err_msg(format!(
         "unknown keyword argument {key:?} (see the _core.pyi stub)"
     ))
 }
@@ -182,21 +150,23 @@ fn hazard_dict<'py>(
     .transpose()
 }
 
+/// The hazard search's parameters: each argument left at None keeps the core's default.
 fn hazard_config(
-    h_thr: f64,
-    l_min: f64,
-    l_max: f64,
-    theta_thr: f64,
-    half_width: f64,
+    h_thr: Option<f64>,
+    l_min: Option<f64>,
+    l_max: Option<f64>,
+    theta_thr: Option<f64>,
+    half_width: Option<f64>,
 ) -> PyResult<HazardConfig> {
+    let d = HazardConfig::default();
     let cfg = HazardConfig {
-        h_thr,
-        l_min,
-        l_max,
-        theta_thr,
-        half_width,
+        h_thr: h_thr.unwrap_or(d.h_thr),
+        l_min: l_min.unwrap_or(d.l_min),
+        l_max: l_max.unwrap_or(d.l_max),
+        theta_thr: theta_thr.unwrap_or(d.theta_thr),
+        half_width: half_width.unwrap_or(d.half_width),
     };
-    cfg.validate().map_err(to_py_err)?;
+    cfg.validate().map_err(super::config_err)?;
     Ok(cfg)
 }
 
@@ -221,7 +191,7 @@ impl PyEstimator {
             "coupled" => EstimatorMode::Coupled,
             "decoupled" => EstimatorMode::Decoupled,
             _ => {
-                return Err(PyValueError::new_err(format!(
+                return Err(config_err_msg(format!(
                     "mode: {mode:?}, expected \"coupled\" or \"decoupled\""
                 )))
             }
@@ -233,7 +203,7 @@ impl PyEstimator {
             Some("fused") => cfg.contact.source = ContactSource::Fused,
             Some("force-only") => cfg.contact.source = ContactSource::ForceOnly,
             Some(s) => {
-                return Err(PyValueError::new_err(format!(
+                return Err(config_err_msg(format!(
                     "contact_source: {s:?}, expected \"fused\" or \"force-only\""
                 )))
             }
@@ -267,8 +237,8 @@ impl PyEstimator {
         quaternion: Array1<'_>,
         foot_pos_body: Array2<'_>,
     ) -> PyResult<()> {
-        let p = vec_n::<3>("position", &position)?;
-        let q = vec_n::<4>("quaternion", &quaternion)?;
+        let p = fixed::<3>("position", &position)?;
+        let q = fixed::<4>("quaternion", &quaternion)?;
         let feet = feet4("foot_pos_body", &foot_pos_body)?;
         self.inner
             .reset(Vector3::from(p), q, &feet)
@@ -298,13 +268,13 @@ impl PyEstimator {
             None => [Vector3::zeros(); 4],
         };
         let input = EstimatorInput {
-            quaternion: vec_n::<4>("quaternion", &quaternion)?,
-            gyro: Vector3::from(vec_n::<3>("gyro", &gyro)?),
-            accel: Vector3::from(vec_n::<3>("accel", &accel)?),
+            quaternion: fixed::<4>("quaternion", &quaternion)?,
+            gyro: Vector3::from(fixed::<3>("gyro", &gyro)?),
+            accel: Vector3::from(fixed::<3>("accel", &accel)?),
             foot_pos_body: feet4("foot_pos_body", &foot_pos_body)?,
             foot_vel_body: feet4("foot_vel_body", &foot_vel_body)?,
             foot_roll_velocity,
-            foot_force: vec_n::<4>("foot_force", &foot_force)?,
+            foot_force: fixed::<4>("foot_force", &foot_force)?,
             scheduled_swing: scheduled_swing.unwrap_or([false; 4]),
             dt,
         };
@@ -350,17 +320,17 @@ impl PyEstimator {
     }
 
     /// Hazard ahead of the current position along `direction` (xy), on the current plane.
-    #[pyo3(signature = (direction, h_thr = 0.5, l_min = 0.5, l_max = 1.2, theta_thr = 60f64.to_radians(), half_width = 0.15))]
+    #[pyo3(signature = (direction, h_thr = None, l_min = None, l_max = None, theta_thr = None, half_width = None))]
     #[allow(clippy::too_many_arguments)]
     fn find_hazard<'py>(
         &self,
         py: Python<'py>,
         direction: Array1<'_>,
-        h_thr: f64,
-        l_min: f64,
-        l_max: f64,
-        theta_thr: f64,
-        half_width: f64,
+        h_thr: Option<f64>,
+        l_min: Option<f64>,
+        l_max: Option<f64>,
+        theta_thr: Option<f64>,
+        half_width: Option<f64>,
     ) -> PyResult<Option<Bound<'py, PyDict>>> {
         let cfg = hazard_config(h_thr, l_min, l_max, theta_thr, half_width)?;
         let o = self.inner.output();
@@ -368,7 +338,7 @@ impl PyEstimator {
             py,
             self.inner.map(),
             [o.position.x, o.position.y],
-            vec_n::<2>("direction", &direction)?,
+            fixed::<2>("direction", &direction)?,
             &o.plane,
             &cfg,
         )
@@ -412,7 +382,7 @@ impl PyTerrainMap {
     /// One update from foot centres `feet` (4, 3), world, and contact probabilities `prob` (4).
     fn update(&mut self, feet: Array2<'_>, prob: Array1<'_>) -> PyResult<()> {
         let f = feet4("feet", &feet)?;
-        let p = vec_n::<4>("prob", &prob)?;
+        let p = fixed::<4>("prob", &prob)?;
         self.inner.update(&f, &p).map_err(to_py_err)
     }
 
@@ -426,7 +396,7 @@ impl PyTerrainMap {
         feet: Option<Array2<'_>>,
         contact: Option<Vec<bool>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let b = vec_n::<2>("base_xy", &base_xy)?;
+        let b = fixed::<2>("base_xy", &base_xy)?;
         let f = match feet {
             Some(a) => feet4("feet", &a)?,
             None => self.inner.footholds().position,
@@ -472,7 +442,7 @@ impl PyTerrainMap {
 
 /// Hazard search in a `TerrainMap` or an `Estimator`'s map (see the stub).
 #[pyfunction]
-#[pyo3(signature = (terrain_map, position, direction, plane_normal, plane_d, h_thr = 0.5, l_min = 0.5, l_max = 1.2, theta_thr = 60f64.to_radians(), half_width = 0.15))]
+#[pyo3(signature = (terrain_map, position, direction, plane_normal, plane_d, h_thr = None, l_min = None, l_max = None, theta_thr = None, half_width = None))]
 #[allow(clippy::too_many_arguments)]
 fn find_hazard<'py>(
     py: Python<'py>,
@@ -481,20 +451,20 @@ fn find_hazard<'py>(
     direction: Array1<'_>,
     plane_normal: Array1<'_>,
     plane_d: f64,
-    h_thr: f64,
-    l_min: f64,
-    l_max: f64,
-    theta_thr: f64,
-    half_width: f64,
+    h_thr: Option<f64>,
+    l_min: Option<f64>,
+    l_max: Option<f64>,
+    theta_thr: Option<f64>,
+    half_width: Option<f64>,
 ) -> PyResult<Option<Bound<'py, PyDict>>> {
     let cfg = hazard_config(h_thr, l_min, l_max, theta_thr, half_width)?;
     let plane = Plane::from_coefficients(
-        Vector3::from(vec_n::<3>("plane_normal", &plane_normal)?),
+        Vector3::from(fixed::<3>("plane_normal", &plane_normal)?),
         plane_d,
     )
     .map_err(to_py_err)?;
-    let position = vec_n::<2>("position", &position)?;
-    let direction = vec_n::<2>("direction", &direction)?;
+    let position = fixed::<2>("position", &position)?;
+    let direction = fixed::<2>("direction", &direction)?;
     if let Ok(t) = terrain_map.cast::<PyTerrainMap>() {
         let t = t.borrow();
         return hazard_dict(py, t.inner.map(), position, direction, &plane, &cfg);
@@ -503,8 +473,8 @@ fn find_hazard<'py>(
         let e = e.borrow();
         return hazard_dict(py, e.inner.map(), position, direction, &plane, &cfg);
     }
-    Err(PyValueError::new_err(
-        "terrain_map: expected a TerrainMap or an Estimator",
+    Err(input_err(
+        "terrain_map: expected a TerrainMap or an Estimator".into(),
     ))
 }
 

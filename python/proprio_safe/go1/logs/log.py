@@ -33,6 +33,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from ...errors import ProprioSafeError
 from ...jsonio import dumps
 from ..protocol.wire import subfield
 
@@ -46,7 +47,7 @@ _TRAILER = struct.Struct("<I8s")
 _log = logging.getLogger(__name__)
 
 
-class LogFormatError(ValueError):
+class LogFormatError(ProprioSafeError, ValueError):
     """A file is not a Go1 log or its header is malformed; the message says where."""
 
 

@@ -16,6 +16,7 @@ import numpy as np
 
 from ...config import ControllerConfig, config_from_dict
 from ...controller import standing_position
+from ...errors import ProprioSafeError
 from ...estimation import replay
 from ...jsonio import dumps, write_json
 from ...lowlevel import LowState
@@ -23,7 +24,7 @@ from .log import read_log
 from .records import RunnerState
 
 
-class ReplayError(ValueError):
+class ReplayError(ProprioSafeError, ValueError):
     """The log has nothing to replay (no WALK segment) or is not a runner log."""
 
 

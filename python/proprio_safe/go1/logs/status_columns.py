@@ -11,7 +11,8 @@ float32 columns.
 from __future__ import annotations
 
 import math
-from typing import Any, Protocol
+from functools import partial
+from typing import Any, Callable, Mapping, Protocol
 
 import numpy as np
 
@@ -48,27 +49,32 @@ class StatusColumns:
         self.missing: set[str] = set()
 
     def read(self, controller: StatusSource) -> None:
-        """Reads the controller's status of its last tick into the columns."""
+        """Reads the controller's status of its last tick into the columns: the core's typed
+        ``Status`` by attribute (only the logged fields are converted), a plain mapping (a test
+        double's) by key."""
         st = controller.status()
+        get: Callable[[str], Any] = (
+            st.__getitem__ if isinstance(st, Mapping) else partial(getattr, st)
+        )
         try:
             e = self._est
-            e[0:3] = st["base_position"]
-            e[3:6] = st["base_velocity"]
-            e[6:9] = st["rpy"]
-            e[9:12] = st["plane_normal"]
-            e[12] = st["plane_d"]
+            e[0:3] = get("base_position")
+            e[3:6] = get("base_velocity")
+            e[6:9] = get("rpy")
+            e[9:12] = get("plane_normal")
+            e[12] = get("plane_d")
             f = self._flags
-            f[0:4] = st["contacts"]
-            f[4:8] = st["scheduled_swing"]
-            self._prob[:] = st["contact_prob"]
-            self._forces[...] = st["forces"]
-            self._solves[0] = st["mpc_solves"]
-            age = st.get("mpc_solution_age_s")
-            self._times[0] = st["last_solve_time_s"]
+            f[0:4] = get("contacts")
+            f[4:8] = get("scheduled_swing")
+            self._prob[:] = get("contact_prob")
+            self._forces[...] = get("forces")
+            self._solves[0] = get("mpc_solves")
+            age = get("mpc_solution_age_s")
+            self._times[0] = get("last_solve_time_s")
             self._times[1] = math.nan if age is None else age
-        except (KeyError, TypeError, ValueError):  # a key missing or mis-shaped: key by key
+        except (KeyError, AttributeError, TypeError, ValueError):  # missing or mis-shaped
             self.clear()
-            fill_status(self._row, st, self.missing)
+            fill_status(self._row, st if isinstance(st, Mapping) else st.to_dict(), self.missing)
 
     def clear(self) -> None:
         """No status this tick: NaN floats, zero flags and counters."""
