@@ -151,7 +151,7 @@ GO1_LAYERS = {
 }
 DRIVER_MAY_IMPORT = {"proprio_safe", "proprio_safe.lowlevel", "proprio_safe.config",
                      "proprio_safe.controller", "proprio_safe.estimation", "proprio_safe.route",
-                     "proprio_safe.jsonio"}
+                     "proprio_safe.jsonio", "proprio_safe.errors"}
 
 
 @pytest.mark.parametrize("layer", sorted(GO1_LAYERS))
