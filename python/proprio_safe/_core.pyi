@@ -337,7 +337,9 @@ class Controller:
         ("sync" | "async"), ``mpc_latency_ticks`` (int | None), ``mpc_problems``,
         ``mpc_dropped_problems``, ``mpc_stale_count``, ``mpc_fallback_count``,
         ``mpc_applied_step`` (int | None), ``mpc_fallback`` (None | "last_good" |
-        "equal_load"), ``mpc_solution_age_s`` (s | None) and ``mpc_wait_time_s`` (s)."""
+        "equal_load"), ``mpc_solution_age_s`` (s | None) and ``mpc_wait_time_s`` (s); states
+        outside the model, counted instead of raised: ``trunk_below_plane_ticks`` and
+        ``foothold_fallbacks`` (leg-ticks whose foot stepped in place)."""
     def map_arrays(self) -> dict[str, Any]:
         """The estimator's terrain map window (see :meth:`Estimator.map_arrays`)."""
 

@@ -210,7 +210,8 @@ class Controller:
     def map_arrays(self) -> dict[str, Any]:
         """The estimator's terrain map window: ``heights`` (ny, nx) m with NaN where unknown,
         ``confidence``, ``known``, lower-left corner ``x0``, ``y0`` (m) and ``resolution`` (m);
-        cell (r, c) has its centre at (x0 + (c + 0.5) res, y0 + (r + 0.5) res)."""
+        cell (r, c) has its centre at (x0 + (c + 0.5) res, y0 + (r + 0.5) res); ``drop`` (ny, nx)
+        bool: cells a foot found without ground (drops never mapped, a distinct state)."""
         return dict(self._core.map_arrays())
 
     def status(self) -> dict[str, Any]:

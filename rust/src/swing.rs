@@ -168,7 +168,9 @@ impl FootholdPlanner {
     ///   next touchdown of a stance leg, `time_left_s + swing_duration_s`.
     /// * `stance_duration_s` (T_st >= 0): the stance after touchdown, `LegPhase::stance_duration_s`
     ///   of the swinging leg.
-    /// * h is the trunk origin's height above `plane` (vertical); it must be positive.
+    /// * h is the trunk origin's height above `plane` (vertical). A trunk at or below the plane
+    ///   is a state outside the model, not an error: the point below the hip at touchdown is
+    ///   returned with `reachable: false` (the caller's safe action applies).
     ///
     /// The base is predicted at touchdown with constant velocity and yaw rate.
     pub fn plan(
@@ -185,21 +187,26 @@ impl FootholdPlanner {
         let t_td = nonneg_time("time_to_touchdown_s", time_to_touchdown_s)?;
         let t_st = nonneg_time("stance_duration_s", stance_duration_s)?;
         let h = base.position.z - plane.height_at(base.position.x, base.position.y);
-        if h.is_nan() || h <= 0.0 {
-            return Err(Error::OutOfRange {
-                field: "base.position.z above the support plane",
-                value: h,
-                min: 0.0,
-                max: f64::INFINITY,
-            });
-        }
         let p = &self.params;
         let yaw = base.yaw();
         let wz = base.yaw_rate;
         let v = base.velocity.xy();
+        let base_td = base.position + base.velocity * t_td;
+        let rot_td =
+            Rotation3::from_axis_angle(&Vector3::z_axis(), wz * t_td).matrix() * base.rotation;
+        let below_hip_xy = (base_td + rot_td * nominal_foot_anchor(leg)).xy();
+        // A trunk at or below the plane (walked off a plateau the map does not know, or fallen)
+        // is outside the footstep model: no foothold on the plane is reachable.
+        if !(h > 0.0) {
+            return Ok(Foothold {
+                position: self.on_plane(plane, below_hip_xy),
+                offset_clamped: false,
+                reach_clamped: true,
+                reachable: false,
+            });
+        }
 
         // Hip point at touchdown, turned by the yaw expected until mid-stance.
-        let base_td = base.position + base.velocity * t_td;
         let anchor = nominal_foot_anchor(leg).xy();
         let hip_xy = base_td.xy() + rot2(yaw + wz * (t_td + 0.5 * t_st), anchor);
 
@@ -213,8 +220,6 @@ impl FootholdPlanner {
         let target = self.on_plane(plane, hip_xy + rot2(yaw, clamped_local));
 
         // Reach: evaluate in the trunk frame predicted at touchdown.
-        let rot_td =
-            Rotation3::from_axis_angle(&Vector3::z_axis(), wz * t_td).matrix() * base.rotation;
         let reachable_at = |world: &Vector3<f64>| {
             let in_trunk = rot_td.transpose() * (world - base_td);
             is_reachable(leg, &in_trunk, p.reach_margin_rad)
@@ -227,7 +232,6 @@ impl FootholdPlanner {
                 reachable: true,
             });
         }
-        let below_hip_xy = (base_td + rot_td * nominal_foot_anchor(leg)).xy();
         let below_hip = self.on_plane(plane, below_hip_xy);
         if !reachable_at(&below_hip) {
             return Ok(Foothold {
@@ -515,15 +519,16 @@ mod tests {
             assert!((plane.signed_distance(&f.position) - FOOT_RADIUS).abs() < 1e-12);
             assert!(f.reachable);
         }
-        // Base below the plane is an invalid state, reported with the field name.
+        // A base below the plane is outside the model: no error, an unreachable foothold.
         let sunk = BaseMotion {
             position: Vector3::new(0.5, 0.0, -1.0),
             ..base
         };
-        let e = planner()
+        let f = planner()
             .plan(Leg::FR, &sunk, &Vector2::zeros(), 0.0, T_ST, &plane)
-            .unwrap_err();
-        assert!(e.to_string().contains("above the support plane"));
+            .unwrap();
+        assert!(!f.reachable && f.reach_clamped);
+        assert!((plane.signed_distance(&f.position) - FOOT_RADIUS).abs() < 1e-12);
     }
 
     #[test]

@@ -536,3 +536,104 @@ def _json_default(v: Any) -> Any:
     if isinstance(v, np.ndarray):
         return v.tolist()
     raise TypeError(f"not JSON serialisable: {type(v).__name__}")
+
+
+#: Distance from the spawn to the never-mapped edge of :func:`unmapped_drop_scene`, m.
+UNMAPPED_EDGE_X = 1.5
+
+
+def unmapped_drop_scene(height_m: float) -> Scene:
+    """A plateau ``height_m`` high whose front side (x = :data:`UNMAPPED_EDGE_X`) is a sheer
+    drop the robot has never seen: it spawns on the plateau at the origin facing +x; the map
+    only ever knows the ground its feet touched.
+
+    Args:
+        height_m: the drop, m, in (0, 1.2].
+    """
+    _check_number("height_m", height_m, 0.0, 1.2, "m")
+    d = {
+        "name": f"unmapped_drop_{height_m:g}",
+        "description": f"A plateau {height_m:g} m high, its front edge at x = "
+        f"{UNMAPPED_EDGE_X:g} m never mapped; spawn on it at the origin facing +x.",
+        "friction": 1.0,
+        "spawn": {"x": 0.0, "y": 0.0, "yaw_deg": 0.0},
+        "feature": [{
+            "kind": "cliff", "name": "plateau", "center": [UNMAPPED_EDGE_X - 2.0, 0.0],
+            "size": [4.0, 4.0], "height": height_m, "drop_edges": ["front"],
+        }],
+    }
+    return scene_from_dict(d, f"unmapped drop of {height_m:g} m")
+
+
+def run_unmapped_drop(
+    seed: int = 0,
+    height_m: float = 0.3,
+    speed: float = 0.3,
+    *,
+    approach_s: float = 8.0,
+    turn_s: float = 3.0,
+    away_s: float = 4.0,
+    config: Optional[ControllerConfig] = None,
+) -> dict[str, Any]:
+    """A drop never mapped: from the plateau of :func:`unmapped_drop_scene`, walk at ``speed``
+    straight at its edge for ``approach_s``, then turn away on the spot (pi in ``turn_s``) and
+    walk away for ``away_s``. The feet find the missing ground (``status.ground_misses``) and
+    the global CBF must stop the body before the edge.
+
+    Returns:
+        The :func:`run_walk` dict plus ``unmapped``: ``height_m``, ``min_margin_m`` and
+        ``min_foot_margin_m`` (truth, trunk origin and feet to the edge, positive on the
+        plateau, during the approach), ``final_speed_mps`` (end of the approach),
+        ``ground_misses``, ``footholds_off_drops``, ``drop_cells`` (marked cells in the final
+        map), ``walked_away_m`` (distance walked back from the edge after the turn) and
+        ``fell_phase``.
+    """
+    cfg = config or ControllerConfig()
+    scene = unmapped_drop_scene(height_m)
+    route = Route((
+        Segment(SETTLE_S, Command()),
+        Segment(approach_s, Command(vx=speed)),
+        Segment(turn_s, Command(yaw_rate=math.pi / turn_s)),
+        Segment(away_s, Command(vx=speed)),
+    ))
+    t_turn = SETTLE_S + approach_s
+    t_away = t_turn + turn_s
+    log = CliffLog()
+    last_status: dict[str, Any] = {}
+    drop_cells = [0]
+
+    def hook(sim: Go1Sim, controller: Controller) -> None:
+        log(sim, controller)
+        if log.tick % 250 == 0:
+            last_status.update(controller.status())
+            drop_cells[0] = int(np.count_nonzero(controller.map_arrays()["drop"]))
+
+    result = run_walk(scene, route=route, seconds=route.duration, config=cfg, seed=seed,
+                      frame_callback=hook, frame_every=1)
+    edge = scene.cliff_edges[0]
+    inside = (0.0, 0.0)
+    t = np.asarray(log.t)
+    base = np.asarray(log.base_xy)
+    feet = np.asarray(log.feet_xy)
+    sel = t < t_turn
+    m_base = edge_margin(base[sel], edge, inside)
+    m_feet = edge_margin(feet[sel], edge, inside).min(axis=1)
+    tail = sel & (t >= t_turn - FINAL_SPEED_WINDOW_S)
+    away = t >= t_away
+    fell_at = result["fell_at_s"]
+    phase = None
+    if fell_at is not None:
+        phase = "approach" if fell_at < t_turn else ("turn" if fell_at < t_away else "away")
+    result["unmapped"] = {
+        "height_m": height_m,
+        "speed_mps": speed,
+        "min_margin_m": float(m_base.min()),
+        "min_foot_margin_m": float(m_feet.min()),
+        "final_speed_mps": float(np.mean(np.asarray(log.speed)[tail])) if tail.any() else None,
+        "ground_misses": int(last_status.get("ground_misses", 0)),
+        "footholds_off_drops": int(last_status.get("footholds_off_drops", 0)),
+        "drop_cells": drop_cells[0],
+        "walked_away_m": float(base[away][-1, 0] - base[away][0, 0]) * -1.0 if away.any() else 0.0,
+        "fell_phase": phase,
+    }
+    return result

@@ -26,7 +26,8 @@ use crate::mpc::{GlobalCbfInput, LocalCbfInput, Mpc, MpcInput};
 use crate::plane::Plane;
 use crate::robot::{leg_gravity_compensation, Leg, NUM_LEGS, TORQUE_LIMITS};
 use crate::swing::{BaseMotion, FootholdPlanner, SwingTrajectory};
-use crate::terrain::find_hazard_within;
+use crate::terrain::drops::{missed_ground, FootEvidence};
+use crate::terrain::{find_hazard_with_drops, DropLayer};
 
 pub use config::{ControllerConfig, GaitTable, MpcExecution, StateSource};
 pub use io::{MotorOutput, SensorInput, SuppliedBaseState, UserCommand};
@@ -78,7 +79,22 @@ pub struct Controller {
     last_solve_tick: Option<u64>,
     output: MotorOutput,
     status: ControllerStatus,
+    /// Missing ground found by the feet (drops never mapped, [`crate::terrain::drops`]).
+    drops: DropLayer,
+    /// Ticks each leg has been scheduled in stance (0 in swing).
+    stance_ticks: [u64; NUM_LEGS],
+    /// Whether the leg's current stance already reported a miss.
+    missed: [bool; NUM_LEGS],
+    /// A leg that missed the ground swings back to its last lift-off point (known ground) for
+    /// the rest of its scheduled stance: (time since the miss, duration), s.
+    recovery: [Option<(f64, f64)>; NUM_LEGS],
+    /// Where each leg last lifted off (its last firm foothold), world, m.
+    liftoff: [Vector3<f64>; NUM_LEGS],
 }
+
+/// Shortest and longest swing back onto known ground after a miss, s.
+const RECOVERY_MIN_S: f64 = 0.1;
+const RECOVERY_MAX_S: f64 = 0.2;
 
 impl Controller {
     /// Builds the controller (and its MPC solver) once.
@@ -104,6 +120,7 @@ impl Controller {
             reason: "is singular (expected a positive-definite inertia)",
         })?;
         let rules = PlanRules::new(cfg.dt, &cfg.mpc);
+        let drops = DropLayer::new(proprio.estimator().map());
         Ok(Self {
             ticks_per_mpc: cfg.solve_every_ticks,
             reference: ReferenceTracker::new(Vector2::zeros(), 0.0, cfg.xy_clamp, cfg.yaw_clamp),
@@ -127,6 +144,11 @@ impl Controller {
             last_solve_tick: None,
             output: MotorOutput::default(),
             status,
+            drops,
+            stance_ticks: [0; NUM_LEGS],
+            missed: [false; NUM_LEGS],
+            recovery: [None; NUM_LEGS],
+            liftoff: [Vector3::zeros(); NUM_LEGS],
         })
     }
 
@@ -175,7 +197,17 @@ impl Controller {
         self.last_solve_tick = None;
         self.mpc.reset();
         self.status = ControllerStatus::new(self.cfg.state_source);
+        self.drops.clear();
+        self.stance_ticks = [0; NUM_LEGS];
+        self.missed = [false; NUM_LEGS];
+        self.recovery = [None; NUM_LEGS];
+        self.liftoff = [Vector3::zeros(); NUM_LEGS];
         Ok(())
+    }
+
+    /// Cells marked as drops by feet that found no ground, aligned with the estimator's map.
+    pub fn drops(&self) -> &DropLayer {
+        &self.drops
     }
 
     /// The estimator (its map, plane and state), for inspection.
@@ -196,6 +228,9 @@ impl Controller {
         let cmd = &self.ramp.apply(cmd, self.cfg.dt);
         self.update_leg_kinematics(sensors);
         let base = self.base_state(sensors, supplied)?;
+        if !(base.position.z > base.plane.height_at(base.position.x, base.position.y)) {
+            self.status.trunk_below_plane_ticks += 1;
+        }
 
         if cmd.gait != self.requested_gait {
             self.gait
@@ -216,6 +251,10 @@ impl Controller {
         };
         let (s, c) = self.reference.yaw.sin_cos();
         let v_des = Vector2::new(c * cmd.vx - s * cmd.vy, s * cmd.vx + c * cmd.vy);
+        // The drop layer feeds the global CBF: without it the controller is the paper's.
+        if self.cfg.mpc.cbf.global_enabled {
+            self.detect_missing_ground(sensors, &base, &v_des);
+        }
         let mut footholds = [Vector3::zeros(); NUM_LEGS];
         for leg in Leg::ALL {
             let i = leg.index();
@@ -226,18 +265,25 @@ impl Controller {
             } else {
                 phase.time_left_s
             };
-            // A leg with no scheduled lift-off (standing) keeps its foot where it is.
+            // A leg with no scheduled lift-off (standing) keeps its foot where it is. So does a
+            // leg whose foothold is unusable (trunk at or below the support plane, no reachable
+            // point, a non-finite plane): the state is outside the footstep model, and stepping
+            // in place is the safe action; it is counted in the status.
             footholds[i] = if t_td.is_finite() {
-                self.planner
-                    .plan(
-                        leg,
-                        &base_motion,
-                        &v_des,
-                        t_td,
-                        phase.stance_duration_s,
-                        &base.plane,
-                    )?
-                    .position
+                let f = self.planner.plan(
+                    leg,
+                    &base_motion,
+                    &v_des,
+                    t_td,
+                    phase.stance_duration_s,
+                    &base.plane,
+                )?;
+                if f.reachable && f.position.iter().all(|v| v.is_finite()) {
+                    self.off_drops(f.position, &base)
+                } else {
+                    self.status.foothold_fallbacks += 1;
+                    foot_world
+                }
             } else {
                 foot_world
             };
@@ -247,7 +293,9 @@ impl Controller {
                     footholds[i],
                     self.cfg.apex_height,
                 )?);
-            } else if phase.stance {
+                self.liftoff[i] = foot_world;
+                self.recovery[i] = None;
+            } else if phase.stance && self.recovery[i].is_none() {
                 self.swing[i] = None;
             }
         }
@@ -279,6 +327,118 @@ impl Controller {
         self.status.forces = self.forces;
         self.tick += 1;
         Ok(&self.output)
+    }
+
+    /// Marks missing ground ahead of a stance foot that found none ([`crate::terrain::drops`]),
+    /// and unmarks the cell under a loaded foot.
+    fn detect_missing_ground(
+        &mut self,
+        sensors: &SensorInput,
+        base: &BaseState,
+        v_des: &Vector2<f64>,
+    ) {
+        let contacts = self.gait.contacts();
+        let r = self.cfg.raibert.foot_radius_m;
+        let heading = Vector2::new(base.rotation[(0, 0)], base.rotation[(1, 0)]);
+        let direction = if v_des.norm() > 1e-3 {
+            v_des.normalize()
+        } else if heading.norm() > 1e-9 {
+            heading.normalize()
+        } else {
+            Vector2::new(1.0, 0.0)
+        };
+        let map = self.proprio.estimator().map();
+        for i in 0..NUM_LEGS {
+            if !contacts[i] {
+                self.stance_ticks[i] = 0;
+                self.missed[i] = false;
+                continue;
+            }
+            if let Some((t, d)) = self.recovery[i].as_mut() {
+                *t = (*t + self.cfg.dt).min(*d);
+                continue;
+            }
+            self.stance_ticks[i] += 1;
+            let foot = base.position + base.rotation * self.legs[i].p_body;
+            let p_force = self
+                .cfg
+                .estimator
+                .contact
+                .force_probability(sensors.foot_force[i]);
+            let evidence = FootEvidence {
+                stance_time_s: self.stance_ticks[i] as f64 * self.cfg.dt,
+                sole_distance_m: base.plane.signed_distance(&foot) - r,
+                force_probability: p_force,
+            };
+            if missed_ground(&evidence) {
+                let sole = foot.z - r;
+                self.drops.mark_ahead(map, foot.xy(), direction, sole);
+                if !self.missed[i] {
+                    self.status.ground_misses += 1;
+                    // Safe action: the leg leaves the stance and swings back to where it lifted
+                    // off, on known ground, for the rest of its scheduled stance.
+                    let left = self.gait.leg_phase(Leg::ALL[i]).time_left_s;
+                    let duration = if left.is_finite() {
+                        left.clamp(RECOVERY_MIN_S, RECOVERY_MAX_S)
+                    } else {
+                        RECOVERY_MAX_S
+                    };
+                    if let Ok(traj) =
+                        SwingTrajectory::new(foot, self.liftoff[i], self.cfg.apex_height)
+                    {
+                        self.swing[i] = Some(traj);
+                        self.recovery[i] = Some((0.0, duration));
+                    }
+                }
+                self.missed[i] = true;
+            } else if p_force >= 0.5 && self.status.contact_estimate[i] {
+                self.drops.unmark_at(map, &foot);
+            }
+        }
+    }
+
+    /// `target` (a planned foothold, world) or, when it lies on or just before a drop cell, the
+    /// nearest point back towards the trunk that does not, on the support plane: the leg
+    /// re-plans onto known ground. Counted in the status.
+    fn off_drops(&mut self, target: Vector3<f64>, base: &BaseState) -> Vector3<f64> {
+        let map = self.proprio.estimator().map();
+        let step = map.resolution();
+        let back = base.position.xy() - target.xy();
+        let len = back.norm();
+        if len < 1e-9 {
+            return target;
+        }
+        let u = back / len;
+        let clear = |p: Vector2<f64>| {
+            !self.drops.is_drop_at(map, p.x, p.y)
+                && !self
+                    .drops
+                    .is_drop_at(map, p.x - u.x * step, p.y - u.y * step)
+        };
+        if clear(target.xy()) {
+            return target;
+        }
+        self.status.footholds_off_drops += 1;
+        let r = self.cfg.raibert.foot_radius_m;
+        let mut k = 1.0;
+        while k * step <= len + 0.2 {
+            let p = target.xy() + u * (k * step);
+            if clear(p) {
+                let z = base.plane.height_at(p.x, p.y) + r / base.plane.normal.z;
+                return Vector3::new(p.x, p.y, z);
+            }
+            k += 1.0;
+        }
+        target
+    }
+
+    /// The scheduled stance legs without those recovering from a miss.
+    fn stance_legs(&self) -> [bool; NUM_LEGS] {
+        let mut c = self.gait.contacts();
+        for (ci, r) in c.iter_mut().zip(&self.recovery) {
+            *ci &= r.is_none();
+        }
+        c
     }
 
     /// Compares the body's measured acceleration with what the applied forces explain.
@@ -381,8 +541,9 @@ impl Controller {
         } else {
             self.cfg.hazard.l_min
         };
-        let found = find_hazard_within(
+        let found = find_hazard_with_drops(
             self.proprio.estimator().map(),
+            Some(&self.drops),
             base.position.xy(),
             direction,
             &base.plane,
@@ -402,10 +563,11 @@ impl Controller {
     /// This tick's ground forces from the newest due solution (see [`plan`]), and counters.
     fn apply_mpc_forces(&mut self, base: &BaseState) {
         let current = self.mpc.current();
+        let stance = self.stance_legs();
         let applied = self.rules.select(
             Some(current),
             self.tick,
-            &self.gait.contacts(),
+            &stance,
             &base.plane,
             &mut self.forces,
         );
@@ -440,9 +602,20 @@ impl Controller {
         let n = self.cfg.mpc.horizon;
         let dt = self.cfg.mpc.dt;
         self.gait.predict_contacts(dt, &mut self.contact_plan)?;
+        // A recovering leg is off the ground until its scheduled lift-off.
+        for i in 0..NUM_LEGS {
+            if self.recovery[i].is_some() {
+                for k in 0..n {
+                    if !self.contact_plan[k][i] {
+                        break;
+                    }
+                    self.contact_plan[k][i] = false;
+                }
+            }
+        }
         let com_world = base.position + base.rotation * self.cfg.com_offset;
         let v_com = base.velocity + base.omega.cross(&(base.rotation * self.cfg.com_offset));
-        let current = self.gait.contacts();
+        let current = self.stance_legs();
         let slope = if self.cfg.mpc.cbf.local_enabled {
             let (pitch, roll) = base.plane.pitch_roll_at_yaw(base.rpy.z);
             Some(LocalCbfInput { pitch, roll })
@@ -518,7 +691,7 @@ impl Controller {
             rotation: base.rotation,
             omega: base.omega,
         };
-        let contacts = self.gait.contacts();
+        let contacts = self.stance_legs();
         let gravity_body = base.rotation.transpose() * Vector3::new(0.0, 0.0, -crate::mpc::GRAVITY);
         for leg in Leg::ALL {
             let i = leg.index();
@@ -528,9 +701,15 @@ impl Controller {
             let hold = leg_gravity_compensation(leg, &sensors.leg_q(i), &gravity_body);
             let (tau, dq_des, kd) = match (contacts[i], self.swing[i].as_mut()) {
                 (false, Some(traj)) => {
-                    traj.set_target(footholds[i])?;
-                    let phase = self.gait.leg_phase(leg);
-                    let (p, v, _a) = traj.sample(phase.phase, phase.swing_duration_s)?;
+                    let (phase, duration) = match self.recovery[i] {
+                        Some((t, d)) => (t / d, d),
+                        None => {
+                            traj.set_target(footholds[i])?;
+                            let phase = self.gait.leg_phase(leg);
+                            (phase.phase, phase.swing_duration_s)
+                        }
+                    };
+                    let (p, v, _a) = traj.sample(phase, duration)?;
                     let sc = swing_command(lk, &base_kin, &p, &v, &self.cfg.swing);
                     (sc.tau, sc.dq, self.cfg.swing.joint_kd)
                 }
@@ -592,5 +771,7 @@ pub fn rpy_of(r: &Matrix3<f64>) -> Vector3<f64> {
     Vector3::new(roll, pitch, yaw)
 }
 
+#[cfg(test)]
+mod safety_tests;
 #[cfg(test)]
 mod tests;

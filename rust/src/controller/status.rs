@@ -91,6 +91,18 @@ pub struct ControllerStatus {
     pub mpc_solution_age_s: Option<f64>,
     /// Time the tick waited for the solver thread (deterministic latency mode), s.
     pub mpc_wait_time_s: f64,
+    /// Ticks whose trunk was at or below the support plane (a state outside the model, e.g.
+    /// walked off a plateau side the map never held): counted, never an error.
+    pub trunk_below_plane_ticks: u64,
+    /// Leg-ticks whose planned foothold was unusable (trunk at or below the plane, no
+    /// reachable point, non-finite): the leg kept its foot where it was (steps in place).
+    pub foothold_fallbacks: u64,
+    /// Stances whose foot found no ground where the plane said it was (a drop never mapped):
+    /// the cells ahead were marked as drops for the hazard search.
+    pub ground_misses: u64,
+    /// Leg-ticks whose planned foothold lay on a drop cell and was moved back onto the known
+    /// side.
+    pub footholds_off_drops: u64,
 }
 
 impl ControllerStatus {
@@ -134,6 +146,10 @@ impl ControllerStatus {
             mpc_fallback: None,
             mpc_solution_age_s: None,
             mpc_wait_time_s: 0.0,
+            trunk_below_plane_ticks: 0,
+            foothold_fallbacks: 0,
+            ground_misses: 0,
+            footholds_off_drops: 0,
         }
     }
 }

@@ -1,7 +1,7 @@
 //! Python binding of the controller: config dict -> Rust config, arrays in, arrays out.
 
 use nalgebra::Vector3;
-use numpy::{AllowTypeChange, PyArray1, PyArrayLike1};
+use numpy::{AllowTypeChange, PyArray1, PyArrayLike1, PyArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyAny, PyDict};
@@ -365,9 +365,16 @@ impl PyController {
         pyo3::types::PyTuple::new(py, arrays)
     }
 
-    /// The estimator's terrain map as arrays (see `Estimator.map_arrays` in `_core.pyi`).
+    /// The estimator's terrain map as arrays (see `Estimator.map_arrays` in `_core.pyi`), plus
+    /// `drop`: cells marked as drops by feet that found no ground (bool, same layout).
     fn map_arrays<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        super::estimation::map_dict(py, self.inner.estimator().map())
+        let map = self.inner.estimator().map();
+        let d = super::estimation::map_dict(py, map)?;
+        let (nx, ny) = map.shape();
+        let mut drop = vec![false; nx * ny];
+        self.inner.drops().export(map, &mut drop);
+        d.set_item("drop", PyArray1::from_vec(py, drop).reshape([ny, nx])?)?;
+        Ok(d)
     }
 
     /// MPC counters: solves, last_solve_time_s, last_iterations, qp_relaxed_count.
@@ -450,6 +457,10 @@ impl PyController {
         d.set_item("mpc_fallback", s.mpc_fallback.map(fallback_name))?;
         d.set_item("mpc_solution_age_s", s.mpc_solution_age_s)?;
         d.set_item("mpc_wait_time_s", s.mpc_wait_time_s)?;
+        d.set_item("trunk_below_plane_ticks", s.trunk_below_plane_ticks)?;
+        d.set_item("foothold_fallbacks", s.foothold_fallbacks)?;
+        d.set_item("ground_misses", s.ground_misses)?;
+        d.set_item("footholds_off_drops", s.footholds_off_drops)?;
         Ok(d)
     }
 }

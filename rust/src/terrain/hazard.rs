@@ -30,6 +30,7 @@
 
 use nalgebra::{Vector2, Vector3};
 
+use super::drops::{DropLayer, DROP_SETBACK_M};
 use super::grid::TerrainMap;
 use crate::error::{check_finite, Error, Result};
 use crate::plane::Plane;
@@ -134,6 +135,23 @@ pub fn find_hazard_within(
     cfg: &HazardConfig,
     l_near: f64,
 ) -> Result<Option<Hazard>> {
+    find_hazard_with_drops(map, None, base_xy, direction, plane, cfg, l_near)
+}
+
+/// [`find_hazard_within`] that also treats the cells of `drops` (missing ground found by a
+/// foot, [`super::drops`]) as hazards at any distance in the corridor (up to `l_max`): S is the
+/// drop cell at the recorded sole height and S' lies [`DROP_SETBACK_M`] before it towards the
+/// robot (the depth of an unseen drop is unknown, so the theta_thr setback does not apply).
+#[allow(clippy::too_many_arguments)]
+pub fn find_hazard_with_drops(
+    map: &TerrainMap,
+    drops: Option<&DropLayer>,
+    base_xy: Vector2<f64>,
+    direction: Vector2<f64>,
+    plane: &Plane,
+    cfg: &HazardConfig,
+    l_near: f64,
+) -> Result<Option<Hazard>> {
     check_finite("hazard.l_near", l_near)?;
     if !(0.0..=cfg.l_max).contains(&l_near) {
         return Err(Error::OutOfRange {
@@ -172,9 +190,12 @@ pub fn find_hazard_within(
     let Some(rect) = map.index_rect(lo.x, lo.y, hi.x, hi.y) else {
         return Ok(None);
     };
-    let mut best: Option<(f64, Vector3<f64>)> = None;
+    // (distance, S, is a drop cell)
+    let mut best: Option<(f64, Vector3<f64>, bool)> = None;
     for idx in rect.iter() {
-        let Some(cell) = map.get(idx).filter(|c| c.known) else {
+        let drop = drops.and_then(|dl| dl.get(map, idx));
+        let Some(height) = drop.or_else(|| map.get(idx).filter(|c| c.known).map(|c| c.height))
+        else {
             continue;
         };
         let (cx, cy) = map.centre_of(idx);
@@ -184,16 +205,23 @@ pub fn find_hazard_within(
             continue;
         }
         let l = rel.norm();
-        if l < l_near || l > cfg.l_max || (pz - cell.height).abs() <= cfg.h_thr {
-            continue;
-        }
-        if best.is_none_or(|(bl, _)| l < bl) {
-            best = Some((l, Vector3::new(cx, cy, cell.height)));
+        let qualifies = match drop {
+            Some(_) => l <= cfg.l_max,
+            None => l >= l_near && l <= cfg.l_max && (pz - height).abs() > cfg.h_thr,
+        };
+        if qualifies && best.is_none_or(|(bl, _, _)| l < bl) {
+            best = Some((l, Vector3::new(cx, cy, height), drop.is_some()));
         }
     }
-    Ok(best.map(|(l, s)| {
-        let u = (s.xy() - base_xy) / l;
-        let setback = (s.z - plane.height_at(s.x, s.y)).abs() / cfg.theta_thr.tan();
+    Ok(best.map(|(l, s, drop)| {
+        // A drop cell may lie beside the robot's own feet: its boundary is set back along the
+        // command direction, not along the (then ill-defined) ray from P.
+        let (u, setback) = if drop {
+            (d, DROP_SETBACK_M)
+        } else {
+            let dz = (s.z - plane.height_at(s.x, s.y)).abs();
+            ((s.xy() - base_xy) / l, dz / cfg.theta_thr.tan())
+        };
         let sp = s.xy() - u * setback;
         Hazard {
             s,

@@ -6,6 +6,7 @@
 //! takes the same inputs (foot centres in the world and contact probabilities) and yields a
 //! support plane and a map, so they are interchangeable.
 
+pub mod drops;
 pub mod footholds;
 pub mod fusion;
 pub mod grid;
@@ -19,10 +20,11 @@ use nalgebra::Vector3;
 
 use crate::error::{check_all_finite, check_finite, Error, Result};
 
+pub use drops::DropLayer;
 pub use footholds::FootholdMemory;
 pub use fusion::FusionConfig;
 pub use grid::{Cell, CellIndex, MapConfig, TerrainMap};
-pub use hazard::{find_hazard, find_hazard_within, Hazard, HazardConfig};
+pub use hazard::{find_hazard, find_hazard_with_drops, find_hazard_within, Hazard, HazardConfig};
 pub use local_slope::LocalSlopeConfig;
 pub use plane_fit::{PlaneEstimate, PlaneFitConfig};
 pub use point_update::PointUpdateConfig;

@@ -1,0 +1,98 @@
+//! Tick-level tests of the safe actions for states outside the model (issue: never throw
+//! mid-walk) and of the drop layer the feet fill (open loop on standing-robot readings).
+
+use super::*;
+
+#[path = "../../../benches/common/standing_robot.rs"]
+mod standing_robot;
+use standing_robot::{sensors, trot};
+
+fn truth_controller() -> Controller {
+    let cfg = ControllerConfig {
+        state_source: StateSource::Truth,
+        ..ControllerConfig::default()
+    };
+    let mut c = Controller::new(cfg).unwrap();
+    let s0 = sensors(0);
+    c.reset(Vector3::new(0.0, 0.0, 0.285), s0.quaternion, &s0.q)
+        .unwrap();
+    c
+}
+
+fn base_at(z: f64, plane: Plane) -> SuppliedBaseState {
+    SuppliedBaseState {
+        position: Vector3::new(0.0, 0.0, z),
+        quaternion: [1.0, 0.0, 0.0, 0.0],
+        velocity: Vector3::new(0.3, 0.0, 0.0),
+        omega_body: Vector3::zeros(),
+        plane,
+    }
+}
+
+#[test]
+fn a_trunk_below_the_support_plane_steps_in_place_and_is_counted_not_raised() {
+    let mut c = truth_controller();
+    // Trotting on flat ground, then the plane jumps 0.5 m above the trunk (the robot walked off
+    // a plateau side the map never held: the plane is still the plateau's).
+    for k in 0..300 {
+        c.step(
+            &sensors(k),
+            &trot(),
+            Some(&base_at(0.285, Plane::flat(0.0))),
+        )
+        .unwrap();
+    }
+    assert_eq!(c.status.trunk_below_plane_ticks, 0);
+    assert_eq!(c.status.foothold_fallbacks, 0);
+    for k in 300..600 {
+        let out = c
+            .step(
+                &sensors(k),
+                &trot(),
+                Some(&base_at(0.285, Plane::flat(0.8))),
+            )
+            .expect("a state outside the model is not an error");
+        assert!(out.tau.iter().all(|t| t.is_finite()));
+    }
+    assert_eq!(c.status.trunk_below_plane_ticks, 300);
+    assert!(
+        c.status.foothold_fallbacks >= 300,
+        "{}",
+        c.status.foothold_fallbacks
+    );
+    // Invalid input is still an error naming the field.
+    let bad = SuppliedBaseState {
+        position: Vector3::new(f64::NAN, 0.0, 0.0),
+        ..base_at(0.285, Plane::flat(0.0))
+    };
+    let e = c.step(&sensors(600), &trot(), Some(&bad)).unwrap_err();
+    assert!(e.to_string().contains("base.position"), "{e}");
+}
+
+#[test]
+fn a_stance_foot_without_ground_marks_drops_ahead_and_the_hazard_search_finds_them() {
+    let mut c = truth_controller();
+    let mut s = sensors(0);
+    // The trunk 0.1 m lower than the standing height above the plane: every foot sole is ~0.1 m
+    // below the plane; the front feet (FR, FL) read no force, the rear ones carry the robot.
+    s.foot_force = [0.0, 0.0, 32.0, 32.0];
+    let mut recovered = [false; NUM_LEGS];
+    for _ in 0..200 {
+        c.step(&s, &trot(), Some(&base_at(0.185, Plane::flat(0.0))))
+            .unwrap();
+        for (i, r) in recovered.iter_mut().enumerate() {
+            // A missed leg leaves the stance: it swings back onto known ground.
+            *r |= c.recovery[i].is_some() && c.gait.contacts()[i] && !c.stance_legs()[i];
+        }
+    }
+    assert_eq!(recovered, [true, true, false, false]);
+    assert!(c.status.ground_misses > 0);
+    assert!(c.drops.marked_count() > 0);
+    // Marked ahead of the front feet (x ~ 0.19 m): the global CBF's hazard is the drop.
+    let h = c.status.hazard.expect("a hazard from the drop cells");
+    assert!(h.s.x > 0.1 && h.s.x < 0.5, "{h:?}");
+    assert!(
+        (h.s.x - h.s_prime.x - 0.3).abs() < 1e-9 && h.s_prime.y == h.s.y,
+        "{h:?}"
+    );
+}

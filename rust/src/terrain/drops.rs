@@ -1,0 +1,249 @@
+//! Drops never mapped: proprioceptive detection of missing ground (beyond the paper).
+//!
+//! The map only knows where the feet have been, so the hazard search of [`super::hazard`] cannot
+//! see a sheer edge the robot walks towards on ground it is exploring. A foot that should have
+//! landed tells: a leg scheduled in stance for longer than [`MISS_AFTER_S`] whose foot sole is
+//! still more than [`MISS_DEPTH_M`] below the support plane and whose force sensor reads less
+//! than half-contact (P_force < 0.5, eq. 6) has found no ground where the plane said it was.
+//! A foot that meets ground lower than the plane (a step down) is loaded and is not a miss.
+//!
+//! On a miss the cells from the foot forward (along the walking direction, [`MARK_AHEAD_M`]) and
+//! across it ([`MARK_HALF_WIDTH_M`]) are marked as drops in a [`DropLayer`], a state distinct
+//! from the map's known/unknown cells. The hazard search treats a drop cell as a hazard at any
+//! distance (it was found under a foot, nearer than `l_min`) and sets the CBF boundary
+//! [`DROP_SETBACK_M`] before it, so that the trunk, whose front feet land ~0.2 m ahead of it,
+//! stops with its feet on the known side. A firm contact on a marked cell unmarks it.
+//!
+//! The layer is a ring of tags over the map window's geometry: slot `(iy mod ny) nx + (ix mod
+//! nx)` holds the global index of the cell it marks, so scrolling needs no clearing and lookups
+//! are O(1); it is allocated once.
+
+use nalgebra::{Vector2, Vector3};
+
+use super::grid::{CellIndex, TerrainMap};
+
+/// Stance time after the scheduled touchdown before a foot without ground counts as a miss, s
+/// (a trot swing is 0.17 s; touchdown jitter is a few ms, a late touchdown on a 5 cm lower
+/// step ~20 ms).
+pub const MISS_AFTER_S: f64 = 0.03;
+/// Depth of the foot sole below the support plane from which a foot without force has missed,
+/// m (plane errors are a few mm; the swing overshoots by ~1 cm).
+pub const MISS_DEPTH_M: f64 = 0.03;
+/// Length marked ahead of the missing foot along the walking direction, m.
+pub const MARK_AHEAD_M: f64 = 0.3;
+/// Half-width marked across the walking direction around the missing foot, m (covers the other
+/// foot of the pair, 0.26 m apart).
+pub const MARK_HALF_WIDTH_M: f64 = 0.2;
+/// Distance from a drop cell back to the global CBF's boundary point, m: the front feet land
+/// up to ~0.22 m ahead of the trunk origin, plus a margin.
+pub const DROP_SETBACK_M: f64 = 0.3;
+
+/// Tag of an empty slot (no cell has this index within any reachable window).
+const EMPTY: CellIndex = CellIndex {
+    ix: i64::MIN,
+    iy: i64::MIN,
+};
+
+/// Cells marked as drops (missing ground found by a foot), aligned with a [`TerrainMap`].
+#[derive(Debug, Clone)]
+pub struct DropLayer {
+    nx: usize,
+    ny: usize,
+    tags: Vec<CellIndex>,
+    /// Height of the lowest foot sole seen at the miss, per slot, m.
+    depth: Vec<f64>,
+    marked: usize,
+}
+
+impl DropLayer {
+    /// A layer for maps of `map`'s shape (allocates once).
+    pub fn new(map: &TerrainMap) -> Self {
+        let (nx, ny) = map.shape();
+        Self {
+            nx,
+            ny,
+            tags: vec![EMPTY; nx * ny],
+            depth: vec![0.0; nx * ny],
+            marked: 0,
+        }
+    }
+
+    fn slot(&self, idx: CellIndex) -> usize {
+        let sx = idx.ix.rem_euclid(self.nx as i64) as usize;
+        let sy = idx.iy.rem_euclid(self.ny as i64) as usize;
+        sy * self.nx + sx
+    }
+
+    /// Unmarks every cell.
+    pub fn clear(&mut self) {
+        self.tags.fill(EMPTY);
+        self.marked = 0;
+    }
+
+    /// The sole height recorded at the miss that marked `idx` (m), or `None` when `idx` is not
+    /// a drop cell of `map`'s window.
+    pub fn get(&self, map: &TerrainMap, idx: CellIndex) -> Option<f64> {
+        if !map.contains(idx) {
+            return None;
+        }
+        let s = self.slot(idx);
+        (self.tags[s] == idx).then_some(self.depth[s])
+    }
+
+    /// Whether world (x, y) lies in a drop cell of `map`'s window.
+    pub fn is_drop_at(&self, map: &TerrainMap, x: f64, y: f64) -> bool {
+        map.index_of(x, y)
+            .is_some_and(|idx| self.get(map, idx).is_some())
+    }
+
+    /// Marks the cells of the rectangle from the foot at `foot_xy` forward along the unit
+    /// `direction` by [`MARK_AHEAD_M`] and +-[`MARK_HALF_WIDTH_M`] across it, with the sole
+    /// height `sole_z` (m). Returns the number of cells newly marked.
+    pub fn mark_ahead(
+        &mut self,
+        map: &TerrainMap,
+        foot_xy: Vector2<f64>,
+        direction: Vector2<f64>,
+        sole_z: f64,
+    ) -> usize {
+        let d = direction;
+        let lateral = Vector2::new(-d.y, d.x);
+        let mut lo = Vector2::new(f64::INFINITY, f64::INFINITY);
+        let mut hi = -lo;
+        for a in [0.0, MARK_AHEAD_M] {
+            for w in [-MARK_HALF_WIDTH_M, MARK_HALF_WIDTH_M] {
+                let c = foot_xy + d * a + lateral * w;
+                lo = lo.inf(&c);
+                hi = hi.sup(&c);
+            }
+        }
+        let Some(rect) = map.index_rect(lo.x, lo.y, hi.x, hi.y) else {
+            return 0;
+        };
+        let half = 0.5 * map.resolution();
+        let mut added = 0;
+        for idx in rect.iter() {
+            let (cx, cy) = map.centre_of(idx);
+            let rel = Vector2::new(cx, cy) - foot_xy;
+            let along = rel.dot(&d);
+            if along < -half || along > MARK_AHEAD_M || rel.dot(&lateral).abs() > MARK_HALF_WIDTH_M
+            {
+                continue;
+            }
+            let s = self.slot(idx);
+            if self.tags[s] != idx {
+                self.tags[s] = idx;
+                self.depth[s] = sole_z;
+                added += 1;
+            } else {
+                self.depth[s] = self.depth[s].min(sole_z);
+            }
+        }
+        self.marked += added;
+        added
+    }
+
+    /// Unmarks the cell under a foot in firm contact at `foot` (world, m): ground was found.
+    pub fn unmark_at(&mut self, map: &TerrainMap, foot: &Vector3<f64>) {
+        if let Some(idx) = map.index_of(foot.x, foot.y) {
+            if self.get(map, idx).is_some() {
+                let s = self.slot(idx);
+                self.tags[s] = EMPTY;
+            }
+        }
+    }
+
+    /// Cells marked since the last clear (a diagnostic; cells unmarked or scrolled out stay
+    /// counted).
+    pub fn marked_count(&self) -> usize {
+        self.marked
+    }
+
+    /// Writes 1 for drop cells and 0 elsewhere into `out` in the map's export layout ((ny, nx),
+    /// row j = y, column i = x, from the window's lower-left cell).
+    pub fn export(&self, map: &TerrainMap, out: &mut [bool]) {
+        let (nx, ny) = map.shape();
+        let o = map.origin_index();
+        for j in 0..ny {
+            for i in 0..nx {
+                let idx = CellIndex {
+                    ix: o.ix + i as i64,
+                    iy: o.iy + j as i64,
+                };
+                if let Some(v) = out.get_mut(j * nx + i) {
+                    *v = self.get(map, idx).is_some();
+                }
+            }
+        }
+    }
+}
+
+/// One leg's evidence for [`missed_ground`].
+#[derive(Debug, Clone, Copy)]
+pub struct FootEvidence {
+    /// Time since the scheduled touchdown, s (negative or NaN: not in stance).
+    pub stance_time_s: f64,
+    /// Signed distance of the foot sole below (negative) or above the support plane, m.
+    pub sole_distance_m: f64,
+    /// P_force of the foot (eq. 6).
+    pub force_probability: f64,
+}
+
+/// Whether a stance foot has found no ground where the plane says it is (see the module doc).
+pub fn missed_ground(e: &FootEvidence) -> bool {
+    e.stance_time_s >= MISS_AFTER_S
+        && e.sole_distance_m < -MISS_DEPTH_M
+        && e.force_probability < 0.5
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::terrain::grid::MapConfig;
+
+    #[test]
+    fn marking_covers_the_strip_ahead_and_unmarking_clears_a_cell() {
+        let map = TerrainMap::new(&MapConfig::default()).unwrap();
+        let mut drops = DropLayer::new(&map);
+        let n = drops.mark_ahead(&map, Vector2::new(1.0, 0.0), Vector2::new(1.0, 0.0), -0.1);
+        assert!(n > 40, "{n}");
+        assert!(drops.is_drop_at(&map, 1.02, 0.0));
+        assert!(drops.is_drop_at(&map, 1.28, 0.18));
+        assert!(!drops.is_drop_at(&map, 0.9, 0.0)); // behind the foot
+        assert!(!drops.is_drop_at(&map, 1.1, 0.3)); // beside the strip
+        drops.unmark_at(&map, &Vector3::new(1.02, 0.02, 0.0));
+        assert!(!drops.is_drop_at(&map, 1.02, 0.02));
+        let mut out = vec![false; map.shape().0 * map.shape().1];
+        drops.export(&map, &mut out);
+        assert_eq!(out.iter().filter(|&&v| v).count(), n - 1);
+        drops.clear();
+        assert!(!drops.is_drop_at(&map, 1.2, 0.0));
+    }
+
+    #[test]
+    fn a_miss_needs_time_depth_and_no_force() {
+        let miss = FootEvidence {
+            stance_time_s: 0.05,
+            sole_distance_m: -0.06,
+            force_probability: 0.01,
+        };
+        assert!(missed_ground(&miss));
+        // A loaded foot on lower ground (a step down) is no miss.
+        assert!(!missed_ground(&FootEvidence {
+            force_probability: 0.9,
+            ..miss
+        }));
+        assert!(!missed_ground(&FootEvidence {
+            stance_time_s: 0.01,
+            ..miss
+        }));
+        assert!(!missed_ground(&FootEvidence {
+            sole_distance_m: -0.01,
+            ..miss
+        }));
+        assert!(!missed_ground(&FootEvidence {
+            stance_time_s: f64::NAN,
+            ..miss
+        }));
+    }
+}
