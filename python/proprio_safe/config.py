@@ -104,6 +104,9 @@ class SafetyConfig:
         alpha_local: class-K gain of the local CBFs, 1/s.
         corridor_half_width: half-width of the hazard search corridor around the commanded
             direction, m.
+        preset: ``"paper"``: the hazard threshold is ``h_thr`` (Table I, reproduces the paper's
+            experiment); ``"measured"``: the threshold derived from this controller's measured
+            step-down capability (docs/step_capability.md), ``h_thr`` unused.
     """
 
     global_cbf: bool = True
@@ -118,8 +121,13 @@ class SafetyConfig:
     alpha_global: float = 1.5
     alpha_local: float = 0.5
     corridor_half_width: float = 0.15
+    preset: str = "paper"
 
     def validate(self, prefix: str = "safety") -> None:
+        if self.preset not in ("paper", "measured"):
+            raise ConfigError(
+                f"{prefix}.preset: {self.preset!r} is not one of 'paper', 'measured'"
+            )
         _check_range(f"{prefix}.h_thr", self.h_thr, 0.0, 10.0, lo_open=True)
         _check_range(f"{prefix}.l_min", self.l_min, 0.0, 10.0)
         _check_range(f"{prefix}.l_max", self.l_max, self.l_min, 20.0, lo_open=True)

@@ -108,14 +108,17 @@ def _check_number(name: str, v: Any, lo: float, hi: float, unit: str) -> None:
 
 
 def cliff_scene(height_m: float) -> Scene:
-    """The ``cliff`` scene with a plateau (and ramp rise) of ``height_m`` instead of 0.8 m; the
-    ramp keeps its 15 deg and its foot, and its top landing absorbs the length difference, so
-    the spawn, the collection route and the edges are unchanged.
+    """The ``cliff`` scene with a plateau (and ramp rise) of ``height_m`` instead of 0.8 m, so
+    that the spawn, the collection route and the edges are unchanged. The ramp keeps its foot.
+    Up to 0.8 m it keeps its 15 deg and its top landing absorbs the length difference; above
+    0.8 m it keeps its length and landing and grows steeper (1.2 m: 21.9 deg), so that the
+    collection route's turn onto the plateau stays on the landing (a shorter landing put the
+    turn on the ramp's side edge: falls during the collection at 1.0 m).
 
     Args:
-        height_m: drop of the front and left edges, m, in [0.3, 1.2].
+        height_m: drop of the front and left edges, m, in [0.1, 1.2].
     """
-    _check_number("height_m", height_m, 0.3, 1.2, "m")
+    _check_number("height_m", height_m, 0.099, 1.2, "m")
     d = read_toml(SCENES_DIR / "cliff.toml")
     d["name"] = f"cliff_{height_m:g}"
     for feature in d["feature"]:
@@ -123,7 +126,11 @@ def cliff_scene(height_m: float) -> Scene:
             feature["height"] = height_m
         elif feature["kind"] == "ramp":
             slope = math.tan(math.radians(feature["angle_deg"]))
-            feature["plateau"] += (feature["rise"] - height_m) / slope
+            if height_m <= feature["rise"]:
+                feature["plateau"] += (feature["rise"] - height_m) / slope
+            else:
+                run = feature["rise"] / slope
+                feature["angle_deg"] = math.degrees(math.atan(height_m / run))
             feature["rise"] = height_m
     return scene_from_dict(d, f"cliff.toml with height {height_m:g} m")
 
@@ -584,8 +591,8 @@ def run_unmapped_drop(
         The :func:`run_walk` dict plus ``unmapped``: ``height_m``, ``min_margin_m`` and
         ``min_foot_margin_m`` (truth, trunk origin and feet to the edge, positive on the
         plateau, during the approach), ``final_speed_mps`` (end of the approach),
-        ``ground_misses``, ``footholds_off_drops``, ``drop_cells`` (marked cells in the final
-        map), ``walked_away_m`` (distance walked back from the edge after the turn) and
+        ``ground_misses``, ``footholds_off_drops``, ``drop_cells`` (most marked cells seen in
+        the map, sampled at 5 Hz), ``walked_away_m`` (distance walked back from the edge after the turn) and
         ``fell_phase``.
     """
     cfg = config or ControllerConfig()
@@ -604,9 +611,11 @@ def run_unmapped_drop(
 
     def hook(sim: Go1Sim, controller: Controller) -> None:
         log(sim, controller)
-        if log.tick % 250 == 0:
+        if log.tick % STATUS_EVERY == 0:
             last_status.update(controller.status())
-            drop_cells[0] = int(np.count_nonzero(controller.map_arrays()["drop"]))
+        if log.tick % (4 * STATUS_EVERY) == 0:
+            drop_cells[0] = max(drop_cells[0],
+                                int(np.count_nonzero(controller.map_arrays()["drop"])))
 
     result = run_walk(scene, route=route, seconds=route.duration, config=cfg, seed=seed,
                       frame_callback=hook, frame_every=1)
@@ -637,3 +646,51 @@ def run_unmapped_drop(
         "fell_phase": phase,
     }
     return result
+
+
+#: Where the ledge of :func:`ledge_scene` lies: x of the plateau edge (down) or of the step's
+#: face (up), m.
+LEDGE_EDGE_X = {"down": 1.5, "up": 1.0}
+
+
+def ledge_scene(direction: str, height_m: float) -> Scene:
+    """A single ledge ``height_m`` high across the robot's path, for the step capability:
+    ``"down"`` spawns it on a plateau whose front edge is at x = 1.5 m; ``"up"`` spawns it on
+    the ground before a step up whose face is at x = 1.0 m (both 4 m wide, spawn at the origin
+    facing +x)."""
+    if direction not in LEDGE_EDGE_X:
+        raise ValueError(f"direction: {direction!r} (expected 'down' or 'up')")
+    _check_number("height_m", height_m, 0.0, 1.2, "m")
+    centre = -1.0 if direction == "down" else 3.5
+    return scene_from_dict({
+        "name": f"ledge_{direction}_{height_m:g}", "friction": 1.0,
+        "spawn": {"x": 0.0, "y": 0.0, "yaw_deg": 0.0},
+        "feature": [{"kind": "box", "name": "ledge", "center": [centre, 0.0],
+                     "size": [5.0, 4.0], "height": height_m}],
+    }, f"ledge {direction} {height_m:g} m")
+
+
+def run_ledge(
+    direction: str, height_m: float, speed: float, seed: int = 0,
+    *, config: Optional[ControllerConfig] = None,
+) -> dict[str, Any]:
+    """One step-capability trial: trot at ``speed`` for 2.5 m across the ledge of
+    :func:`ledge_scene` with the CBFs off (the controller's own capability), from estimates.
+
+    Returns:
+        ``direction``, ``height_m``, ``speed_mps``, ``seed``, ``fell`` and ``crossed`` (no fall,
+        and the trunk ended beyond the ledge: on the step's top, or 0.5 m past the edge), plus
+        ``final_position`` (truth, m).
+    """
+    _check_number("speed", speed, 0.0, 1.5, "m/s")
+    base = config or ControllerConfig()
+    cfg = base.replace(safety=dataclasses.replace(base.safety, global_cbf=False, local_cbf=False))
+    route = Route((Segment(SETTLE_S, Command()), Segment(2.5 / speed, Command(vx=speed)),
+                   Segment(SETTLE_S, Command())))
+    r = run_walk(ledge_scene(direction, height_m), route=route, seconds=route.duration,
+                 config=cfg, seed=seed)
+    x, _, z = r["final_position"]
+    beyond = z > height_m + 0.2 if direction == "up" else x > LEDGE_EDGE_X["down"] + 0.5
+    return {"direction": direction, "height_m": height_m, "speed_mps": speed, "seed": seed,
+            "fell": r["fell"], "crossed": bool(beyond and not r["fell"]),
+            "final_position": r["final_position"]}

@@ -137,3 +137,55 @@ def plot_cliff_top_view(
     fig.savefig(out, dpi=dpi, bbox_inches="tight")
     plt.close(fig)
     return out
+
+
+def plot_map_states(
+    map_arrays: Mapping[str, Any],
+    out_path: Union[str, Path],
+    *,
+    trajectory: Optional[np.ndarray] = None,
+    title: str = "terrain map",
+) -> Path:
+    """Top view of an estimated map's cell states: known cells shaded by height, unknown cells
+    blank, and drop cells (missing ground found by a foot, ``map_arrays["drop"]``) in red.
+
+    Args:
+        map_arrays: :meth:`Controller.map_arrays` (``heights``, ``known``, ``drop``, ``x0``,
+            ``y0``, ``resolution``).
+        out_path: the PNG to write (parent folders are created).
+        trajectory: optional base path [[x, y], ...] (world, m).
+        title: the plot title.
+
+    Returns:
+        The written path.
+    """
+    for key in ("heights", "known", "drop", "x0", "y0", "resolution"):
+        if key not in map_arrays:
+            raise ValueError(f"map_arrays.{key}: missing (expected Controller.map_arrays())")
+    heights = np.asarray(map_arrays["heights"], float)
+    known = np.asarray(map_arrays["known"], bool)
+    drop = np.asarray(map_arrays["drop"], bool)
+    res = float(map_arrays["resolution"])
+    x0, y0 = float(map_arrays["x0"]), float(map_arrays["y0"])
+    ny, nx = heights.shape
+    extent = (x0, x0 + nx * res, y0, y0 + ny * res)
+    fig, ax = plt.subplots(figsize=(6.5, 6.0), dpi=100)
+    shown = np.where(known, heights, np.nan)
+    im = ax.imshow(shown, origin="lower", extent=extent, cmap="viridis", interpolation="nearest")
+    fig.colorbar(im, ax=ax, label="known height, m")
+    overlay = np.zeros((ny, nx, 4))
+    overlay[drop] = (0.9, 0.1, 0.1, 0.9)
+    ax.imshow(overlay, origin="lower", extent=extent, interpolation="nearest")
+    if trajectory is not None and len(trajectory):
+        tr = np.asarray(trajectory, float)
+        ax.plot(tr[:, 0], tr[:, 1], "k-", lw=1.2, label="base path")
+    ax.plot([], [], "s", color=(0.9, 0.1, 0.1), label=f"drop cells ({int(drop.sum())})")
+    ax.legend(loc="upper left", fontsize=8)
+    ax.set_xlabel("x, m")
+    ax.set_ylabel("y, m")
+    ax.set_title(title)
+    out = Path(out_path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out)
+    plt.close(fig)
+    return out

@@ -90,6 +90,9 @@ pub struct Controller {
     recovery: [Option<(f64, f64)>; NUM_LEGS],
     /// Where each leg last lifted off (its last firm foothold), world, m.
     liftoff: [Vector3<f64>; NUM_LEGS],
+    /// Legs put down early (stance before their scheduled touchdown) because another leg
+    /// missed the ground: the robot must not stand on one foot while that leg recovers.
+    forced_down: [bool; NUM_LEGS],
 }
 
 /// Shortest and longest swing back onto known ground after a miss, s.
@@ -149,6 +152,7 @@ impl Controller {
             missed: [false; NUM_LEGS],
             recovery: [None; NUM_LEGS],
             liftoff: [Vector3::zeros(); NUM_LEGS],
+            forced_down: [false; NUM_LEGS],
         })
     }
 
@@ -202,6 +206,7 @@ impl Controller {
         self.missed = [false; NUM_LEGS];
         self.recovery = [None; NUM_LEGS];
         self.liftoff = [Vector3::zeros(); NUM_LEGS];
+        self.forced_down = [false; NUM_LEGS];
         Ok(())
     }
 
@@ -348,7 +353,11 @@ impl Controller {
             Vector2::new(1.0, 0.0)
         };
         let map = self.proprio.estimator().map();
+        let mut put_down = false;
         for i in 0..NUM_LEGS {
+            if contacts[i] {
+                self.forced_down[i] = false;
+            }
             if !contacts[i] {
                 self.stance_ticks[i] = 0;
                 self.missed[i] = false;
@@ -388,11 +397,17 @@ impl Controller {
                     {
                         self.swing[i] = Some(traj);
                         self.recovery[i] = Some((0.0, duration));
+                        put_down = true;
                     }
                 }
                 self.missed[i] = true;
             } else if p_force >= 0.5 && self.status.contact_estimate[i] {
                 self.drops.unmark_at(map, &foot);
+            }
+        }
+        if put_down {
+            for i in 0..NUM_LEGS {
+                self.forced_down[i] |= !contacts[i];
             }
         }
     }
@@ -432,11 +447,12 @@ impl Controller {
         target
     }
 
-    /// The scheduled stance legs without those recovering from a miss.
+    /// The scheduled stance legs and those put down early, without those recovering from a
+    /// miss.
     fn stance_legs(&self) -> [bool; NUM_LEGS] {
         let mut c = self.gait.contacts();
-        for (ci, r) in c.iter_mut().zip(&self.recovery) {
-            *ci &= r.is_none();
+        for i in 0..NUM_LEGS {
+            c[i] = (c[i] || self.forced_down[i]) && self.recovery[i].is_none();
         }
         c
     }
@@ -602,7 +618,8 @@ impl Controller {
         let n = self.cfg.mpc.horizon;
         let dt = self.cfg.mpc.dt;
         self.gait.predict_contacts(dt, &mut self.contact_plan)?;
-        // A recovering leg is off the ground until its scheduled lift-off.
+        // A recovering leg is off the ground until its scheduled lift-off; a leg put down early
+        // is on it from now to its scheduled stance.
         for i in 0..NUM_LEGS {
             if self.recovery[i].is_some() {
                 for k in 0..n {
@@ -610,6 +627,14 @@ impl Controller {
                         break;
                     }
                     self.contact_plan[k][i] = false;
+                }
+            }
+            if self.forced_down[i] {
+                for k in 0..n {
+                    if self.contact_plan[k][i] {
+                        break;
+                    }
+                    self.contact_plan[k][i] = true;
                 }
             }
         }

@@ -218,7 +218,17 @@ fn config_from_dict(d: &Bound<'_, PyDict>) -> PyResult<ControllerConfig> {
     ct.on_threshold = get(d, c, "on_threshold", ct.on_threshold)?;
     ct.off_threshold = get(d, c, "off_threshold", ct.off_threshold)?;
     let hz = &mut cfg.hazard;
-    hz.h_thr = get(d, s, "h_thr", hz.h_thr)?;
+    hz.h_thr = match get(d, s, "preset", "paper".to_string())?.as_str() {
+        // Table I as configured.
+        "paper" => get(d, s, "h_thr", hz.h_thr)?,
+        // The threshold from the measured step capability (h_thr is Table I's, unused).
+        "measured" => crate::terrain::hazard::MEASURED_H_THR_M,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "safety.preset: {other:?} is not one of 'paper', 'measured'"
+            )))
+        }
+    };
     hz.l_min = get(d, s, "l_min", hz.l_min)?;
     hz.l_max = get(d, s, "l_max", hz.l_max)?;
     hz.theta_thr = get(d, s, "theta_thr", hz.theta_thr)?;

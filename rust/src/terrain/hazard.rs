@@ -50,6 +50,23 @@ pub struct HazardConfig {
     pub half_width: f64,
 }
 
+/// Hazard threshold of the `measured` safety preset, m, from this controller's measured step
+/// capability (docs/step_capability.md): above the largest ledge (0.10 m) it crossed both up and
+/// down at every trot speed from 0.3 to 1.0 m/s, below the lowest it failed at (0.15 m up, at
+/// every speed; 0.15 m down fails at 1.0 m/s). Table I's 0.5 m (the `paper` preset,
+/// [`HazardConfig::default`]) is above what a trotting Go1 can step down (0.2 m at 0.3 m/s).
+pub const MEASURED_H_THR_M: f64 = 0.12;
+
+impl HazardConfig {
+    /// The `measured` preset: Table I with `h_thr` = [`MEASURED_H_THR_M`].
+    pub fn measured() -> Self {
+        Self {
+            h_thr: MEASURED_H_THR_M,
+            ..Self::default()
+        }
+    }
+}
+
 impl Default for HazardConfig {
     fn default() -> Self {
         Self {

@@ -1,0 +1,105 @@
+"""Safety beyond the paper (issue 12): states outside the model never raise mid-walk, feet that
+find no ground mark drop cells, the `measured` hazard preset, and cliff scenes of every
+documented height. Closed loop in MuJoCo on the controller's estimates, seeded; outcomes from
+the simulator's truth."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+
+import numpy as np
+import pytest
+
+from proprio_safe.config import ConfigError, ControllerConfig, SafetyConfig
+from proprio_safe.controller import Command
+from proprio_safe.experiments.route import Route, Segment
+from proprio_safe.experiments.safety import (
+    UNMAPPED_EDGE_X,
+    cliff_scene,
+    ledge_scene,
+    run_unmapped_drop,
+    unmapped_drop_scene,
+)
+from proprio_safe.experiments.walk import run_walk
+
+
+def test_walking_off_the_side_of_a_ramp_it_crosses_at_an_angle_records_a_fall_without_raising():
+    # Up the 15 deg ramp at 25 deg from its axis: the robot walks off the ramp's unmapped side
+    # 0.4-0.6 m above the ground. The controller degrades (never raises) and the walk's JSON
+    # says it fell.
+    route = Route((Segment(1.0, Command()), Segment(math.radians(25) / 0.5, Command(yaw_rate=0.5)),
+                   Segment(10.0, Command(vx=0.6))))
+    result = run_walk("ramp15", route=route, seconds=route.duration, seed=1)
+    assert result["fell"] is True and result["fell_at_s"] is not None
+    assert result["final_position"][1] > 1.4  # beyond the ramp's side (y = 1.5)
+    json.dumps(result)
+
+
+def test_a_foot_that_finds_no_ground_at_an_unmapped_edge_marks_drop_cells_beyond_it():
+    result = run_unmapped_drop(1, 0.3, approach_s=6.0, turn_s=1.0, away_s=0.5)
+    u = result["unmapped"]
+    assert u["ground_misses"] >= 1, u
+    assert u["drop_cells"] > 10, u
+
+
+def test_unmapped_drop_and_ledge_scenes_have_their_edges_where_documented():
+    sc = unmapped_drop_scene(0.8)
+    assert sc.height_at(0.0, 0.0) == pytest.approx(0.8)
+    assert sc.height_at(UNMAPPED_EDGE_X + 0.05, 0.0) == pytest.approx(0.0)
+    down, up = ledge_scene("down", 0.2), ledge_scene("up", 0.2)
+    assert down.height_at(1.45, 0.0) == pytest.approx(0.2) and down.height_at(1.55, 0.0) == 0.0
+    assert up.height_at(0.95, 0.0) == 0.0 and up.height_at(1.05, 0.0) == pytest.approx(0.2)
+    with pytest.raises(ValueError, match="direction"):
+        ledge_scene("sideways", 0.2)
+
+
+def test_cliff_scene_keeps_the_landing_above_0_8_m_and_accepts_low_ledges():
+    ref, high, low = cliff_scene(0.8), cliff_scene(1.2), cliff_scene(0.1)
+    assert high.spawn == ref.spawn and high.cliff_edges == ref.cliff_edges
+    # The collection route's turn onto the plateau (-0.6, -2.25) is on the landing, level with
+    # the plateau, at every height.
+    for sc, h in ((ref, 0.8), (high, 1.2), (low, 0.1)):
+        assert sc.height_at(-0.6, -2.25) == pytest.approx(h)
+        assert sc.height_at(1.0, -1.0) == pytest.approx(h)
+    with pytest.raises(ValueError, match="height_m"):
+        cliff_scene(0.05)
+
+
+def test_safety_preset_is_checked_and_reaches_the_core():
+    with pytest.raises(ConfigError, match="safety.preset"):
+        SafetyConfig(preset="fast").validate()
+    from proprio_safe.controller import Controller
+
+    cfg = ControllerConfig()
+    measured = cfg.replace(safety=dataclasses.replace(cfg.safety, preset="measured"))
+    Controller(measured)  # builds
+    d = cfg.to_dict()
+    d["safety"]["preset"] = "fast"
+    from proprio_safe import _core
+
+    with pytest.raises(ValueError, match="safety.preset"):
+        _core.Controller(d)
+
+
+def test_map_state_plot_draws_known_and_drop_cells(tmp_path):
+    import imageio.v3 as iio
+
+    from proprio_safe.viz.safety_plots import plot_map_states
+
+    ny, nx = 80, 100
+    heights = np.zeros((ny, nx))
+    known = np.zeros((ny, nx), bool)
+    known[20:60, 10:50] = True
+    drop = np.zeros((ny, nx), bool)
+    drop[20:60, 50:56] = True
+    arrays = {"heights": heights, "known": known, "drop": drop, "x0": -2.0, "y0": -2.0,
+              "resolution": 0.05}
+    out = plot_map_states(arrays, tmp_path / "m" / "map.png", trajectory=[[0, 0], [1, 0]])
+    image = iio.imread(out)
+    assert image.shape[0] > 300 and image[..., :3].std() > 10.0
+    red = (image[..., 0] > 200) & (image[..., 1] < 60) & (image[..., 2] < 60)
+    assert red.sum() > 100
+    with pytest.raises(ValueError, match="map_arrays.drop"):
+        plot_map_states({k: v for k, v in arrays.items() if k != "drop"}, tmp_path / "x.png")
