@@ -197,7 +197,7 @@ impl FootholdPlanner {
         let below_hip_xy = (base_td + rot_td * nominal_foot_anchor(leg)).xy();
         // A trunk at or below the plane (walked off a plateau the map does not know, or fallen)
         // is outside the footstep model: no foothold on the plane is reachable.
-        if !(h > 0.0) {
+        if h.is_nan() || h <= 0.0 {
             return Ok(Foothold {
                 position: self.on_plane(plane, below_hip_xy),
                 offset_clamped: false,

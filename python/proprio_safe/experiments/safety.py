@@ -592,8 +592,8 @@ def run_unmapped_drop(
         ``min_foot_margin_m`` (truth, trunk origin and feet to the edge, positive on the
         plateau, during the approach), ``final_speed_mps`` (end of the approach),
         ``ground_misses``, ``footholds_off_drops``, ``drop_cells`` (most marked cells seen in
-        the map, sampled at 5 Hz), ``walked_away_m`` (distance walked back from the edge after the turn) and
-        ``fell_phase``.
+        the map, sampled at 5 Hz), ``walked_away_m`` (distance walked back from the edge after
+        the turn) and ``fell_phase``.
     """
     cfg = config or ControllerConfig()
     scene = unmapped_drop_scene(height_m)

@@ -233,7 +233,8 @@ impl Controller {
         let cmd = &self.ramp.apply(cmd, self.cfg.dt);
         self.update_leg_kinematics(sensors);
         let base = self.base_state(sensors, supplied)?;
-        if !(base.position.z > base.plane.height_at(base.position.x, base.position.y)) {
+        let h = base.position.z - base.plane.height_at(base.position.x, base.position.y);
+        if h.is_nan() || h <= 0.0 {
             self.status.trunk_below_plane_ticks += 1;
         }
 
@@ -354,11 +355,10 @@ impl Controller {
         };
         let map = self.proprio.estimator().map();
         let mut put_down = false;
-        for i in 0..NUM_LEGS {
-            if contacts[i] {
+        for (i, &down) in contacts.iter().enumerate() {
+            if down {
                 self.forced_down[i] = false;
-            }
-            if !contacts[i] {
+            } else {
                 self.stance_ticks[i] = 0;
                 self.missed[i] = false;
                 continue;
@@ -406,8 +406,8 @@ impl Controller {
             }
         }
         if put_down {
-            for i in 0..NUM_LEGS {
-                self.forced_down[i] |= !contacts[i];
+            for (forced, &down) in self.forced_down.iter_mut().zip(&contacts) {
+                *forced |= !down;
             }
         }
     }
@@ -451,8 +451,8 @@ impl Controller {
     /// miss.
     fn stance_legs(&self) -> [bool; NUM_LEGS] {
         let mut c = self.gait.contacts();
-        for i in 0..NUM_LEGS {
-            c[i] = (c[i] || self.forced_down[i]) && self.recovery[i].is_none();
+        for ((ci, &forced), r) in c.iter_mut().zip(&self.forced_down).zip(&self.recovery) {
+            *ci = (*ci || forced) && r.is_none();
         }
         c
     }

@@ -3,6 +3,8 @@
 
 use super::*;
 
+// The same readings as tests.rs (a second copy of the module, by path, keeps tests.rs as it is).
+#[allow(clippy::duplicate_mod)]
 #[path = "../../../benches/common/standing_robot.rs"]
 mod standing_robot;
 use standing_robot::{sensors, trot};
