@@ -86,7 +86,7 @@ def test_cliff_scene_variant_keeps_the_layout_and_rejects_a_bad_height():
     assert low.height_at(1.0, -1.0) == pytest.approx(0.55)
     assert low.height_at(-0.6, -2.5) == pytest.approx(0.55)  # the ramp's top landing
     with pytest.raises(ValueError, match="height_m"):
-        cliff_scene(0.1)
+        cliff_scene(0.05)
 
 
 @pytest.mark.parametrize("axis", ["pitch", "roll"])

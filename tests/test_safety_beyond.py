@@ -103,3 +103,15 @@ def test_map_state_plot_draws_known_and_drop_cells(tmp_path):
     assert red.sum() > 100
     with pytest.raises(ValueError, match="map_arrays.drop"):
         plot_map_states({k: v for k, v in arrays.items() if k != "drop"}, tmp_path / "x.png")
+
+
+def test_a_1_0_m_cliff_runs_its_collection_route_and_the_paper_preset_stops_before_the_edge():
+    # Seed 13 fell during the collection route before the landing was kept above 0.8 m.
+    from proprio_safe.experiments.safety import run_cliff
+
+    result = run_cliff(13, cbf=True, heading_deg=0.0, scene=cliff_scene(1.0))
+    assert not result["fell"], result["cliff"]["fell_phase"]
+    approach = result["cliff"]["approach"]
+    assert approach["hazard_fraction"] > 0.3, approach
+    assert approach["min_margin_to_edge_m"] >= 0.05 and approach["min_foot_margin_front_m"] >= 0.0
+    assert approach["final_speed_mps"] < 0.15, approach

@@ -136,6 +136,11 @@ pub struct ControllerConfig {
     /// Smallest commanded speed for which the hazard search runs, m/s (the global CBF needs a
     /// commanded direction).
     pub hazard_min_speed: f64,
+    /// Smallest distance from a mapped hazard S back to the global CBF's boundary S', m: 0 keeps
+    /// the paper's theta_thr setback alone; the `measured` safety preset uses the feet's reach
+    /// ahead of the trunk ([`crate::terrain::drops::DROP_SETBACK_M`]), so that a low ledge (a
+    /// short theta_thr setback) still stops the front feet before its edge.
+    pub hazard_min_setback: f64,
 }
 
 impl Default for ControllerConfig {
@@ -167,6 +172,7 @@ impl Default for ControllerConfig {
             estimator: EstimatorConfig::default(),
             hazard: HazardConfig::default(),
             hazard_min_speed: 0.05,
+            hazard_min_setback: 0.0,
         }
     }
 }
@@ -242,6 +248,15 @@ impl ControllerConfig {
         self.estimator.validate()?;
         self.hazard.validate()?;
         positive("controller.hazard_min_speed", self.hazard_min_speed, 2.0)?;
+        check_finite("controller.hazard_min_setback", self.hazard_min_setback)?;
+        if !(0.0..=2.0).contains(&self.hazard_min_setback) {
+            return Err(Error::OutOfRange {
+                field: "controller.hazard_min_setback",
+                value: self.hazard_min_setback,
+                min: 0.0,
+                max: 2.0,
+            });
+        }
         positive("controller.max_accel", self.max_accel, 20.0)?;
         positive("controller.max_yaw_accel", self.max_yaw_accel, 50.0)?;
         Ok(())

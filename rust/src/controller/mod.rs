@@ -565,6 +565,7 @@ impl Controller {
             &base.plane,
             &self.cfg.hazard,
             l_near,
+            self.cfg.hazard_min_setback,
         )?;
         self.status.hazard = found;
         if found.is_some() {

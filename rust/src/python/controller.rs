@@ -222,7 +222,10 @@ fn config_from_dict(d: &Bound<'_, PyDict>) -> PyResult<ControllerConfig> {
         // Table I as configured.
         "paper" => get(d, s, "h_thr", hz.h_thr)?,
         // The threshold from the measured step capability (h_thr is Table I's, unused).
-        "measured" => crate::terrain::hazard::MEASURED_H_THR_M,
+        "measured" => {
+            cfg.hazard_min_setback = crate::terrain::drops::DROP_SETBACK_M;
+            crate::terrain::hazard::MEASURED_H_THR_M
+        }
         other => {
             return Err(PyValueError::new_err(format!(
                 "safety.preset: {other:?} is not one of 'paper', 'measured'"

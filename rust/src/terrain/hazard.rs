@@ -152,13 +152,14 @@ pub fn find_hazard_within(
     cfg: &HazardConfig,
     l_near: f64,
 ) -> Result<Option<Hazard>> {
-    find_hazard_with_drops(map, None, base_xy, direction, plane, cfg, l_near)
+    find_hazard_with_drops(map, None, base_xy, direction, plane, cfg, l_near, 0.0)
 }
 
 /// [`find_hazard_within`] that also treats the cells of `drops` (missing ground found by a
 /// foot, [`super::drops`]) as hazards at any distance in the corridor (up to `l_max`): S is the
 /// drop cell at the recorded sole height and S' lies [`DROP_SETBACK_M`] before it towards the
 /// robot (the depth of an unseen drop is unknown, so the theta_thr setback does not apply).
+/// The setback of a mapped hazard is at least `min_setback` (m; 0 = the paper's).
 #[allow(clippy::too_many_arguments)]
 pub fn find_hazard_with_drops(
     map: &TerrainMap,
@@ -168,8 +169,10 @@ pub fn find_hazard_with_drops(
     plane: &Plane,
     cfg: &HazardConfig,
     l_near: f64,
+    min_setback: f64,
 ) -> Result<Option<Hazard>> {
     check_finite("hazard.l_near", l_near)?;
+    check_finite("hazard.min_setback", min_setback)?;
     if !(0.0..=cfg.l_max).contains(&l_near) {
         return Err(Error::OutOfRange {
             field: "hazard.l_near",
@@ -237,7 +240,10 @@ pub fn find_hazard_with_drops(
             (d, DROP_SETBACK_M)
         } else {
             let dz = (s.z - plane.height_at(s.x, s.y)).abs();
-            ((s.xy() - base_xy) / l, dz / cfg.theta_thr.tan())
+            (
+                (s.xy() - base_xy) / l,
+                (dz / cfg.theta_thr.tan()).max(min_setback),
+            )
         };
         let sp = s.xy() - u * setback;
         Hazard {
