@@ -115,3 +115,18 @@ def test_a_1_0_m_cliff_runs_its_collection_route_and_the_paper_preset_stops_befo
     assert approach["hazard_fraction"] > 0.3, approach
     assert approach["min_margin_to_edge_m"] >= 0.05 and approach["min_foot_margin_front_m"] >= 0.0
     assert approach["final_speed_mps"] < 0.15, approach
+
+
+def test_the_measured_preset_stops_before_a_0_2_m_ledge_the_paper_preset_would_walk_off():
+    # 0.2 m is above the measured step capability (0.15 m down at 0.6 m/s, 0.10 m up) and far
+    # below Table I's 0.5 m.
+    from proprio_safe.experiments.safety import run_cliff
+
+    cfg = ControllerConfig()
+    cfg = cfg.replace(safety=dataclasses.replace(cfg.safety, preset="measured"))
+    result = run_cliff(11, cbf=True, heading_deg=0.0, config=cfg, scene=cliff_scene(0.2))
+    assert not result["fell"], result["cliff"]["fell_phase"]
+    approach = result["cliff"]["approach"]
+    assert approach["hazard_fraction"] > 0.3, approach
+    assert approach["min_foot_margin_front_m"] >= 0.05, approach
+    assert approach["final_speed_mps"] < 0.15, approach
