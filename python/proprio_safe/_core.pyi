@@ -418,6 +418,18 @@ class Status:
     @property
     def hazard_solves(self) -> int: ...
     @property
+    def trunk_below_plane_ticks(self) -> int:
+        """Ticks whose trunk was at or below the support plane (the legs stepped in place)."""
+    @property
+    def foothold_fallbacks(self) -> int:
+        """Leg-ticks whose foothold was unusable (out of reach, infeasible): stepped in place."""
+    @property
+    def ground_misses(self) -> int:
+        """Swing feet that passed their expected touchdown without contact (drops found)."""
+    @property
+    def footholds_off_drops(self) -> int:
+        """Footholds moved off cells marked as drops."""
+    @property
     def hazard(self) -> Optional[dict[str, Any]]:
         """The hazard found: ``s`` and ``s_prime`` (3,) m, ``distance`` m; or None."""
     @property

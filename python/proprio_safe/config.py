@@ -129,6 +129,7 @@ class SafetyConfig:
     alpha_global: float = _d("safety", "alpha_global")
     alpha_local: float = _d("safety", "alpha_local")
     corridor_half_width: float = _d("safety", "corridor_half_width")
+    preset: str = _d("safety", "preset")
 
     def validate(self) -> SafetyConfig:
         """Checks the table by the core; returns self. Raises ConfigError naming the key."""

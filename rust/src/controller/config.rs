@@ -33,6 +33,20 @@ impl StateSource {
     }
 }
 
+/// Which hazard threshold the safety layer uses (docs/step_capability.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SafetyPreset {
+    /// Table I as configured (`hazard.h_thr`, the paper's 0.5 m by default): reproduces the
+    /// paper's experiment.
+    #[default]
+    Paper,
+    /// The threshold of this controller's measured step capability
+    /// ([`crate::terrain::hazard::MEASURED_H_THR_M`]) and a boundary at least the feet's reach
+    /// ([`crate::terrain::drops::DROP_SETBACK_M`]) before a hazard, so that a low ledge (a
+    /// short theta_thr setback) still stops the front feet before its edge.
+    Measured,
+}
+
 /// Where the MPC is solved (docs/async_mpc.md).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum MpcExecution {
@@ -136,6 +150,8 @@ pub struct ControllerConfig {
     /// Smallest commanded speed for which the hazard search runs, m/s (the global CBF needs a
     /// commanded direction).
     pub hazard_min_speed: f64,
+    /// Hazard threshold preset: the paper's Table I or the measured step capability.
+    pub safety_preset: SafetyPreset,
 }
 
 impl Default for ControllerConfig {
@@ -160,6 +176,7 @@ impl Default for ControllerConfig {
             estimator: EstimatorConfig::default(),
             hazard: HazardConfig::default(),
             hazard_min_speed: 0.05,
+            safety_preset: SafetyPreset::Paper,
         }
     }
 }
@@ -178,6 +195,23 @@ fn positive(field: &'static str, value: f64, max: f64) -> Result<()> {
 }
 
 impl ControllerConfig {
+    /// The hazard search parameters in force and the smallest distance from a hazard S back
+    /// to the global CBF's boundary S' (m): Table I as configured with the paper's theta_thr
+    /// setback alone (`Paper`), or the measured capability's threshold and the feet's reach
+    /// (`Measured`, docs/step_capability.md).
+    pub fn hazard_in_force(&self) -> (HazardConfig, f64) {
+        match self.safety_preset {
+            SafetyPreset::Paper => (self.hazard, 0.0),
+            SafetyPreset::Measured => (
+                HazardConfig {
+                    h_thr: crate::terrain::hazard::MEASURED_H_THR_M,
+                    ..self.hazard
+                },
+                crate::terrain::drops::DROP_SETBACK_M,
+            ),
+        }
+    }
+
     /// Checks every value; errors name the field.
     /// The schema's bounds first (`controller::schema`), then the components' own checks and
     /// the cross-field rules; errors name the schema key where there is one.

@@ -18,7 +18,7 @@ use crate::gait::{DUTY_RANGE, PERIOD_RANGE_S};
 use crate::mpc::config::{MAX_HORIZON, MAX_MU};
 use crate::terrain::MapMethod;
 
-use super::config::{ControllerConfig, MpcExecution, StateSource};
+use super::config::{ControllerConfig, MpcExecution, SafetyPreset, StateSource};
 
 /// The kind of a configuration value.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -333,6 +333,7 @@ macro_rules! choice {
 
 const STATE_SOURCES: [&str; 2] = ["estimate", "truth"];
 const EXECUTIONS: [&str; 2] = ["sync", "async"];
+const SAFETY_PRESETS: [&str; 2] = ["paper", "measured"];
 const MODES: [&str; 2] = ["coupled", "decoupled"];
 const MAP_METHODS: [&str; 3] = ["fusion", "point", "local-slope"];
 const DUTY: Option<Bounds> = closed(DUTY_RANGE.0, DUTY_RANGE.1);
@@ -440,6 +441,9 @@ pub static FIELDS: &[FieldSpec] = &[
     field!("safety.corridor_half_width", Kind::Float, closed(0.0, 2.0), "m",
         "half-width of the hazard search corridor around the commanded direction",
         |c| c.hazard.half_width),
+    choice!("safety.preset", SAFETY_PRESETS, [SafetyPreset::Paper, SafetyPreset::Measured],
+        "\"paper\": the hazard threshold is h_thr (Table I; reproduces the paper's experiment); \"measured\": the threshold of this controller's measured step capability and a CBF boundary at least the feet's reach before a hazard, h_thr unused (docs/step_capability.md)",
+        |c| c.safety_preset),
     // mpc: convex single-rigid-body MPC over ground reaction forces
     field!("mpc.horizon", Kind::Int, closed(1.0, MAX_HORIZON as f64), "-",
         "number of prediction steps N",

@@ -2,7 +2,7 @@
 //! the command in, arrays and a typed status (`python::status`) out.
 
 use nalgebra::Vector3;
-use numpy::PyArray1;
+use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyAny, PyDict};
 
@@ -201,9 +201,16 @@ impl PyController {
         pyo3::types::PyTuple::new(py, arrays)
     }
 
-    /// The estimator's terrain map as arrays (see `Estimator.map_arrays` in `_core.pyi`).
+    /// The estimator's terrain map as arrays (see `Estimator.map_arrays` in `_core.pyi`), plus
+    /// `drop`: cells marked as drops by feet that found no ground (bool, same layout).
     fn map_arrays<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        super::estimation::map_dict(py, self.inner.estimator().map())
+        let map = self.inner.estimator().map();
+        let d = super::estimation::map_dict(py, map)?;
+        let (nx, ny) = map.shape();
+        let mut drop = vec![false; nx * ny];
+        self.inner.drops().export(map, &mut drop);
+        d.set_item("drop", PyArray1::from_vec(py, drop).reshape([ny, nx])?)?;
+        Ok(d)
     }
 
     /// MPC counters: solves, last_solve_time_s, last_iterations, qp_relaxed_count.

@@ -32,7 +32,7 @@ pub struct PyStatus {
 }
 
 /// The attribute names, in the order of `to_dict`.
-const NAMES: [&str; 41] = [
+const NAMES: [&str; 45] = [
     "state_source",
     "tick",
     "base_position",
@@ -58,6 +58,10 @@ const NAMES: [&str; 41] = [
     "contact_estimate",
     "plane_cells",
     "hazard_solves",
+    "trunk_below_plane_ticks",
+    "foothold_fallbacks",
+    "ground_misses",
+    "footholds_off_drops",
     "hazard",
     "disturbance_linear",
     "disturbance_angular",
@@ -111,6 +115,10 @@ impl PyStatus {
             "contact_estimate" => s.contact_estimate.to_vec().into_pyobject(py)?,
             "plane_cells" => s.plane_cells.into_pyobject(py)?.into_any(),
             "hazard_solves" => s.hazard_solves.into_pyobject(py)?.into_any(),
+            "trunk_below_plane_ticks" => s.trunk_below_plane_ticks.into_pyobject(py)?.into_any(),
+            "foothold_fallbacks" => s.foothold_fallbacks.into_pyobject(py)?.into_any(),
+            "ground_misses" => s.ground_misses.into_pyobject(py)?.into_any(),
+            "footholds_off_drops" => s.footholds_off_drops.into_pyobject(py)?.into_any(),
             "hazard" => match s.hazard {
                 None => py.None().into_bound(py),
                 Some(h) => {
@@ -209,6 +217,10 @@ getters!(
     contact_estimate,
     plane_cells,
     hazard_solves,
+    trunk_below_plane_ticks,
+    foothold_fallbacks,
+    ground_misses,
+    footholds_off_drops,
     hazard,
     disturbance_linear,
     disturbance_angular,

@@ -31,6 +31,7 @@
 
 use nalgebra::{Vector2, Vector3};
 
+use super::drops::{DropLayer, DROP_SETBACK_M};
 use super::grid::TerrainMap;
 use crate::error::{check_finite, Error, Result};
 use crate::plane::Plane;
@@ -48,6 +49,23 @@ pub struct HazardConfig {
     pub theta_thr: f64,
     /// Corridor half-width around the command ray, m.
     pub half_width: f64,
+}
+
+/// Hazard threshold of the `measured` safety preset, m, from this controller's measured step
+/// capability (docs/step_capability.md): above the largest ledge (0.10 m) it crossed both up and
+/// down at every trot speed from 0.3 to 1.0 m/s, below the lowest it failed at (0.15 m up, at
+/// every speed; 0.15 m down fails at 1.0 m/s). Table I's 0.5 m (the `paper` preset,
+/// [`HazardConfig::default`]) is above what a trotting Go1 can step down (0.2 m at 0.3 m/s).
+pub const MEASURED_H_THR_M: f64 = 0.12;
+
+impl HazardConfig {
+    /// The `measured` preset: Table I with `h_thr` = [`MEASURED_H_THR_M`].
+    pub fn measured() -> Self {
+        Self {
+            h_thr: MEASURED_H_THR_M,
+            ..Self::default()
+        }
+    }
 }
 
 impl Default for HazardConfig {
@@ -135,7 +153,27 @@ pub fn find_hazard_within(
     cfg: &HazardConfig,
     l_near: f64,
 ) -> Result<Option<Hazard>> {
+    find_hazard_with_drops(map, None, base_xy, direction, plane, cfg, l_near, 0.0)
+}
+
+/// [`find_hazard_within`] that also treats the cells of `drops` (missing ground found by a
+/// foot, [`super::drops`]) as hazards at any distance in the corridor (up to `l_max`): S is the
+/// drop cell at the recorded sole height and S' lies [`DROP_SETBACK_M`] before it towards the
+/// robot (the depth of an unseen drop is unknown, so the theta_thr setback does not apply).
+/// The setback of a mapped hazard is at least `min_setback` (m; 0 = the paper's).
+#[allow(clippy::too_many_arguments)]
+pub fn find_hazard_with_drops(
+    map: &TerrainMap,
+    drops: Option<&DropLayer>,
+    base_xy: Vector2<f64>,
+    direction: Vector2<f64>,
+    plane: &Plane,
+    cfg: &HazardConfig,
+    l_near: f64,
+    min_setback: f64,
+) -> Result<Option<Hazard>> {
     check_finite("hazard.l_near", l_near)?;
+    check_finite("hazard.min_setback", min_setback)?;
     if !(0.0..=cfg.l_max).contains(&l_near) {
         return Err(Error::OutOfRange {
             field: "hazard.l_near",
@@ -173,9 +211,12 @@ pub fn find_hazard_within(
     let Some(rect) = map.index_rect(lo.x, lo.y, hi.x, hi.y) else {
         return Ok(None);
     };
-    let mut best: Option<(f64, Vector3<f64>)> = None;
+    // (distance, S, is a drop cell)
+    let mut best: Option<(f64, Vector3<f64>, bool)> = None;
     for idx in rect.iter() {
-        let Some(cell) = map.get(idx).filter(|c| c.known) else {
+        let drop = drops.and_then(|dl| dl.get(map, idx));
+        let Some(height) = drop.or_else(|| map.get(idx).filter(|c| c.known).map(|c| c.height))
+        else {
             continue;
         };
         let (cx, cy) = map.centre_of(idx);
@@ -185,16 +226,26 @@ pub fn find_hazard_within(
             continue;
         }
         let l = rel.norm();
-        if l < l_near || l > cfg.l_max || (pz - cell.height).abs() <= cfg.h_thr {
-            continue;
-        }
-        if best.is_none_or(|(bl, _)| l < bl) {
-            best = Some((l, Vector3::new(cx, cy, cell.height)));
+        let qualifies = match drop {
+            Some(_) => l <= cfg.l_max,
+            None => l >= l_near && l <= cfg.l_max && (pz - height).abs() > cfg.h_thr,
+        };
+        if qualifies && best.is_none_or(|(bl, _, _)| l < bl) {
+            best = Some((l, Vector3::new(cx, cy, height), drop.is_some()));
         }
     }
-    Ok(best.map(|(l, s)| {
-        let u = (s.xy() - base_xy) / l;
-        let setback = (s.z - plane.height_at(s.x, s.y)).abs() / cfg.theta_thr.tan();
+    Ok(best.map(|(l, s, drop)| {
+        // A drop cell may lie beside the robot's own feet: its boundary is set back along the
+        // command direction, not along the (then ill-defined) ray from P.
+        let (u, setback) = if drop {
+            (d, DROP_SETBACK_M)
+        } else {
+            let dz = (s.z - plane.height_at(s.x, s.y)).abs();
+            (
+                (s.xy() - base_xy) / l,
+                (dz / cfg.theta_thr.tan()).max(min_setback),
+            )
+        };
         let sp = s.xy() - u * setback;
         Hazard {
             s,
