@@ -16,6 +16,7 @@ __all__ = [
     "Estimator",
     "InputError",
     "Mpc",
+    "GRAVITY",
     "ProprioSafeError",
     "Proprioception",
     "SolverError",
@@ -36,6 +37,8 @@ __all__ = [
 __version__: str
 #: The core's build: version, target (triple), profile (release/debug), features.
 __build__: dict[str, str]
+#: Gravitational acceleration of every model in the package, m/s^2 (one constant, robot.rs).
+GRAVITY: float
 
 class ProprioSafeError(Exception):
     """Base class of every error raised by proprio_safe."""

@@ -32,8 +32,12 @@ from typing import Any, Mapping, Optional, Tuple
 import numpy as np
 import scipy.sparse as sp
 
-GRAVITY = 9.81
-"""Gravitational acceleration of the model, m/s^2."""
+from . import _core
+from ._core import GRAVITY
+
+#: The core's MPC defaults (the robot model's composite mass and inertia, the Go1 trot numbers):
+#: the reference states none of its own.
+_CORE = _core.Mpc().config
 
 LEVER_SIGNS = np.array([[1.0, -1.0], [1.0, 1.0], [-1.0, -1.0], [-1.0, 1.0]])
 """Hip-corner signs (x, y) of the legs FR, FL, RR, RL."""
@@ -43,28 +47,26 @@ LEVER_SIGNS = np.array([[1.0, -1.0], [1.0, 1.0], [-1.0, -1.0], [-1.0, 1.0]])
 class MpcParams:
     """Parameters of the QP; field names and units as in the ``_core.Mpc`` constructor."""
 
-    horizon: int = 10
-    dt: float = 0.034
-    q_weights: Tuple[float, ...] = (50, 50, 50, 50, 50, 200, 1, 1, 10, 10, 20, 10)
-    r_weight: float = 1e-5
-    mass: float = 12.743
+    horizon: int = int(_CORE["horizon"])
+    dt: float = float(_CORE["dt"])
+    q_weights: Tuple[float, ...] = tuple(float(v) for v in _CORE["q_weights"])
+    r_weight: float = float(_CORE["r_weight"])
+    mass: float = float(_CORE["mass"])
     inertia: np.ndarray = field(
-        default_factory=lambda: np.array(
-            [[0.1268, -0.0004, -0.0143], [-0.0004, 0.3940, -0.0001], [-0.0143, -0.0001, 0.4229]]
-        )
+        default_factory=lambda: np.array(_CORE["inertia"], dtype=float)
     )
-    mu: float = 0.5
-    f_min: float = 0.0
-    f_max: float = 150.0
-    gamma: float = 0.15
-    alpha_global: float = 1.5
-    alpha_local: float = 0.5
-    delta_pitch: float = float(np.deg2rad(10.0))
-    delta_roll: float = float(np.deg2rad(10.0))
-    global_cbf: bool = True
-    local_cbf: bool = True
-    slack_linear: float = 1e5
-    slack_quadratic: float = 1e6
+    mu: float = float(_CORE["mu"])
+    f_min: float = float(_CORE["f_min"])
+    f_max: float = float(_CORE["f_max"])
+    gamma: float = float(_CORE["gamma"])
+    alpha_global: float = float(_CORE["alpha_global"])
+    alpha_local: float = float(_CORE["alpha_local"])
+    delta_pitch: float = float(_CORE["delta_pitch"])
+    delta_roll: float = float(_CORE["delta_roll"])
+    global_cbf: bool = bool(_CORE["global_cbf"])
+    local_cbf: bool = bool(_CORE["local_cbf"])
+    slack_linear: float = float(_CORE["slack_linear"])
+    slack_quadratic: float = float(_CORE["slack_quadratic"])
 
     @classmethod
     def from_config(cls, config: Mapping[str, Any]) -> MpcParams:

@@ -16,6 +16,7 @@ from typing import Any, Dict, Optional, Union
 import mujoco
 import numpy as np
 
+from .._core import GRAVITY
 from ..lowlevel import NUM_LEGS, LowState, MotorCommand
 from .go1_model import pose_q
 from .go1sim import Go1Sim
@@ -25,7 +26,6 @@ from .sensors import SensorConfig
 #: Default joint PD gains of the stand (N m/rad, N m s/rad).
 STAND_KP = 70.0
 STAND_KD = 2.5
-_GRAVITY = 9.81
 #: The trunk height is sampled every this many ticks (50 Hz at 500 Hz control).
 _HEIGHT_SAMPLE_TICKS = 10
 
@@ -57,7 +57,7 @@ def gravity_feedforward(sim: Go1Sim, joint_q: np.ndarray, state: LowState) -> np
         r = feet[leg] - com
         a[:3, 3 * leg:3 * leg + 3] = np.eye(3)
         a[3:, 3 * leg:3 * leg + 3] = [[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]]
-    rhs = np.concatenate([mass * _GRAVITY * up_body, np.zeros(3)])
+    rhs = np.concatenate([mass * GRAVITY * up_body, np.zeros(3)])
     forces = np.linalg.lstsq(a, rhs, rcond=None)[0].reshape(NUM_LEGS, 3)
     tau = np.zeros(12)
     jacp = np.zeros((3, m.nv))

@@ -118,6 +118,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     build.set_item("profile", info.profile)?;
     build.set_item("features", info.features)?;
     m.add("__build__", build)?;
+    m.add("GRAVITY", crate::robot::GRAVITY)?;
     m.add("ProprioSafeError", py.get_type::<ProprioSafeError>())?;
     let classes = CLASSES.get_or_try_init(py, || make_classes(py))?;
     for ((name, _, _), class) in CLASS_DOCS.iter().zip(classes) {
