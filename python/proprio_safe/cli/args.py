@@ -34,26 +34,25 @@ def command_triple(text: str) -> tuple[float, float, float]:
     return values[0], values[1], values[2]
 
 
-def positive_seconds(text: str) -> float:
-    """argparse type of a duration (s, finite, > 0); "no limit" is the option's absence."""
+def _duration(text: str, *, zero_ok: bool) -> float:
     try:
         value = float(text)
     except ValueError:
         value = math.nan
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a finite duration > 0 in s")
+    if not (math.isfinite(value) and (value >= 0 if zero_ok else value > 0)):
+        bound = ">= 0" if zero_ok else "> 0"
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite duration {bound} in s")
     return value
+
+
+def positive_seconds(text: str) -> float:
+    """argparse type of a duration (s, finite, > 0); "no limit" is the option's absence."""
+    return _duration(text, zero_ok=False)
 
 
 def nonnegative_seconds(text: str) -> float:
     """argparse type of a duration that may be zero (s, finite, >= 0)."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value >= 0):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a finite duration >= 0 in s")
-    return value
+    return _duration(text, zero_ok=True)
 
 
 def positive_int(text: str) -> int:
