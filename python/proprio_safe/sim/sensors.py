@@ -22,11 +22,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence, Tuple
+from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
 from ..lowlevel import NUM_LEGS, NUM_MOTORS, LowState
+from .faults import FaultInjector, SensorFaults
 
 #: Layout of the raw reading vector the simulator hands to :meth:`SensorModel.observe`.
 RAW_QUAT = slice(0, 4)
@@ -93,6 +94,8 @@ class SensorConfig:
         pseudo_contact_windows: explicit windows ``(leg 0..3, t_start_s, t_end_s)``.
         pseudo_contact_gain: factor on the reading inside a window.
         pseudo_contact_ceiling: upper bound of the reading inside a window, units.
+        faults: the faults of a real Go1 (:mod:`proprio_safe.sim.faults`), off by default;
+            :meth:`realistic` turns them on.
     """
 
     gyro_noise_std: float = 0.005
@@ -113,6 +116,7 @@ class SensorConfig:
     pseudo_contact_windows: Tuple[Tuple[int, float, float], ...] = ()
     pseudo_contact_gain: float = 0.03
     pseudo_contact_ceiling: float = 2.0
+    faults: SensorFaults = SensorFaults()
 
     def __post_init__(self) -> None:
         for name in ("gyro_noise_std", "gyro_bias_std", "accel_noise_std", "accel_bias_std",
@@ -139,6 +143,11 @@ class SensorConfig:
                 raise ValueError(f"{where}: leg {leg!r} (expected 0..3, order FR FL RR RL)")
             if not (math.isfinite(t0) and math.isfinite(t1) and t1 > t0):
                 raise ValueError(f"{where}: ({t0!r}, {t1!r}) (expected finite t_start < t_end)")
+
+    @classmethod
+    def realistic(cls) -> SensorConfig:
+        """The default noise plus every fault of a real Go1 (:meth:`SensorFaults.realistic`)."""
+        return cls(faults=SensorFaults.realistic())
 
     @classmethod
     def noiseless(cls) -> SensorConfig:
@@ -179,6 +188,7 @@ class SensorModel:
         self._win_t1 = windows[:, 2]
         self._no_pseudo = c.pseudo_contact_prob == 0.0 and self._win_leg.size == 0
         self._never_pseudo = np.zeros(NUM_LEGS, dtype=bool)
+        self.faults = FaultInjector(c.faults) if c.faults.active else None
         self.reset(seed)
 
     def reset(self, seed: int) -> None:
@@ -192,6 +202,10 @@ class SensorModel:
         self._rand_t0 = np.full(NUM_LEGS, np.inf)
         self._rand_t1 = np.full(NUM_LEGS, -np.inf)
         self.pseudo_active = np.zeros(NUM_LEGS, dtype=bool)
+        self._last_time: Optional[float] = None
+        if self.faults is not None:
+            # a stream of its own: turning faults on leaves the noise draws unchanged
+            self.faults.reset(np.random.default_rng([seed, 1]))
 
     def _update_pseudo(self, normal_force: np.ndarray, time_s: float) -> np.ndarray:
         if self._no_pseudo:
@@ -242,7 +256,7 @@ class SensorModel:
         if active is not self._never_pseudo and active.any():
             foot[active] = np.minimum(c.pseudo_contact_gain * foot[active],
                                       c.pseudo_contact_ceiling)
-        return LowState(
+        state = LowState(
             quaternion=out[_S_QUAT],
             gyroscope=out[_S_GYRO],
             accelerometer=out[_S_ACC],
@@ -253,3 +267,8 @@ class SensorModel:
             tick=int(round(time_s * 1000.0)) % (2**32),
             wireless_remote=wireless_remote,
         )
+        if self.faults is not None:
+            dt = 0.0 if self._last_time is None else max(time_s - self._last_time, 0.0)
+            state = self.faults.apply(state, dt)
+        self._last_time = time_s
+        return state

@@ -329,6 +329,7 @@ impl Controller {
         self.status.contact_prob = est.contact_prob;
         self.status.contact_estimate = est.contact;
         self.status.plane_cells = est.plane_cells;
+        self.status.stale_imu_samples = est.stale_imu_samples;
         match self.cfg.state_source {
             StateSource::Truth => {
                 let b = supplied.ok_or(Error::InvalidConfig {

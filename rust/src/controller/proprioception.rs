@@ -72,7 +72,8 @@ impl Proprioception {
     }
 
     /// Offsets (body frame, m) from each foot centre to where the centre of the undeformed foot
-    /// would be, c F n with c `foot_compliance`, F the normal force (force_scale x reading, >= 0)
+    /// would be, c F n with c `foot_compliance`, F the normal force (force_scale x (reading -
+    /// learnt offset), >= 0)
     /// and n the last plane normal, and their rates (m/s, from the previous tick's force).
     /// A loaded foot sinks (MuJoCo: ~1.7 mm at touchdown to ~3.4 mm at 130 N) and rises again as
     /// the load comes off; the filter trusts the vertical odometry from contact onset to the
@@ -85,10 +86,11 @@ impl Proprioception {
         rot: &Matrix3<f64>,
     ) -> ([Vector3<f64>; NUM_LEGS], [Vector3<f64>; NUM_LEGS]) {
         let cfg = self.estimator.config();
+        let (offsets, _) = self.estimator.force_offsets();
         let n_body = rot.transpose() * self.estimator.output().plane.normal;
-        let force = sensors
-            .foot_force
-            .map(|f| (f * cfg.contact.force_scale).max(0.0));
+        let force: [f64; NUM_LEGS] = std::array::from_fn(|i| {
+            ((sensors.foot_force[i] - offsets[i]) * cfg.contact.force_scale).max(0.0)
+        });
         let last = self.last_force.unwrap_or(force);
         self.last_force = Some(force);
         let c = cfg.foot_compliance;

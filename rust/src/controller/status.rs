@@ -66,6 +66,8 @@ pub struct ControllerStatus {
     pub contact_estimate: [bool; NUM_LEGS],
     /// Estimator: map cells used by the support-plane fit.
     pub plane_cells: usize,
+    /// Estimator: stale (repeated) IMU samples since construction.
+    pub stale_imu_samples: u64,
     /// Hazard found by the last search (None: none found or search off).
     pub hazard: Option<Hazard>,
     /// MPC solves with an active hazard (global CBF rows on).
@@ -123,6 +125,7 @@ impl ControllerStatus {
             contact_prob: [0.0; NUM_LEGS],
             contact_estimate: [true; NUM_LEGS],
             plane_cells: 0,
+            stale_imu_samples: 0,
             hazard: None,
             hazard_solves: 0,
             torque_saturations: 0,

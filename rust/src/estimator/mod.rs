@@ -22,6 +22,7 @@
 //!
 //! The orientation is the IMU's (not estimated). Nothing allocates after [`StateEstimator::new`].
 
+pub mod force_offset;
 pub mod input;
 pub mod measurement;
 pub mod noise;
@@ -182,6 +183,9 @@ pub struct EstimatorOutput {
     pub plane_from_map: bool,
     /// Inputs rejected since construction (non-finite or beyond the outlier rules).
     pub rejected_inputs: u64,
+    /// Ticks since construction whose IMU sample (quaternion, gyro, accelerometer) repeated the
+    /// previous tick's bit for bit: a stale sample, predicted without the IMU acceleration.
+    pub stale_imu_samples: u64,
 }
 
 impl EstimatorOutput {
@@ -198,6 +202,7 @@ impl EstimatorOutput {
             plane_cells: 0,
             plane_from_map: false,
             rejected_inputs: 0,
+            stale_imu_samples: 0,
         }
     }
 }
@@ -212,6 +217,18 @@ pub struct StateEstimator {
     out: EstimatorOutput,
     initialised: bool,
     stance: StanceTrust,
+    /// The last accepted IMU sample (quaternion, gyro, accelerometer), for stale detection.
+    last_imu: Option<ImuSample>,
+    /// Foot-force sensor offsets learnt in the air.
+    force_offsets: force_offset::ForceOffsets,
+}
+
+/// One IMU sample as the estimator received it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct ImuSample {
+    quaternion: [f64; 4],
+    gyro: Vector3<f64>,
+    accel: Vector3<f64>,
 }
 
 impl StateEstimator {
@@ -225,6 +242,8 @@ impl StateEstimator {
             out: EstimatorOutput::initial(),
             initialised: false,
             stance: StanceTrust::new(cfg.stance),
+            last_imu: None,
+            force_offsets: force_offset::ForceOffsets::default(),
             cfg,
         })
     }
@@ -262,12 +281,16 @@ impl StateEstimator {
         self.terrain.recentre(position.x, position.y);
         self.terrain.clear_standing_on(&feet)?;
         let rejected = self.out.rejected_inputs;
+        let stale = self.out.stale_imu_samples;
+        self.last_imu = None;
+        self.force_offsets.reset();
         self.out = EstimatorOutput {
             position,
             rotation,
             foot_pos_world: feet,
             plane: plane_fit::feet_plane(&feet, &[true; 4], self.cfg.foot_radius),
             rejected_inputs: rejected,
+            stale_imu_samples: stale,
             ..EstimatorOutput::initial()
         };
         self.initialised = true;
@@ -290,7 +313,20 @@ impl StateEstimator {
             }
         };
         let dt = input.dt;
-        let accel_world = rotation * input.accel - Vector3::new(0.0, 0.0, GRAVITY);
+        // A real Go1's IMU repeats its last sample for up to ~10 ticks now and then. Noise makes
+        // two genuine consecutive samples differ in some bit, so a bit-identical repeat is stale:
+        // its acceleration is not this tick's, and the prediction runs at constant velocity.
+        let imu = ImuSample {
+            quaternion: input.quaternion,
+            gyro: input.gyro,
+            accel: input.accel,
+        };
+        let stale = self.last_imu == Some(imu);
+        let accel_world = if stale {
+            Vector3::zeros()
+        } else {
+            rotation * input.accel - Vector3::new(0.0, 0.0, GRAVITY)
+        };
         let kf_plane = match self.cfg.mode {
             EstimatorMode::Coupled => self.out.plane,
             EstimatorMode::Decoupled => Plane::flat(0.0),
@@ -302,10 +338,16 @@ impl StateEstimator {
         for (d, pb) in distance.iter_mut().zip(&input.foot_pos_body) {
             *d = kf_plane.signed_distance(&(base_pred + rotation * pb)) - self.cfg.foot_radius;
         }
+        let mut offsets = self.force_offsets;
+        offsets.update(&input.foot_force, &distance, &input.scheduled_swing, dt);
+        let foot_force = offsets.corrected(&input.foot_force);
         let mut contact = self.contact.clone();
-        let c = contact.update(&distance, &input.foot_force);
+        let c = contact.update(&distance, &foot_force);
         let mut stance_trust = self.stance;
-        let contact_weight = stance_trust.weights(&c.contact, &input.scheduled_swing, dt);
+        let normal_force = foot_force
+            .map(|f| (f * self.cfg.contact.force_scale).max(0.0));
+        let contact_weight =
+            stance_trust.weights(&c.contact, &input.scheduled_swing, &normal_force, dt);
 
         // Kalman filter; contact legs whose odometry says the foot moves are treated as swinging.
         let mut meas = measurement::MeasurementInput {
@@ -359,6 +401,8 @@ impl StateEstimator {
         self.kf = kf;
         self.contact = contact;
         self.stance = stance_trust;
+        self.last_imu = Some(imu);
+        self.force_offsets = offsets;
         self.out = EstimatorOutput {
             position,
             velocity: self.kf.velocity(),
@@ -371,6 +415,7 @@ impl StateEstimator {
             plane_cells: plane.cells,
             plane_from_map: plane.from_map,
             rejected_inputs: self.out.rejected_inputs,
+            stale_imu_samples: self.out.stale_imu_samples + stale as u64,
         };
         Ok(&self.out)
     }
@@ -378,6 +423,11 @@ impl StateEstimator {
     /// The last estimate.
     pub fn output(&self) -> &EstimatorOutput {
         &self.out
+    }
+
+    /// Foot-force offsets learnt in the air (sensor units per leg) and the air ticks behind them.
+    pub fn force_offsets(&self) -> (&[f64; 4], u64) {
+        (self.force_offsets.offsets(), self.force_offsets.updates())
     }
 
     /// The active terrain method's map (all unknown for local slope).

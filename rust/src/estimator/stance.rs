@@ -10,9 +10,19 @@
 //!   MuJoCo at a 0.5 m/s trot the sole moves at ~0.5 m/s at impact and below 0.02 m/s after
 //!   30 ms). This is the phase-based trust of the public 18-state filters, driven by the
 //!   estimated stance instead of the schedule.
-//! - vertical (z): 1 for the whole stance. The sole sinks into the ground as the load comes on
-//!   and rises as it goes off, a motion that cancels over a stance; ramping only its start would
-//!   keep the rise and read it as the trunk sinking (-1.5 cm/s measured).
+//! - vertical (z): 0 until the leg's normal force first reaches the force at which the leg's
+//!   previous stance ended (its release force), then 1 to the end of the stance. A loaded foot
+//!   sinks into the ground (the project's MuJoCo Go1: 2-7 mm; menagerie-derived soft feet: up
+//!   to 35 mm at impact, 27 mm under a 40 N load) and rises as the load comes off, which happens
+//!   after the scheduled lift-off, while the filter no longer trusts the leg. A stance foot
+//!   trusted from contact onset to lift-off therefore sinks by s(F_end) - s(F_start) while the
+//!   filter holds it fixed, and that sink is read as the trunk rising, every stance: measured at
+//!   1 m/s on our model -1.2 mm per stance (+4.4 cm trunk height drift in 6 s) and at 0.5 m/s on
+//!   the soft feet -13.4 mm per stance (+26 cm in 6 s). Opening the vertical trust at the force
+//!   the window will close at (the release force of a steady gait repeats stance to stance)
+//!   makes the trusted sink s(F_release) - s(F_release) ~ 0 whatever the foot's force-sink law,
+//!   so no foot compliance has to be known. Before the window opens the foot is free
+//!   vertically and follows the kinematics; the other legs and the IMU carry the trunk height.
 
 use nalgebra::Vector3;
 
@@ -49,31 +59,47 @@ impl StanceTrustConfig {
     }
 }
 
-/// Per-leg time in stance, the state behind the ramp.
+/// Per-leg time in stance and vertical window, the state behind the weights.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StanceTrust {
     cfg: StanceTrustConfig,
     /// Time since each leg's stance began (including the current tick), s; 0 off stance.
     age: [f64; 4],
+    /// Normal force of each leg's last stance tick, N (the force its next vertical window opens at).
+    release_force: [f64; 4],
+    /// Normal force of the current tick while in stance, N.
+    last_force: [f64; 4],
+    /// Whether each leg's vertical window is open this stance.
+    vertical_open: [bool; 4],
 }
 
 impl StanceTrust {
     /// Every leg off stance.
     pub fn new(cfg: StanceTrustConfig) -> Self {
-        Self { cfg, age: [0.0; 4] }
+        Self {
+            cfg,
+            age: [0.0; 4],
+            release_force: [0.0; 4],
+            last_force: [0.0; 4],
+            vertical_open: [false; 4],
+        }
     }
 
     /// Restart with all feet settled on the ground (a reset stands the robot still).
     pub fn reset_settled(&mut self) {
         self.age = [f64::INFINITY; 4];
+        self.release_force = [0.0; 4];
+        self.vertical_open = [true; 4];
     }
 
-    /// The weights (x, y, z) of this tick of length `dt` (s) from the contact decision and the
-    /// controller's swing schedule, advancing the ramp. Call once per tick.
+    /// The weights (x, y, z) of this tick of length `dt` (s) from the contact decision, the
+    /// controller's swing schedule and the legs' normal forces `force` (N), advancing the ramp
+    /// and the vertical windows. Call once per tick.
     pub fn weights(
         &mut self,
         contact: &[bool; 4],
         scheduled_swing: &[bool; 4],
+        force: &[f64; 4],
         dt: f64,
     ) -> [Vector3<f64>; 4] {
         let mut w = [Vector3::zeros(); 4];
@@ -85,9 +111,16 @@ impl StanceTrust {
                 } else {
                     1.0
                 };
-                w[leg] = Vector3::new(h, h, 1.0);
+                self.vertical_open[leg] |= force[leg] >= self.release_force[leg];
+                self.last_force[leg] = force[leg];
+                let v = if self.vertical_open[leg] { 1.0 } else { 0.0 };
+                w[leg] = Vector3::new(h, h, v);
             } else {
+                if self.age[leg] > 0.0 {
+                    self.release_force[leg] = self.last_force[leg];
+                }
                 self.age[leg] = 0.0;
+                self.vertical_open[leg] = false;
             }
         }
         w
@@ -105,13 +138,13 @@ mod tests {
         });
         let on = [true, false, false, false];
         let none = [false; 4];
-        let w: Vec<Vector3<f64>> = (0..7).map(|_| t.weights(&on, &none, 0.002)[0]).collect();
+        let w: Vec<Vector3<f64>> = (0..7).map(|_| t.weights(&on, &none, &[0.0; 4], 0.002)[0]).collect();
         let expect = [0.2, 0.4, 0.6, 0.8, 1.0, 1.0, 1.0];
         for (a, b) in w.iter().zip(expect) {
             assert!((a.x - b).abs() < 1e-9 && (a.y - b).abs() < 1e-9, "{w:?}");
             assert_eq!(a.z, 1.0, "the vertical weight does not ramp");
         }
-        assert_eq!(t.weights(&on, &none, 0.002)[1], Vector3::zeros());
+        assert_eq!(t.weights(&on, &none, &[0.0; 4], 0.002)[1], Vector3::zeros());
     }
 
     #[test]
@@ -121,12 +154,12 @@ mod tests {
         });
         let on = [true; 4];
         for _ in 0..10 {
-            t.weights(&on, &[false; 4], 0.002);
+            t.weights(&on, &[false; 4], &[0.0; 4], 0.002);
         }
-        let w = t.weights(&on, &[false, true, false, false], 0.002);
+        let w = t.weights(&on, &[false, true, false, false], &[0.0; 4], 0.002);
         let one = Vector3::repeat(1.0);
         assert_eq!(w, [one, Vector3::zeros(), one, one]);
-        let w = t.weights(&[true, true, false, true], &[false; 4], 0.002);
+        let w = t.weights(&[true, true, false, true], &[false; 4], &[0.0; 4], 0.002);
         assert!((w[1].x - 0.2).abs() < 1e-9 && w[2] == Vector3::zeros() && w[0] == one);
     }
 
@@ -135,7 +168,7 @@ mod tests {
         let mut t = StanceTrust::new(StanceTrustConfig::default());
         t.reset_settled();
         assert_eq!(
-            t.weights(&[true; 4], &[false; 4], 0.002),
+            t.weights(&[true; 4], &[false; 4], &[0.0; 4], 0.002),
             [Vector3::repeat(1.0); 4]
         );
     }

@@ -417,6 +417,7 @@ impl PyController {
         d.set_item("contact_prob", s.contact_prob.to_vec())?;
         d.set_item("contact_estimate", s.contact_estimate.to_vec())?;
         d.set_item("plane_cells", s.plane_cells)?;
+        d.set_item("stale_imu_samples", s.stale_imu_samples)?;
         d.set_item("hazard_solves", s.hazard_solves)?;
         match s.hazard {
             None => d.set_item("hazard", py.None())?,

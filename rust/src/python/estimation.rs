@@ -336,6 +336,7 @@ impl PyEstimator {
         d.set_item("plane_cells", o.plane_cells)?;
         d.set_item("plane_from_map", o.plane_from_map)?;
         d.set_item("rejected_inputs", o.rejected_inputs)?;
+        d.set_item("stale_imu_samples", o.stale_imu_samples)?;
         Ok(d)
     }
 
