@@ -96,11 +96,19 @@ mod tests {
         for _ in 0..1000 {
             f.update(&[80.0; 4], &[0.01; 4], &[true; 4], 0.002);
         }
-        assert_eq!(f.offsets(), &[0.0; 4], "a foot 1 cm up may touch: not an offset");
+        assert_eq!(
+            f.offsets(),
+            &[0.0; 4],
+            "a foot 1 cm up may touch: not an offset"
+        );
         let mut f = ForceOffsets::default();
         for _ in 0..19 {
             f.update(&[80.0; 4], &[0.05; 4], &[true; 4], 0.002);
         }
-        assert_eq!(f.updates(), 0, "the first 40 ms of a swing are the unloading");
+        assert_eq!(
+            f.updates(),
+            0,
+            "the first 40 ms of a swing are the unloading"
+        );
     }
 }

@@ -141,7 +141,10 @@ pub fn update(s: &mut KalmanState, m: &MeasurementInput, noise: &KfNoise) -> usi
     for (leg, v) in v_target.iter().enumerate() {
         for axis in 0..3 {
             let w = m.stance[leg][axis];
-            let r = noise.r_velocity * (1.0 + (1.0 - w) * noise.swing_inflation);
+            let mut r = noise.r_velocity * (1.0 + (1.0 - w) * noise.swing_inflation);
+            if axis == 2 {
+                r *= noise.vertical_velocity_inflation;
+            }
             rejected += !scalar_update(s, &[(vel(axis), 1.0)], v[axis], r) as usize;
         }
     }
@@ -180,6 +183,9 @@ mod tests {
                 h[(j, vel(axis))] = 1.0;
                 y[j] = vt[axis];
                 r[j] = noise.r_velocity * (1.0 + (1.0 - w[axis]) * noise.swing_inflation);
+                if axis == 2 {
+                    r[j] *= noise.vertical_velocity_inflation;
+                }
             }
             let f = s.foot(leg);
             let z_est = m.plane.height_at(f.x, f.y) + m.foot_radius / m.plane.normal.z;

@@ -8,8 +8,17 @@
 //!    coupled mode, flat ground z = 0 in the decoupled mode;
 //! 3. Kalman predict with the IMU acceleration and update with the kinematics, leg odometry and the
 //!    foot heights, using P(c) and the same plane;
-//! 4. terrain map update with the filtered foot positions and P(c); then the support plane under
-//!    the body (PCA over the map, or the method's own plane).
+//! 4. terrain map update with the filtered foot positions and P(c) of the legs whose vertical
+//!    stance window is open; then the support plane under the body (PCA over the map, or the
+//!    method's own plane).
+//!
+//! Vertical drift (issue 11). A loaded foot sinks into the ground by an amount that depends on
+//! the foot (2-7 mm on the project's Go1 model, ~27 mm on menagerie-derived soft feet), and
+//! three things turned that sink into a height drift: the vertical leg velocity read the sink
+//! rate as trunk motion (`KfNoise::vertical_velocity_inflation`), stance feet were held from
+//! touchdown to the scheduled lift-off though they sink in between (`stance`: vertical window
+//! from the release force), and the map was written by feet at touchdown but pinned them
+//! loaded (map gated by the same window). No foot model or compliance is needed.
 //!
 //! The stance weight that scales the process and measurement noise of a leg is its contact
 //! decision (the paper's "estimated contact"), 0 while the controller swings the leg, ramped in
@@ -344,8 +353,7 @@ impl StateEstimator {
         let mut contact = self.contact.clone();
         let c = contact.update(&distance, &foot_force);
         let mut stance_trust = self.stance;
-        let normal_force = foot_force
-            .map(|f| (f * self.cfg.contact.force_scale).max(0.0));
+        let normal_force = foot_force.map(|f| (f * self.cfg.contact.force_scale).max(0.0));
         let contact_weight =
             stance_trust.weights(&c.contact, &input.scheduled_swing, &normal_force, dt);
 
@@ -392,7 +400,18 @@ impl StateEstimator {
 
         // Terrain: map update with the filtered feet, then the plane under the body.
         self.terrain.recentre(position.x, position.y);
-        self.terrain.update(&feet, &c.prob)?;
+        // Only feet whose vertical window is open write the map: they are loaded as they will be
+        // when the foot-height rows pin them to it (see `stance`). A foot mapped at touchdown,
+        // before it sinks, and pinned loaded would lift map and trunk by its sink every step
+        // (measured: +1.6 cm/s on soft feet at 1 m/s).
+        let map_prob: [f64; 4] = std::array::from_fn(|leg| {
+            if stance[leg].z > 0.0 {
+                c.prob[leg]
+            } else {
+                0.0
+            }
+        });
+        self.terrain.update(&feet, &map_prob)?;
         let yaw = rotation[(1, 0)].atan2(rotation[(0, 0)]);
         let plane = self
             .terrain

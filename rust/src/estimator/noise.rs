@@ -29,6 +29,14 @@ pub struct KfNoise {
     pub r_foot_height: f64,
     /// Inflation factor of swing legs' velocity and height rows.
     pub swing_inflation: f64,
+    /// Factor on `r_velocity` for the vertical leg-odometry row of every leg. A loaded sole sinks
+    /// and rises at up to 2 m/s at a soft foot's impact and a few cm/s while the load shifts
+    /// (the project's MuJoCo Go1), which the vertical leg velocity reads as trunk motion; at
+    /// 500 Hz an unbiased 0.1 m/s row would outweigh the IMU. With 100 (vertical rows good to
+    /// ~1 m/s) the trunk height comes from the accelerometer and the stance feet's kinematics:
+    /// replayed at 1 m/s on flat ground for 20 s the height MAE falls from 5.2 to 0.6 cm (our
+    /// model) and from 30 to 1.7 cm (menagerie-derived soft feet).
+    pub vertical_velocity_inflation: f64,
     /// Initial variances after reset: position m^2, velocity (m/s)^2, feet m^2.
     pub p0_position: f64,
     pub p0_velocity: f64,
@@ -48,6 +56,7 @@ impl Default for KfNoise {
             r_velocity: 1e-2,
             r_foot_height: 1e-4,
             swing_inflation: 1e3,
+            vertical_velocity_inflation: 100.0,
             p0_position: 1e-6,
             p0_velocity: 1e-2,
             p0_foot: 1e-4,
@@ -68,6 +77,10 @@ impl KfNoise {
             ("noise.r_velocity", self.r_velocity),
             ("noise.r_foot_height", self.r_foot_height),
             ("noise.swing_inflation", self.swing_inflation),
+            (
+                "noise.vertical_velocity_inflation",
+                self.vertical_velocity_inflation,
+            ),
             ("noise.p0_position", self.p0_position),
             ("noise.p0_velocity", self.p0_velocity),
             ("noise.p0_foot", self.p0_foot),

@@ -138,7 +138,9 @@ mod tests {
         });
         let on = [true, false, false, false];
         let none = [false; 4];
-        let w: Vec<Vector3<f64>> = (0..7).map(|_| t.weights(&on, &none, &[0.0; 4], 0.002)[0]).collect();
+        let w: Vec<Vector3<f64>> = (0..7)
+            .map(|_| t.weights(&on, &none, &[0.0; 4], 0.002)[0])
+            .collect();
         let expect = [0.2, 0.4, 0.6, 0.8, 1.0, 1.0, 1.0];
         for (a, b) in w.iter().zip(expect) {
             assert!((a.x - b).abs() < 1e-9 && (a.y - b).abs() < 1e-9, "{w:?}");
