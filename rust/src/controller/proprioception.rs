@@ -101,7 +101,8 @@ impl Proprioception {
     }
 
     /// Velocity of each foot centre in the world if its foot rolls without slipping on the
-    /// last support plane: Omega x (r n), Omega the calf's angular velocity, n the plane normal.
+    /// last support plane: Omega x (r n), Omega the calf's angular velocity, n the plane normal,
+    /// r the foot radius less the estimated sole sink (the sunk sphere rolls on r - s).
     /// A stance foot rolls with its calf, so its centre moves by this while its sole point stays;
     /// a stationary-foot odometry that ignored it would read 5-10 % of the walking speed as trunk
     /// lag (2 cm foot).
@@ -112,7 +113,7 @@ impl Proprioception {
         rot: &Matrix3<f64>,
     ) -> [Vector3<f64>; NUM_LEGS] {
         let omega_world = rot * Vector3::from(sensors.gyroscope);
-        let rn = self.estimator.output().plane.normal * self.estimator.config().foot_radius;
+        let rn = self.estimator.output().plane.normal * self.estimator.effective_foot_radius();
         std::array::from_fn(|i| {
             let calf =
                 omega_world + rot * calf_angular_velocity(&sensors.leg_q(i), &sensors.leg_dq(i));

@@ -36,6 +36,7 @@ pub mod input;
 pub mod measurement;
 pub mod noise;
 pub mod process;
+pub mod sole;
 pub mod stance;
 pub mod synthetic;
 
@@ -230,6 +231,8 @@ pub struct StateEstimator {
     last_imu: Option<ImuSample>,
     /// Foot-force sensor offsets learnt in the air.
     force_offsets: force_offset::ForceOffsets,
+    /// Sole sink under load (effective foot radius r - s).
+    sole: sole::SoleSink,
 }
 
 /// One IMU sample as the estimator received it.
@@ -253,6 +256,7 @@ impl StateEstimator {
             stance: StanceTrust::new(cfg.stance),
             last_imu: None,
             force_offsets: force_offset::ForceOffsets::default(),
+            sole: sole::SoleSink::default(),
             cfg,
         })
     }
@@ -293,11 +297,12 @@ impl StateEstimator {
         let stale = self.out.stale_imu_samples;
         self.last_imu = None;
         self.force_offsets.reset();
+        self.sole.reset();
         self.out = EstimatorOutput {
             position,
             rotation,
             foot_pos_world: feet,
-            plane: plane_fit::feet_plane(&feet, &[true; 4], self.cfg.foot_radius),
+            plane: plane_fit::feet_plane(&feet, &[true; 4], self.effective_foot_radius()),
             rejected_inputs: rejected,
             stale_imu_samples: stale,
             ..EstimatorOutput::initial()
@@ -342,10 +347,11 @@ impl StateEstimator {
         };
 
         // Contact from force and the predicted feet's distance to the last plane.
+        let radius = self.effective_foot_radius();
         let base_pred = self.kf.predicted_position(&accel_world, dt);
         let mut distance = [0.0; 4];
         for (d, pb) in distance.iter_mut().zip(&input.foot_pos_body) {
-            *d = kf_plane.signed_distance(&(base_pred + rotation * pb)) - self.cfg.foot_radius;
+            *d = kf_plane.signed_distance(&(base_pred + rotation * pb)) - radius;
         }
         let mut offsets = self.force_offsets;
         offsets.update(&input.foot_force, &distance, &input.scheduled_swing, dt);
@@ -366,7 +372,7 @@ impl StateEstimator {
             prob: &c.prob,
             stance: &contact_weight,
             plane: &kf_plane,
-            foot_radius: self.cfg.foot_radius,
+            foot_radius: radius,
         };
         let v_pred = self.kf.velocity() + accel_world * dt;
         let stance = measurement::gated_stance(
@@ -411,17 +417,27 @@ impl StateEstimator {
                 0.0
             }
         });
-        self.terrain.update(&feet, &map_prob)?;
+        let mut sole = self.sole;
+        sole.update(
+            &std::array::from_fn(|leg| c.contact[leg] && !input.scheduled_swing[leg]),
+            &std::array::from_fn(|leg| contact_weight[leg].z > 0.0),
+            &feet.map(|f| f.z),
+            self.cfg.foot_radius,
+        );
+        // The terrain takes the ground r below a foot centre; a sunk foot's ground is r - s below.
+        let ground_feet = feet.map(|f| f + kf_plane.normal * sole.sink());
+        self.terrain.update(&ground_feet, &map_prob)?;
         let yaw = rotation[(1, 0)].atan2(rotation[(0, 0)]);
-        let plane = self
-            .terrain
-            .support_plane((position.x, position.y), yaw, &feet, &c.contact);
+        let plane =
+            self.terrain
+                .support_plane((position.x, position.y), yaw, &ground_feet, &c.contact);
 
         self.kf = kf;
         self.contact = contact;
         self.stance = stance_trust;
         self.last_imu = Some(imu);
         self.force_offsets = offsets;
+        self.sole = sole;
         self.out = EstimatorOutput {
             position,
             velocity: self.kf.velocity(),
@@ -442,6 +458,17 @@ impl StateEstimator {
     /// The last estimate.
     pub fn output(&self) -> &EstimatorOutput {
         &self.out
+    }
+
+    /// Foot radius less the estimated sole sink under load, m: the rolling radius and the height
+    /// of a stance foot's centre above its ground ([`sole`]).
+    pub fn effective_foot_radius(&self) -> f64 {
+        self.cfg.foot_radius - self.sole.sink()
+    }
+
+    /// Estimated sole sink under load (m) and the stances behind it.
+    pub fn sole_sink(&self) -> (f64, u64) {
+        (self.sole.sink(), self.sole.samples())
     }
 
     /// Foot-force offsets learnt in the air (sensor units per leg) and the air ticks behind them.
