@@ -115,7 +115,8 @@ class Estimator:
         Returns a dict: ``position`` (3,), ``velocity`` (3,), ``rotation`` (3, 3),
         ``omega_world`` (3,), ``foot_pos_world`` (4, 3), ``contact_prob`` (4,), ``contact`` (4,)
         bool, ``plane`` (normal (3,), d) with n . p + d = 0 and n_z > 0, ``plane_cells`` int,
-        ``plane_from_map`` bool, ``rejected_inputs`` int.
+        ``plane_from_map`` bool, ``rejected_inputs`` int, ``stale_imu_samples`` int (repeated IMU
+        samples), ``sole_sink`` float (m, estimated sink of a loaded foot).
 
         Raises:
             ValueError: non-finite or implausible input, naming the field (e.g.
@@ -335,7 +336,7 @@ class Controller:
         decisions, plane cells), the hazard found (``s``, ``s_prime``, ``distance``) or None,
         ``hazard_solves`` and ``torque_saturations``; the MPC execution: ``mpc_execution``
         ("sync" | "async"), ``mpc_latency_ticks`` (int | None), ``mpc_problems``,
-        ``mpc_dropped_problems``, ``mpc_stale_count``, ``mpc_fallback_count``,
+        ``mpc_dropped_problems``, ``mpc_stale_count``, ``mpc_fallback_count``, ``stale_imu_samples``,
         ``mpc_applied_step`` (int | None), ``mpc_fallback`` (None | "last_good" |
         "equal_load"), ``mpc_solution_age_s`` (s | None) and ``mpc_wait_time_s`` (s)."""
     def map_arrays(self) -> dict[str, Any]:

@@ -196,6 +196,9 @@ pub struct EstimatorOutput {
     /// Ticks since construction whose IMU sample (quaternion, gyro, accelerometer) repeated the
     /// previous tick's bit for bit: a stale sample, predicted without the IMU acceleration.
     pub stale_imu_samples: u64,
+    /// Estimated sole sink under load, m (the foot centre is foot_radius minus this above its
+    /// ground; see [`sole`]).
+    pub sole_sink: f64,
 }
 
 impl EstimatorOutput {
@@ -213,6 +216,7 @@ impl EstimatorOutput {
             plane_from_map: false,
             rejected_inputs: 0,
             stale_imu_samples: 0,
+            sole_sink: 0.0,
         }
     }
 }
@@ -305,6 +309,7 @@ impl StateEstimator {
             plane: plane_fit::feet_plane(&feet, &[true; 4], self.effective_foot_radius()),
             rejected_inputs: rejected,
             stale_imu_samples: stale,
+            sole_sink: self.sole.sink(),
             ..EstimatorOutput::initial()
         };
         self.initialised = true;
@@ -411,7 +416,7 @@ impl StateEstimator {
         // before it sinks, and pinned loaded would lift map and trunk by its sink every step
         // (measured: +1.6 cm/s on soft feet at 1 m/s).
         let map_prob: [f64; 4] = std::array::from_fn(|leg| {
-            if stance[leg].z > 0.0 {
+            if stance[leg].z > 0.0 && stance_trust.vertical_open()[leg] {
                 c.prob[leg]
             } else {
                 0.0
@@ -420,8 +425,8 @@ impl StateEstimator {
         let mut sole = self.sole;
         sole.update(
             &std::array::from_fn(|leg| c.contact[leg] && !input.scheduled_swing[leg]),
-            &std::array::from_fn(|leg| contact_weight[leg].z > 0.0),
-            &feet.map(|f| f.z),
+            &stance_trust.vertical_open(),
+            &std::array::from_fn(|leg| (position + rotation * input.foot_pos_body[leg]).z),
             self.cfg.foot_radius,
         );
         // The terrain takes the ground r below a foot centre; a sunk foot's ground is r - s below.
@@ -451,6 +456,7 @@ impl StateEstimator {
             plane_from_map: plane.from_map,
             rejected_inputs: self.out.rejected_inputs,
             stale_imu_samples: self.out.stale_imu_samples + stale as u64,
+            sole_sink: self.sole.sink(),
         };
         Ok(&self.out)
     }

@@ -9,9 +9,9 @@
 //! odometry error of +5 % and a map 2 cm too low on the soft feet.
 //!
 //! What each stance shows: from the first contact tick to the opening of the leg's vertical
-//! window (`stance`: the load reaches the release force) the foot is free in the filter and
-//! follows the kinematics while the trunk is carried by the IMU and the other legs, so the
-//! filtered foot's drop over that interval is the sink under load. The estimate is the running
+//! window (`stance`: the load reaches the release force) the foot is free in the filter and the
+//! trunk is carried by the IMU and the other legs, so the drop of the kinematic foot (filtered
+//! trunk + R p) over that interval is the sink under load. The estimate is the running
 //! mean of these drops over the last ~`WINDOW` stances of all legs, clamped to [0, r].
 
 /// Stances (all legs) the running mean spans.
@@ -45,7 +45,7 @@ impl SoleSink {
     }
 
     /// One tick after the Kalman update: `stance` says which legs are in stance (contact and not
-    /// swung), `vertical` which of them have their vertical window open, `foot_z` the filtered
+    /// swung), `vertical` which of them have their vertical window open, `foot_z` the kinematic
     /// foot heights (m); `radius` bounds the estimate.
     pub fn update(
         &mut self,

@@ -92,6 +92,11 @@ impl StanceTrust {
         self.vertical_open = [true; 4];
     }
 
+    /// Whether each leg's vertical window is open (after [`weights`](Self::weights)).
+    pub fn vertical_open(&self) -> [bool; 4] {
+        self.vertical_open
+    }
+
     /// The weights (x, y, z) of this tick of length `dt` (s) from the contact decision, the
     /// controller's swing schedule and the legs' normal forces `force` (N), advancing the ramp
     /// and the vertical windows. Call once per tick.

@@ -337,6 +337,7 @@ impl PyEstimator {
         d.set_item("plane_from_map", o.plane_from_map)?;
         d.set_item("rejected_inputs", o.rejected_inputs)?;
         d.set_item("stale_imu_samples", o.stale_imu_samples)?;
+        d.set_item("sole_sink", o.sole_sink)?;
         Ok(d)
     }
 
