@@ -12,10 +12,16 @@
 //! window (`stance`: the load reaches the release force) the foot is free in the filter and the
 //! trunk is carried by the IMU and the other legs, so the drop of the kinematic foot (filtered
 //! trunk + R p) over that interval is the sink under load. The estimate is the running
-//! mean of these drops over the last ~`WINDOW` stances of all legs, clamped to [0, r].
+//! mean of these drops over the last ~`WINDOW` stances of all legs, clamped to [0, r], less a
+//! resolution of 5 mm (`RESOLUTION_M`).
 
 /// Stances (all legs) the running mean spans.
 pub const WINDOW: f64 = 40.0;
+/// Part of the mean drop not taken as sink, m. Below it the drop is within what the kinematics
+/// resolve (r_foot_position ~1 cm) and on the project's model mostly the impact dip that relaxes
+/// before the window opens: taking the 2 mm drop it measures at 1 m/s as sink (its rolling
+/// radius says 0.6 mm) gave a 4.8 cm height MAE over 60 s in closed loop.
+pub const RESOLUTION_M: f64 = 0.005;
 
 /// Per-leg stance tracking and the sink estimate.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -28,9 +34,9 @@ pub struct SoleSink {
 }
 
 impl SoleSink {
-    /// The sink estimate, m.
+    /// The sink estimate, m: the running mean drop less `RESOLUTION_M`, >= 0.
     pub fn sink(&self) -> f64 {
-        self.sink
+        (self.sink - RESOLUTION_M).max(0.0)
     }
 
     /// Stances measured since construction.
@@ -94,7 +100,11 @@ mod tests {
             s.update(&[true; 4], &[true; 4], &[0.008; 4], 0.02);
             s.update(&[true; 4], &[true; 4], &[0.0; 4], 0.02);
         }
-        assert!((s.sink() - 0.012).abs() < 1e-9, "{}", s.sink());
+        assert!(
+            (s.sink() - (0.012 - RESOLUTION_M)).abs() < 1e-9,
+            "{}",
+            s.sink()
+        );
         assert_eq!(s.samples(), 200);
     }
 
