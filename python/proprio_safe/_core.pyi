@@ -336,9 +336,10 @@ class Controller:
         decisions, plane cells), the hazard found (``s``, ``s_prime``, ``distance``) or None,
         ``hazard_solves`` and ``torque_saturations``; the MPC execution: ``mpc_execution``
         ("sync" | "async"), ``mpc_latency_ticks`` (int | None), ``mpc_problems``,
-        ``mpc_dropped_problems``, ``mpc_stale_count``, ``mpc_fallback_count``, ``stale_imu_samples``,
+        ``mpc_dropped_problems``, ``mpc_stale_count``, ``mpc_fallback_count``,
         ``mpc_applied_step`` (int | None), ``mpc_fallback`` (None | "last_good" |
-        "equal_load"), ``mpc_solution_age_s`` (s | None) and ``mpc_wait_time_s`` (s)."""
+        "equal_load"), ``mpc_solution_age_s`` (s | None) and ``mpc_wait_time_s`` (s); the
+        estimator's ``stale_imu_samples`` (repeated IMU samples since construction)."""
     def map_arrays(self) -> dict[str, Any]:
         """The estimator's terrain map window (see :meth:`Estimator.map_arrays`)."""
 
