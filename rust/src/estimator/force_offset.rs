@@ -81,7 +81,7 @@ mod tests {
         let mut f = ForceOffsets::default();
         let reading = [30.0, -12.0, 0.0, 55.0];
         let swing = [true, true, false, true];
-        for _ in 0..1000 {
+        for _ in 0..3000 {
             f.update(&reading, &[0.05; 4], &swing, 0.002);
         }
         let c = f.corrected(&[30.0, -12.0, 40.0, 95.0]);

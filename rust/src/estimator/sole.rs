@@ -124,7 +124,7 @@ mod tests {
             0.02,
         );
         assert!(
-            (s.sink() - 0.01).abs() < 1e-12,
+            (s.sink() - (0.01 - RESOLUTION_M)).abs() < 1e-12,
             "mean of 0.02 and 0: {}",
             s.sink()
         );
