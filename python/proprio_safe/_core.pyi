@@ -363,6 +363,6 @@ class Proprioception:
     ) -> dict[str, Any]:
         """One tick (``scheduled_swing``: the legs the controller swung, default none); returns
         position, velocity (world), foot_pos_world (4, 3), contact_prob, contact, plane_normal,
-        plane_d, plane_cells, plane_from_map."""
+        plane_d, plane_cells, plane_from_map, sole_sink (m)."""
     def map_arrays(self) -> dict[str, Any]:
         """The terrain map window (see :meth:`Estimator.map_arrays`)."""

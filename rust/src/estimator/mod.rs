@@ -15,7 +15,8 @@
 //! Vertical drift (issue 11). A loaded foot sinks into the ground by an amount that depends on
 //! the foot (2-7 mm on the project's Go1 model, ~27 mm on menagerie-derived soft feet), and
 //! three things turned that sink into a height drift: the vertical leg velocity read the sink
-//! rate as trunk motion (`KfNoise::vertical_velocity_inflation`), stance feet were held from
+//! rate as trunk motion (`KfNoise::vertical_velocity_inflation`, applied once `sole` has seen a
+//! sink: on a stiff foot the inflated rows cost more than the sink rate), stance feet were held from
 //! touchdown to the scheduled lift-off though they sink in between (`stance`: vertical window
 //! from the release force), and the map was written by feet at touchdown but pinned them
 //! loaded (map gated by the same window). No foot model or compliance is needed.
@@ -379,25 +380,27 @@ impl StateEstimator {
             plane: &kf_plane,
             foot_radius: radius,
         };
+        // The vertical leg-velocity rows are inflated only once the feet have shown a sole sink
+        // (`sole`): the sink rate they would read as trunk motion is then worth more than the
+        // rows, on a stiff foot it is not (our model on paper_slopes, closed loop: platform
+        // height error 0.80 cm with the rows as they are, 1.77 cm inflated).
+        let mut noise = self.cfg.noise;
+        if !self.sole.sink_seen() {
+            noise.vertical_velocity_inflation = 1.0;
+        }
         let v_pred = self.kf.velocity() + accel_world * dt;
         let stance = measurement::gated_stance(
             &self.kf,
             &meas,
             &v_pred,
             dt,
-            &self.cfg.noise,
+            &noise,
             self.cfg.outliers.leg_velocity_gate,
         );
         meas.stance = &stance;
         let mut kf = self.kf.clone();
-        kf.predict(
-            &accel_world,
-            dt,
-            &stance,
-            &input.foot_roll_velocity,
-            &self.cfg.noise,
-        );
-        measurement::update(&mut kf, &meas, &self.cfg.noise);
+        kf.predict(&accel_world, dt, &stance, &input.foot_roll_velocity, &noise);
+        measurement::update(&mut kf, &meas, &noise);
         kf.guard(self.cfg.noise.variance_floor);
         if !kf.is_finite() {
             self.out.rejected_inputs += 1;

@@ -35,7 +35,9 @@ pub struct KfNoise {
     /// 500 Hz an unbiased 0.1 m/s row would outweigh the IMU. With 100 (vertical rows good to
     /// ~1 m/s) the trunk height comes from the accelerometer and the stance feet's kinematics:
     /// replayed at 1 m/s on flat ground for 20 s the height MAE falls from 5.2 to 0.6 cm (our
-    /// model) and from 30 to 1.7 cm (menagerie-derived soft feet).
+    /// model) and from 30 to 1.7 cm (menagerie-derived soft feet). The estimator applies it
+    /// only once its sole-sink estimate has seen a sink: in closed loop on paper_slopes it
+    /// raised our (stiff-footed) model's platform height error from 0.80 to 1.77 cm.
     pub vertical_velocity_inflation: f64,
     /// Initial variances after reset: position m^2, velocity (m/s)^2, feet m^2.
     pub p0_position: f64,

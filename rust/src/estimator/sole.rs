@@ -31,12 +31,22 @@ pub struct SoleSink {
     /// Filtered foot height at the stance's first tick, m (None once sampled).
     start_z: [Option<f64>; 4],
     samples: u64,
+    /// Whether the estimate has ever exceeded the resolution.
+    seen: bool,
 }
 
 impl SoleSink {
     /// The sink estimate, m: the running mean drop less `RESOLUTION_M`, >= 0.
     pub fn sink(&self) -> f64 {
         (self.sink - RESOLUTION_M).max(0.0)
+    }
+
+    /// Whether the feet have shown a sink above the resolution since construction. Latched: a
+    /// soft foot's mean drop varies with the gait and terrain (4-8 mm at 0.4 m/s on
+    /// paper_slopes), and what depends on it (`KfNoise::vertical_velocity_inflation`) must not
+    /// toggle with it.
+    pub fn sink_seen(&self) -> bool {
+        self.seen
     }
 
     /// Stances measured since construction.
@@ -80,6 +90,7 @@ impl SoleSink {
                 let drop = (z0 - foot_z[leg]).clamp(0.0, radius);
                 self.sink += (drop - self.sink) / WINDOW.min(self.samples as f64 + 1.0);
                 self.samples += 1;
+                self.seen |= self.sink() > 0.0;
                 self.start_z[leg] = None;
             }
         }
@@ -106,6 +117,31 @@ mod tests {
             s.sink()
         );
         assert_eq!(s.samples(), 200);
+        assert!(s.sink_seen());
+    }
+
+    #[test]
+    fn a_drop_within_the_resolution_is_no_sink_and_a_seen_sink_stays_seen() {
+        let mut s = SoleSink::default();
+        let stance = |s: &mut SoleSink, drop: f64| {
+            s.update(&[false; 4], &[false; 4], &[0.1; 4], 0.02);
+            s.update(&[true; 4], &[false; 4], &[0.02; 4], 0.02);
+            s.update(&[true; 4], &[true; 4], &[0.02 - drop; 4], 0.02);
+        };
+        for _ in 0..20 {
+            stance(&mut s, 0.002);
+        }
+        assert_eq!(s.sink(), 0.0);
+        assert!(!s.sink_seen(), "a stiff foot's 2 mm dip is not a sink");
+        for _ in 0..20 {
+            stance(&mut s, 0.02);
+        }
+        assert!(s.sink() > 0.0 && s.sink_seen());
+        for _ in 0..40 {
+            stance(&mut s, 0.0);
+        }
+        assert_eq!(s.sink(), 0.0);
+        assert!(s.sink_seen(), "latched");
     }
 
     #[test]

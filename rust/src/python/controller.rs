@@ -533,6 +533,7 @@ impl PyProprioception {
         d.set_item("plane_d", o.plane.d)?;
         d.set_item("plane_cells", o.plane_cells)?;
         d.set_item("plane_from_map", o.plane_from_map)?;
+        d.set_item("sole_sink", o.sole_sink)?;
         Ok(d)
     }
 
