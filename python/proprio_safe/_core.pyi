@@ -190,7 +190,8 @@ class Estimator:
         Returns a dict: ``position`` (3,), ``velocity`` (3,), ``rotation`` (3, 3),
         ``omega_world`` (3,), ``foot_pos_world`` (4, 3), ``contact_prob`` (4,), ``contact`` (4,)
         bool, ``plane`` (normal (3,), d) with n . p + d = 0 and n_z > 0, ``plane_cells`` int,
-        ``plane_from_map`` bool, ``rejected_inputs`` int.
+        ``plane_from_map`` bool, ``rejected_inputs`` int, ``stale_imu_samples`` int (repeated IMU
+        samples), ``sole_sink`` float (m, estimated sink of a loaded foot).
 
         Raises:
             ValueError: non-finite or implausible input, naming the field (e.g.
@@ -419,6 +420,10 @@ class Status:
     @property
     def plane_cells(self) -> int: ...
     @property
+    def stale_imu_samples(self) -> int:
+        """IMU samples found repeated (stale) since construction; the filter predicted without
+        them."""
+    @property
     def hazard_solves(self) -> int: ...
     @property
     def trunk_below_plane_ticks(self) -> int:
@@ -545,6 +550,6 @@ cls, config: Optional[dict[str, Any]] = None) -> Self: ...
     ) -> dict[str, Any]:
         """One tick (``scheduled_swing``: the legs the controller swung, default none); returns
         position, velocity (world), foot_pos_world (4, 3), contact_prob, contact, plane_normal,
-        plane_d, plane_cells, plane_from_map."""
+        plane_d, plane_cells, plane_from_map, sole_sink (m)."""
     def map_arrays(self) -> dict[str, Any]:
         """The terrain map window (see :meth:`Estimator.map_arrays`)."""

@@ -72,7 +72,8 @@ impl Proprioception {
     }
 
     /// Offsets (body frame, m) from each foot centre to where the centre of the undeformed foot
-    /// would be, c F n with c `foot_compliance`, F the normal force (force_scale x reading, >= 0)
+    /// would be, c F n with c `foot_compliance`, F the normal force (force_scale x (reading -
+    /// learnt offset), >= 0)
     /// and n the last plane normal, and their rates (m/s, from the previous tick's force).
     /// A loaded foot sinks (MuJoCo: ~1.7 mm at touchdown to ~3.4 mm at 130 N) and rises again as
     /// the load comes off; the filter trusts the vertical odometry from contact onset to the
@@ -85,10 +86,11 @@ impl Proprioception {
         rot: &Matrix3<f64>,
     ) -> ([Vector3<f64>; NUM_LEGS], [Vector3<f64>; NUM_LEGS]) {
         let cfg = self.estimator.config();
+        let (offsets, _) = self.estimator.force_offsets();
         let n_body = rot.transpose() * self.estimator.output().plane.normal;
-        let force = sensors
-            .foot_force
-            .map(|f| (f * cfg.contact.force_scale).max(0.0));
+        let force: [f64; NUM_LEGS] = std::array::from_fn(|i| {
+            ((sensors.foot_force[i] - offsets[i]) * cfg.contact.force_scale).max(0.0)
+        });
         let last = self.last_force.unwrap_or(force);
         self.last_force = Some(force);
         let c = cfg.foot_compliance;
@@ -99,7 +101,8 @@ impl Proprioception {
     }
 
     /// Velocity of each foot centre in the world if its foot rolls without slipping on the
-    /// last support plane: Omega x (r n), Omega the calf's angular velocity, n the plane normal.
+    /// last support plane: Omega x (r n), Omega the calf's angular velocity, n the plane normal,
+    /// r the foot radius less the estimated sole sink (the sunk sphere rolls on r - s).
     /// A stance foot rolls with its calf, so its centre moves by this while its sole point stays;
     /// a stationary-foot odometry that ignored it would read 5-10 % of the walking speed as trunk
     /// lag (2 cm foot).
@@ -110,7 +113,7 @@ impl Proprioception {
         rot: &Matrix3<f64>,
     ) -> [Vector3<f64>; NUM_LEGS] {
         let omega_world = rot * Vector3::from(sensors.gyroscope);
-        let rn = self.estimator.output().plane.normal * self.estimator.config().foot_radius;
+        let rn = self.estimator.output().plane.normal * self.estimator.effective_foot_radius();
         std::array::from_fn(|i| {
             let calf =
                 omega_world + rot * calf_angular_velocity(&sensors.leg_q(i), &sensors.leg_dq(i));

@@ -8,8 +8,18 @@
 //!    coupled mode, flat ground z = 0 in the decoupled mode;
 //! 3. Kalman predict with the IMU acceleration and update with the kinematics, leg odometry and the
 //!    foot heights, using P(c) and the same plane;
-//! 4. terrain map update with the filtered foot positions and P(c); then the support plane under
-//!    the body (PCA over the map, or the method's own plane).
+//! 4. terrain map update with the filtered foot positions and P(c) of the legs whose vertical
+//!    stance window is open; then the support plane under the body (PCA over the map, or the
+//!    method's own plane).
+//!
+//! Vertical drift (issue 11). A loaded foot sinks into the ground by an amount that depends on
+//! the foot (2-7 mm on the project's Go1 model, ~27 mm on menagerie-derived soft feet), and
+//! three things turned that sink into a height drift: the vertical leg velocity read the sink
+//! rate as trunk motion (`KfNoise::vertical_velocity_inflation`, applied once `sole` has seen a
+//! sink: on a stiff foot the inflated rows cost more than the sink rate), stance feet were held from
+//! touchdown to the scheduled lift-off though they sink in between (`stance`: vertical window
+//! from the release force), and the map was written by feet at touchdown but pinned them
+//! loaded (map gated by the same window). No foot model or compliance is needed.
 //!
 //! The stance weight that scales the process and measurement noise of a leg is its contact
 //! decision (the paper's "estimated contact"), 0 while the controller swings the leg, ramped in
@@ -22,10 +32,12 @@
 //!
 //! The orientation is the IMU's (not estimated). Nothing allocates after [`StateEstimator::new`].
 
+pub mod force_offset;
 pub mod input;
 pub mod measurement;
 pub mod noise;
 pub mod process;
+pub mod sole;
 pub mod stance;
 pub mod synthetic;
 
@@ -182,6 +194,12 @@ pub struct EstimatorOutput {
     pub plane_from_map: bool,
     /// Inputs rejected since construction (non-finite or beyond the outlier rules).
     pub rejected_inputs: u64,
+    /// Ticks since construction whose IMU sample (quaternion, gyro, accelerometer) repeated the
+    /// previous tick's bit for bit: a stale sample, predicted without the IMU acceleration.
+    pub stale_imu_samples: u64,
+    /// Estimated sole sink under load, m (the foot centre is foot_radius minus this above its
+    /// ground; see [`sole`]).
+    pub sole_sink: f64,
 }
 
 impl EstimatorOutput {
@@ -198,6 +216,8 @@ impl EstimatorOutput {
             plane_cells: 0,
             plane_from_map: false,
             rejected_inputs: 0,
+            stale_imu_samples: 0,
+            sole_sink: 0.0,
         }
     }
 }
@@ -212,6 +232,20 @@ pub struct StateEstimator {
     out: EstimatorOutput,
     initialised: bool,
     stance: StanceTrust,
+    /// The last accepted IMU sample (quaternion, gyro, accelerometer), for stale detection.
+    last_imu: Option<ImuSample>,
+    /// Foot-force sensor offsets learnt in the air.
+    force_offsets: force_offset::ForceOffsets,
+    /// Sole sink under load (effective foot radius r - s).
+    sole: sole::SoleSink,
+}
+
+/// One IMU sample as the estimator received it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct ImuSample {
+    quaternion: [f64; 4],
+    gyro: Vector3<f64>,
+    accel: Vector3<f64>,
 }
 
 impl StateEstimator {
@@ -225,6 +259,9 @@ impl StateEstimator {
             out: EstimatorOutput::initial(),
             initialised: false,
             stance: StanceTrust::new(cfg.stance),
+            last_imu: None,
+            force_offsets: force_offset::ForceOffsets::default(),
+            sole: sole::SoleSink::default(),
             cfg,
         })
     }
@@ -262,12 +299,18 @@ impl StateEstimator {
         self.terrain.recentre(position.x, position.y);
         self.terrain.clear_standing_on(&feet)?;
         let rejected = self.out.rejected_inputs;
+        let stale = self.out.stale_imu_samples;
+        self.last_imu = None;
+        self.force_offsets.reset();
+        self.sole.reset();
         self.out = EstimatorOutput {
             position,
             rotation,
             foot_pos_world: feet,
-            plane: plane_fit::feet_plane(&feet, &[true; 4], self.cfg.foot_radius),
+            plane: plane_fit::feet_plane(&feet, &[true; 4], self.effective_foot_radius()),
             rejected_inputs: rejected,
+            stale_imu_samples: stale,
+            sole_sink: self.sole.sink(),
             ..EstimatorOutput::initial()
         };
         self.initialised = true;
@@ -290,22 +333,41 @@ impl StateEstimator {
             }
         };
         let dt = input.dt;
-        let accel_world = rotation * input.accel - Vector3::new(0.0, 0.0, GRAVITY);
+        // A real Go1's IMU repeats its last sample for up to ~10 ticks now and then. Noise makes
+        // two genuine consecutive samples differ in some bit, so a bit-identical repeat is stale:
+        // its acceleration is not this tick's, and the prediction runs at constant velocity.
+        let imu = ImuSample {
+            quaternion: input.quaternion,
+            gyro: input.gyro,
+            accel: input.accel,
+        };
+        let stale = self.last_imu == Some(imu);
+        let accel_world = if stale {
+            Vector3::zeros()
+        } else {
+            rotation * input.accel - Vector3::new(0.0, 0.0, GRAVITY)
+        };
         let kf_plane = match self.cfg.mode {
             EstimatorMode::Coupled => self.out.plane,
             EstimatorMode::Decoupled => Plane::flat(0.0),
         };
 
         // Contact from force and the predicted feet's distance to the last plane.
+        let radius = self.effective_foot_radius();
         let base_pred = self.kf.predicted_position(&accel_world, dt);
         let mut distance = [0.0; 4];
         for (d, pb) in distance.iter_mut().zip(&input.foot_pos_body) {
-            *d = kf_plane.signed_distance(&(base_pred + rotation * pb)) - self.cfg.foot_radius;
+            *d = kf_plane.signed_distance(&(base_pred + rotation * pb)) - radius;
         }
+        let mut offsets = self.force_offsets;
+        offsets.update(&input.foot_force, &distance, &input.scheduled_swing, dt);
+        let foot_force = offsets.corrected(&input.foot_force);
         let mut contact = self.contact.clone();
-        let c = contact.update(&distance, &input.foot_force);
+        let c = contact.update(&distance, &foot_force);
         let mut stance_trust = self.stance;
-        let contact_weight = stance_trust.weights(&c.contact, &input.scheduled_swing, dt);
+        let normal_force = foot_force.map(|f| (f * self.cfg.contact.force_scale).max(0.0));
+        let contact_weight =
+            stance_trust.weights(&c.contact, &input.scheduled_swing, &normal_force, dt);
 
         // Kalman filter; contact legs whose odometry says the foot moves are treated as swinging.
         let mut meas = measurement::MeasurementInput {
@@ -316,27 +378,29 @@ impl StateEstimator {
             prob: &c.prob,
             stance: &contact_weight,
             plane: &kf_plane,
-            foot_radius: self.cfg.foot_radius,
+            foot_radius: radius,
         };
+        // The vertical leg-velocity rows are inflated only once the feet have shown a sole sink
+        // (`sole`): the sink rate they would read as trunk motion is then worth more than the
+        // rows, on a stiff foot it is not (our model on paper_slopes, closed loop: platform
+        // height error 0.80 cm with the rows as they are, 1.77 cm inflated).
+        let mut noise = self.cfg.noise;
+        if !self.sole.sink_seen() {
+            noise.vertical_velocity_inflation = 1.0;
+        }
         let v_pred = self.kf.velocity() + accel_world * dt;
         let stance = measurement::gated_stance(
             &self.kf,
             &meas,
             &v_pred,
             dt,
-            &self.cfg.noise,
+            &noise,
             self.cfg.outliers.leg_velocity_gate,
         );
         meas.stance = &stance;
         let mut kf = self.kf.clone();
-        kf.predict(
-            &accel_world,
-            dt,
-            &stance,
-            &input.foot_roll_velocity,
-            &self.cfg.noise,
-        );
-        measurement::update(&mut kf, &meas, &self.cfg.noise);
+        kf.predict(&accel_world, dt, &stance, &input.foot_roll_velocity, &noise);
+        measurement::update(&mut kf, &meas, &noise);
         kf.guard(self.cfg.noise.variance_floor);
         if !kf.is_finite() {
             self.out.rejected_inputs += 1;
@@ -350,15 +414,38 @@ impl StateEstimator {
 
         // Terrain: map update with the filtered feet, then the plane under the body.
         self.terrain.recentre(position.x, position.y);
-        self.terrain.update(&feet, &c.prob)?;
+        // Only feet whose vertical window is open write the map: they are loaded as they will be
+        // when the foot-height rows pin them to it (see `stance`). A foot mapped at touchdown,
+        // before it sinks, and pinned loaded would lift map and trunk by its sink every step
+        // (measured: +1.6 cm/s on soft feet at 1 m/s).
+        let map_prob: [f64; 4] = std::array::from_fn(|leg| {
+            if stance[leg].z > 0.0 && stance_trust.vertical_open()[leg] {
+                c.prob[leg]
+            } else {
+                0.0
+            }
+        });
+        let mut sole = self.sole;
+        sole.update(
+            &std::array::from_fn(|leg| c.contact[leg] && !input.scheduled_swing[leg]),
+            &stance_trust.vertical_open(),
+            &std::array::from_fn(|leg| (position + rotation * input.foot_pos_body[leg]).z),
+            self.cfg.foot_radius,
+        );
+        // The terrain takes the ground r below a foot centre; a sunk foot's ground is r - s below.
+        let ground_feet = feet.map(|f| f + kf_plane.normal * sole.sink());
+        self.terrain.update(&ground_feet, &map_prob)?;
         let yaw = rotation[(1, 0)].atan2(rotation[(0, 0)]);
-        let plane = self
-            .terrain
-            .support_plane((position.x, position.y), yaw, &feet, &c.contact);
+        let plane =
+            self.terrain
+                .support_plane((position.x, position.y), yaw, &ground_feet, &c.contact);
 
         self.kf = kf;
         self.contact = contact;
         self.stance = stance_trust;
+        self.last_imu = Some(imu);
+        self.force_offsets = offsets;
+        self.sole = sole;
         self.out = EstimatorOutput {
             position,
             velocity: self.kf.velocity(),
@@ -371,6 +458,8 @@ impl StateEstimator {
             plane_cells: plane.cells,
             plane_from_map: plane.from_map,
             rejected_inputs: self.out.rejected_inputs,
+            stale_imu_samples: self.out.stale_imu_samples + stale as u64,
+            sole_sink: self.sole.sink(),
         };
         Ok(&self.out)
     }
@@ -378,6 +467,22 @@ impl StateEstimator {
     /// The last estimate.
     pub fn output(&self) -> &EstimatorOutput {
         &self.out
+    }
+
+    /// Foot radius less the estimated sole sink under load, m: the rolling radius and the height
+    /// of a stance foot's centre above its ground ([`sole`]).
+    pub fn effective_foot_radius(&self) -> f64 {
+        self.cfg.foot_radius - self.sole.sink()
+    }
+
+    /// Estimated sole sink under load (m) and the stances behind it.
+    pub fn sole_sink(&self) -> (f64, u64) {
+        (self.sole.sink(), self.sole.samples())
+    }
+
+    /// Foot-force offsets learnt in the air (sensor units per leg) and the air ticks behind them.
+    pub fn force_offsets(&self) -> (&[f64; 4], u64) {
+        (self.force_offsets.offsets(), self.force_offsets.updates())
     }
 
     /// The active terrain method's map (all unknown for local slope).

@@ -32,7 +32,7 @@ pub struct PyStatus {
 }
 
 /// The attribute names, in the order of `to_dict`.
-const NAMES: [&str; 45] = [
+const NAMES: [&str; 46] = [
     "state_source",
     "tick",
     "base_position",
@@ -57,6 +57,7 @@ const NAMES: [&str; 45] = [
     "contact_prob",
     "contact_estimate",
     "plane_cells",
+    "stale_imu_samples",
     "hazard_solves",
     "trunk_below_plane_ticks",
     "foothold_fallbacks",
@@ -114,6 +115,7 @@ impl PyStatus {
             "contact_prob" => s.contact_prob.to_vec().into_pyobject(py)?,
             "contact_estimate" => s.contact_estimate.to_vec().into_pyobject(py)?,
             "plane_cells" => s.plane_cells.into_pyobject(py)?.into_any(),
+            "stale_imu_samples" => s.stale_imu_samples.into_pyobject(py)?.into_any(),
             "hazard_solves" => s.hazard_solves.into_pyobject(py)?.into_any(),
             "trunk_below_plane_ticks" => s.trunk_below_plane_ticks.into_pyobject(py)?.into_any(),
             "foothold_fallbacks" => s.foothold_fallbacks.into_pyobject(py)?.into_any(),
@@ -216,6 +218,7 @@ getters!(
     contact_prob,
     contact_estimate,
     plane_cells,
+    stale_imu_samples,
     hazard_solves,
     trunk_below_plane_ticks,
     foothold_fallbacks,
