@@ -14,8 +14,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-REPO = Path(__file__).resolve().parents[1]
-
 
 def _start_xvfb() -> tuple[subprocess.Popen, str]:
     if shutil.which("Xvfb") is None:
@@ -47,8 +45,7 @@ def test_view_under_xvfb_walks_with_scripted_keys_and_draws_map_overlay(tmp_path
     script.write_text("0.3 2   # trot\n0.6 up\n0.8 up\n1.0 up   # vx 0.3 m/s\n")
     summary = tmp_path / "view.json"
     xvfb, display = _start_xvfb()
-    env = dict(os.environ, DISPLAY=display, PYTHONPATH=str(REPO / "python") + os.pathsep
-               + os.environ.get("PYTHONPATH", ""))
+    env = dict(os.environ, DISPLAY=display)  # the proprio_safe this test process imports
     view = subprocess.Popen(
         [sys.executable, "-m", "proprio_safe.cli", "view", "--scene", "flat", "--script",
          str(script), "--seconds", "4", "--hold", "60", "--json", str(summary)],
@@ -81,7 +78,6 @@ def test_view_under_xvfb_walks_with_scripted_keys_and_draws_map_overlay(tmp_path
 
 def test_view_without_a_display_fails_with_a_message_naming_the_display():
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
-    env["PYTHONPATH"] = str(REPO / "python") + os.pathsep + os.environ.get("PYTHONPATH", "")
     done = subprocess.run([sys.executable, "-m", "proprio_safe.cli", "view", "--seconds", "1"],
                           env=env, capture_output=True, text=True, timeout=120)
     assert done.returncode == 2
