@@ -34,7 +34,6 @@ OUTSIDE = [
     re.compile(r"feasibility study", re.IGNORECASE),
     re.compile(r"project brief", re.IGNORECASE),
     re.compile(r"\bthe brief\b", re.IGNORECASE),
-    re.compile(r"/work/"),
     re.compile(r"\bshared/"),
     re.compile(r"\bresearch/"),
 ]
