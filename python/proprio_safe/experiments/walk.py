@@ -17,7 +17,7 @@ import numpy as np
 from ..config import ControllerConfig
 from ..controller import BaseState, Command, Controller
 from ..route import Route
-from ..sim import Go1Sim
+from ..sim import Go1Sim, SensorConfig
 from ..sim.scene import Scene, load_scene
 from .metrics import WalkScorer
 
@@ -113,6 +113,7 @@ def run_walk(
     frame_every: int = 17,
     progress: Optional[Callable[[float], None]] = None,
     recorder: Optional[WalkRecorder] = None,
+    sensors: Optional[SensorConfig] = None,
 ) -> dict[str, Any]:
     """Walks the Go1 in MuJoCo and returns the `walk` JSON result.
 
@@ -127,6 +128,8 @@ def run_walk(
         frame_callback: called every ``frame_every`` ticks (video recording).
         progress: called with the fraction done, about 100 times.
         recorder: filled with decimated per-tick records when given.
+        sensors: the simulated sensors (default :class:`SensorConfig`, no faults; see
+            :func:`~proprio_safe.sim.sensors.sensor_preset` for ``realistic``).
 
     Returns:
         A dict with ``fell``, ``sim_time_s``, ``command``, ``mean_velocity`` (body-frame vx, vy
@@ -138,7 +141,7 @@ def run_walk(
     cfg = (config or ControllerConfig()).validate()
     if route is None:
         route = Route.constant(command or Command(), seconds)
-    sim = Go1Sim(scene_obj, model_path=model_path, seed=seed)
+    sim = Go1Sim(scene_obj, model_path=model_path, seed=seed, sensors=sensors)
     state = sim.reset()
     controller = Controller(cfg)
     truth = sim.truth()

@@ -26,6 +26,7 @@ from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
+from ..errors import ConfigError
 from ..lowlevel import NUM_LEGS, NUM_MOTORS, LowState
 from .faults import FaultInjector, SensorFaults
 
@@ -155,6 +156,25 @@ class SensorConfig:
         return cls(gyro_noise_std=0.0, gyro_bias_std=0.0, accel_noise_std=0.0,
                    accel_bias_std=0.0, joint_pos_noise_std=0.0, joint_vel_noise_std=0.0,
                    tau_est_noise_std=0.0, foot_force_noise_std=0.0)
+
+
+
+SENSOR_PRESETS: Tuple[str, ...] = ("ideal", "realistic")
+"""Names of :func:`sensor_preset`: ``ideal`` is the default noise model with no faults (the
+paper's experiments), ``realistic`` adds every fault of a real Go1 (docs/sensors.md)."""
+
+
+def sensor_preset(name: str) -> SensorConfig:
+    """The sensor configuration named ``name`` (one of :data:`SENSOR_PRESETS`).
+
+    Raises:
+        ConfigError: for another name, naming the valid ones.
+    """
+    if name == "ideal":
+        return SensorConfig()
+    if name == "realistic":
+        return SensorConfig.realistic()
+    raise ConfigError(f"sensors: {name!r} (expected one of {', '.join(SENSOR_PRESETS)})")
 
 
 def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
