@@ -13,11 +13,13 @@ Parameter keys (axis names, the spec columns):
 * walk only: ``scene`` (a template or built-in scene name), ``scene.<param>`` (a template
   placeholder), ``command.<vx|vy|yaw_rate|gait|body_height|pitch|roll>`` (the constant command,
   Command's units) or ``route`` (a route TOML, relative to the spec);
+* walk only: ``sensors`` (a sensor preset name, :data:`proprio_safe.sim.SENSOR_PRESETS`:
+  ``ideal`` or ``realistic``) and ``sensors.<field>`` (a field of
+  :class:`~proprio_safe.sim.faults.SensorFaults`, applied over the preset, the default
+  ``ideal``);
 * cliff only: ``cliff.<cbf|heading_deg|speed|height_m|approach_s|left_s>`` (the arguments of
   :func:`proprio_safe.experiments.safety.run_cliff`; ``height_m`` selects
   :func:`~proprio_safe.experiments.safety.cliff_scene`).
-
-Sensor presets are not an axis: ``run_walk`` does not take a sensor configuration today.
 """
 
 from __future__ import annotations
@@ -29,7 +31,9 @@ from ..config import ConfigError, ControllerConfig, config_from_dict
 from ..controller import Command
 from ..errors import ProprioSafeError
 from ..route import Route, route_from_segments
+from ..sim.faults import SensorFaults
 from ..sim.scene import Scene, load_scene
+from ..sim.sensors import SENSOR_PRESETS, SensorConfig, sensor_preset
 from .templates import fill
 
 EXPERIMENTS = ("walk", "cliff")
@@ -43,6 +47,11 @@ CLIFF_FIELDS = {
     "height_m": ("int", "float"),
     "approach_s": ("int", "float"),
     "left_s": ("int", "float"),
+}
+#: The fault fields a ``sensors.<field>`` axis may set, and the column kinds they accept.
+SENSOR_FIELDS = {
+    f.name: ("int",) if f.type in (int, "int") else ("int", "float")
+    for f in dataclasses.fields(SensorFaults)
 }
 
 
@@ -62,11 +71,17 @@ def check_key(key: str, kind: str, experiment: str) -> None:
     if head == "config" and rest:
         return  # checked by config_from_dict per row
     if experiment == "walk":
-        if key in ("scene", "route"):
+        if key in ("scene", "route", "sensors"):
             if kind != "str":
                 raise InputError(f"{where}: expected strings, got {kind} values")
             return
         if head == "scene" and rest and "." not in rest:
+            return
+        if head == "sensors" and rest in SENSOR_FIELDS:
+            if kind not in SENSOR_FIELDS[rest]:
+                raise InputError(
+                    f"{where}: expected {' or '.join(SENSOR_FIELDS[rest])} values, got {kind}"
+                )
             return
         if head == "command" and rest in COMMAND_FIELDS:
             want = ("str",) if rest == "gait" else ("int", "float")
@@ -74,7 +89,8 @@ def check_key(key: str, kind: str, experiment: str) -> None:
                 raise InputError(f"{where}: expected {' or '.join(want)} values, got {kind}")
             return
         expected = ("seed, config.<table>.<field>, scene, scene.<param>, route, "
-                    f"command.<{'|'.join(COMMAND_FIELDS)}>")
+                    f"command.<{'|'.join(COMMAND_FIELDS)}>, sensors, "
+                    f"sensors.<{'|'.join(SENSOR_FIELDS)}>")
     else:
         if head == "cliff" and rest in CLIFF_FIELDS:
             if kind not in CLIFF_FIELDS[rest]:
@@ -150,6 +166,24 @@ def route_of(params: Mapping[str, Any], context: Mapping[str, Any]) -> tuple[Rou
     return Route.constant(cmd, seconds), seconds
 
 
+def sensors_of(params: Mapping[str, Any], context: Mapping[str, Any]) -> SensorConfig:
+    """The simulated sensors of a walk row: the preset named by ``sensors`` (default
+    ``ideal``) with the row's ``sensors.<field>`` fault overrides."""
+    name = params.get("sensors", context.get("sensors", "ideal"))
+    if name not in SENSOR_PRESETS:
+        raise InputError(f"axes.sensors: {name!r} (expected one of {', '.join(SENSOR_PRESETS)})")
+    preset = sensor_preset(name)
+    faults = _sub(params, "sensors")
+    if not faults:
+        return preset
+    try:
+        return dataclasses.replace(preset, faults=dataclasses.replace(preset.faults, **faults))
+    except (TypeError, ValueError) as e:
+        key = sorted(faults)[0] if isinstance(e, TypeError) else str(e).split(":")[0]
+        key = key.removeprefix("SensorFaults.")
+        raise InputError(f"axes.sensors.{key}: {e}") from None
+
+
 def cliff_options(params: Mapping[str, Any]) -> dict[str, Any]:
     """The keyword arguments of ``run_cliff`` set by the row (``height_m`` as a scene)."""
     from ..experiments.safety import cliff_scene
@@ -167,6 +201,7 @@ def check_row(params: Mapping[str, Any], context: Mapping[str, Any]) -> None:
     if context["experiment"] == "walk":
         scene_of(params, context)
         route_of(params, context)
+        sensors_of(params, context)
     else:
         from ..experiments.safety import cliff_route
 

@@ -15,7 +15,7 @@ import time
 import traceback
 from typing import Any, Callable, Mapping, Optional
 
-from .inputs import cliff_options, config_of, route_of, scene_of
+from .inputs import cliff_options, config_of, route_of, scene_of, sensors_of
 from .spec import RunRow
 
 #: The metric columns and their kinds, in table order. Units: s, m, m/s, rad/s, deg, N m, N.
@@ -153,7 +153,7 @@ def run_experiment(row: RunRow) -> dict[str, Any]:
 
     route, seconds = route_of(params, ctx)
     return run_walk(scene_of(params, ctx), route=route, seconds=seconds, config=config,
-                    seed=seed)
+                    seed=seed, sensors=sensors_of(params, ctx))
 
 
 def worker_name() -> str:

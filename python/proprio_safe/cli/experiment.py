@@ -1,11 +1,16 @@
-"""The ``proprio-safe experiment`` command group: the paper's estimation experiments.
+"""The ``proprio-safe experiment`` command group: the paper's estimation experiments and the
+long-walk and sensor reports of issue 11.
 
 ``proprio-safe experiment terrain|state|contact [--out DIR] [--seed S | --seeds N]`` runs
 :func:`~proprio_safe.experiments.terrain_estimation.run_terrain_experiment`,
 :func:`~proprio_safe.experiments.state_estimation.run_state_experiment` or
-:func:`~proprio_safe.experiments.contact_estimation.run_contact_experiment`, prints its table and,
-with ``--out``, writes ``<name>.json`` and the figures there. The exit code is 0 when every
-acceptance check passed and 1 otherwise.
+:func:`~proprio_safe.experiments.contact_estimation.run_contact_experiment`;
+``experiment revisit [--seconds S] [--sensors NAME]`` the long walk over its own tracks
+(:mod:`~proprio_safe.experiments.revisit`); ``experiment sensors [--seconds S] [--foreign-model
+PATH] [--jobs N]`` the own-vs-foreign model, ideal-vs-realistic sensor report
+(:mod:`~proprio_safe.experiments.sensors_report`). Each prints its table and, with ``--out``,
+writes ``<name>.json`` (and the figures) there. The exit code is 0 when every acceptance check
+passed and 1 otherwise.
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from ..jsonio import write_json
-from .args import positive_int, positive_seconds
+from .args import add_model_option, positive_int, positive_seconds, sensors_preset
 
 
 def _finish(name: str, results: dict[str, Any], table: str, out: str | None) -> int:
@@ -51,13 +56,56 @@ def _cmd_contact(args: argparse.Namespace) -> int:
     from ..experiments import contact_estimation as exp
 
     kwargs = {} if args.seconds is None else {"seconds": args.seconds}
+    if args.sensors != "ideal":
+        # the experiment's pseudo-contact model with the preset's faults on top
+        import dataclasses
+
+        from ..sim.sensors import sensor_preset
+
+        kwargs["sensors"] = dataclasses.replace(exp.PSEUDO_CONTACTS,
+                                                faults=sensor_preset(args.sensors).faults)
     results = exp.run_contact_experiment(seed=args.seed, out_dir=args.out, **kwargs)
+    results["sensors"] = args.sensors
     return _finish("contact", results, exp.format_table(results), args.out)
 
 
+def _progress(seconds: float) -> Callable[[float], None]:
+    """A tqdm bar over the simulated seconds of one walk; call with the fraction done."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=round(seconds), unit="sim s", leave=False)
+
+    def update(fraction: float) -> None:
+        bar.update(round(fraction * seconds) - bar.n)
+        if fraction >= 0.99:
+            bar.close()
+
+    return update
+
+
+def _cmd_revisit(args: argparse.Namespace) -> int:
+    from ..experiments import revisit as exp
+    from ..sim.sensors import sensor_preset
+
+    seconds = exp.SECONDS if args.seconds is None else args.seconds
+    results = exp.run_revisit_experiment(
+        seconds, seed=args.seed, sensors=sensor_preset(args.sensors), model_path=args.model,
+        progress=_progress(seconds))
+    results["sensors"] = args.sensors
+    return _finish("revisit", results, exp.format_table(results), args.out)
+
+
+def _cmd_sensors(args: argparse.Namespace) -> int:
+    from ..experiments import sensors_report as exp
+
+    results = exp.run_sensors_report(seconds=args.seconds, seed=args.seed,
+                                     foreign_model=args.foreign_model, jobs=args.jobs)
+    return _finish("sensors", results, exp.format_table(results), args.out)
+
+
 def register(subparsers: Any) -> None:
-    """Adds ``experiment terrain|state|contact`` to the top-level sub-parsers (the object
-    returned by ``ArgumentParser.add_subparsers``); each sets ``func``."""
+    """Adds ``experiment terrain|state|contact|revisit|sensors`` to the top-level sub-parsers
+    (the object returned by ``ArgumentParser.add_subparsers``); each sets ``func``."""
     exp = subparsers.add_parser("experiment",
                                 help="the paper's estimation experiments (Sec. V-A/B/C)")
     exp_sub = exp.add_subparsers(dest="experiment_command", metavar="NAME")
@@ -65,6 +113,10 @@ def register(subparsers: Any) -> None:
         ("terrain", "terrain maps and support planes on paper_slopes (Sec. V-A)", _cmd_terrain),
         ("state", "trunk height, coupled vs decoupled, on slope_switches (Sec. V-C)", _cmd_state),
         ("contact", "pseudo-contacts, fused vs force-only contact (Sec. V-B)", _cmd_contact),
+        ("revisit", "a 10-minute figure of eight on unstructured ground: map self-consistency, "
+         "false hazards, drift, memory", _cmd_revisit),
+        ("sensors", "own vs foreign soft-foot model, ideal vs realistic sensors, on flat and "
+         "paper_slopes", _cmd_sensors),
     ]
     for name, text, func in commands:
         p = exp_sub.add_parser(name, help=text, description=f"{text}. Exit code 0 when every "
@@ -80,4 +132,15 @@ def register(subparsers: Any) -> None:
                            help="seed of the first run (default 0)")
         else:
             p.add_argument("--seed", type=int, default=0, help="seed of the walk (default 0)")
+        if name in ("contact", "revisit"):
+            p.add_argument("--sensors", type=sensors_preset, default="ideal",
+                           help="simulated sensors: ideal (default) or realistic (docs/sensors.md)")
+        if name == "revisit":
+            add_model_option(p)
+        if name == "sensors":
+            p.add_argument("--foreign-model", default=None, metavar="PATH",
+                           help="the foreign Go1 MJCF (default: the package's menagerie-style "
+                           "soft-foot model)")
+            p.add_argument("--jobs", type=positive_int, default=1,
+                           help="walks run in parallel processes (default 1)")
         p.set_defaults(func=func)
