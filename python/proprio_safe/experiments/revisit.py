@@ -237,8 +237,8 @@ def _growth(t: np.ndarray, v: np.ndarray, after_s: float) -> dict[str, float]:
 
 def score_drift(walk: RevisitWalk) -> dict[str, Any]:
     """Estimator drift: final and largest horizontal error (m), horizontal error at the end in %
-    of the distance walked, the height error's mean over the first and the last minute and its
-    change (m)."""
+    of the distance walked, the height error's mean over the first and the last minute, its
+    change, and its mean in each minute (m)."""
     e = walk.est_pos - walk.true_pos
     horiz = np.hypot(e[:, 0], e[:, 1])
     steps = np.diff(walk.true_pos[:, :2], axis=0)
@@ -258,6 +258,11 @@ def score_drift(walk: RevisitWalk) -> dict[str, Any]:
         "height_error_mean_last_minute_m": z_last,
         "height_drift_m": z_last - z_first,
         "height_error_mae_m": float(np.mean(np.abs(e[:, 2]))),
+        "height_error_per_minute_m": [
+            float(np.mean(e[(walk.t >= t0) & (walk.t < t0 + 60.0), 2]))
+            for t0 in np.arange(0.0, float(walk.t[-1]) + 1e-9, 60.0)
+            if np.any((walk.t >= t0) & (walk.t < t0 + 60.0))
+        ],
     }
 
 

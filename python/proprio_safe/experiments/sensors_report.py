@@ -1,0 +1,219 @@
+"""Own model vs a foreign soft-foot model, ideal sensors vs ``realistic`` (issue 11, deliverable 5).
+
+Every combination of model (the project's Go1, and a foreign MJCF: by default the package's
+menagerie-style Go1 with soft feet, :mod:`proprio_safe.sim.foreign_model`), sensors
+(:data:`proprio_safe.sim.SENSOR_PRESETS`) and scenario (:data:`SCENARIOS`: flat at 0.5 and
+1.0 m/s, paper_slopes at 0.4 m/s) is one closed-loop walk on the estimates
+(:func:`~proprio_safe.experiments.walk.run_walk`), scored against the truth:
+
+- height MAE: mean |z_est - z_true| of the trunk, m;
+- trunk height: the true trunk height above the terrain, mean after the settle, m, and its
+  difference to the commanded 0.28 m;
+- horizontal odometry error: |xy_est - xy_true| at the end, in % of the distance walked;
+- map RMSE along the path (:class:`~proprio_safe.experiments.metrics.MapArchive`);
+- fell; the status's counters (:func:`~proprio_safe.experiments.counters.status_counters`).
+
+The acceptance bounds are issue 11's (:data:`BOUNDS`), 1.5 times wider with ``realistic``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from multiprocessing import get_context
+from typing import Any, Optional
+
+import numpy as np
+
+from ..controller import Command
+from ..sim.sensors import SENSOR_PRESETS, sensor_preset
+from .counters import status_counters
+
+#: Commanded trunk height, m (Command's default).
+BODY_HEIGHT_M = Command().body_height
+MODELS = ("own", "foreign")
+#: Acceptance bounds with ideal sensors (issue 11); ``realistic`` gets REALISTIC_FACTOR x them.
+BOUNDS = {"height_mae_m": 0.02, "trunk_height_error_m": 0.015,
+          "horizontal_error_pct": 2.0, "map_rmse_m": 0.03}
+REALISTIC_FACTOR = 1.5
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One walk of the report: ``scene`` at forward speed ``vx`` (m/s) for ``seconds`` (s);
+    ``map_scored``: whether the map RMSE bound applies (issue 11 bounds it on paper_slopes)."""
+
+    name: str
+    scene: str
+    vx: float
+    seconds: float
+    map_scored: bool
+
+
+SCENARIOS = (
+    Scenario("flat_0.5", "flat", 0.5, 60.0, False),
+    Scenario("flat_1.0", "flat", 1.0, 60.0, False),
+    # the course is about 8.6 m long: 22 s at 0.4 m/s cover it
+    Scenario("slopes_0.4", "paper_slopes", 0.4, 25.0, True),
+)
+
+
+def run_case(model: str, sensors: str, scenario: Scenario, *, seconds: Optional[float],
+             seed: int, model_path: Optional[str]) -> dict[str, Any]:
+    """One walk of the report, scored (see the module docs). ``seconds`` overrides the
+    scenario's duration; ``model_path`` is the MJCF of the foreign model (None: own)."""
+    from .walk import WalkRecorder, run_walk
+
+    duration = scenario.seconds if seconds is None else float(seconds)
+    recorder = WalkRecorder(every=10)
+    held: dict[str, Any] = {}
+
+    def keep(_sim: Any, controller: Any) -> None:
+        held["controller"] = controller
+
+    result = run_walk(scenario.scene, command=Command(vx=scenario.vx), seconds=duration,
+                      model_path=model_path, seed=seed, recorder=recorder,
+                      sensors=sensor_preset(sensors), frame_callback=keep,
+                      frame_every=2**31 - 1)
+    rec = recorder.arrays()
+    xy_err = rec["est_pos"][:, :2] - rec["base_pos"][:, :2]
+    steps = np.diff(rec["base_pos"][:, :2], axis=0)
+    distance = float(np.sum(np.hypot(steps[:, 0], steps[:, 1]))) if len(steps) else 0.0
+    final_err = float(np.hypot(*xy_err[-1])) if len(xy_err) else math.nan
+    est = result["estimation"]
+    trunk = result["base_height_mean_m"]
+    return {
+        "model": model, "sensors": sensors, "scenario": scenario.name,
+        "scene": scenario.scene, "vx": scenario.vx, "seconds": result["sim_time_s"],
+        "fell": result["fell"], "fell_at_s": result["fell_at_s"],
+        "height_mae_m": float(est["base_position_mae_m"][2]),
+        "trunk_height_m": trunk,
+        "trunk_height_error_m": trunk - BODY_HEIGHT_M if math.isfinite(trunk) else math.nan,
+        "distance_m": distance,
+        "horizontal_error_m": final_err,
+        "horizontal_error_pct": 100.0 * final_err / distance if distance > 0 else math.nan,
+        "map_rmse_m": est["map_rmse_m"],
+        "map_scored": scenario.map_scored,
+        "mean_vx": result["mean_velocity"]["vx"],
+        "counters": status_counters(held["controller"].status()),
+    }
+
+
+def _run_case_args(args: tuple) -> dict[str, Any]:
+    model, sensors, scenario, seconds, seed, path = args
+    return run_case(model, sensors, scenario, seconds=seconds, seed=seed, model_path=path)
+
+
+def _checks(row: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """The issue's bounds on one row (``realistic``: :data:`REALISTIC_FACTOR` x)."""
+    factor = REALISTIC_FACTOR if row["sensors"] == "realistic" else 1.0
+    out = {"no_fall": {"value": row["fell"], "target": False, "op": "==",
+                       "passed": not row["fell"]}}
+    for key, bound in BOUNDS.items():
+        if key == "map_rmse_m" and not row["map_scored"]:
+            continue
+        value = abs(row[key]) if key == "trunk_height_error_m" else row[key]
+        out[key] = {"value": row[key], "target": factor * bound, "op": "<=",
+                    "passed": bool(math.isfinite(value) and value <= factor * bound)}
+    return out
+
+
+def run_sensors_report(
+    *,
+    seconds: Optional[float] = None,
+    seed: int = 0,
+    foreign_model: Optional[str | os.PathLike[str]] = None,
+    jobs: int = 1,
+    models: tuple[str, ...] = MODELS,
+    sensors: tuple[str, ...] = SENSOR_PRESETS,
+    scenarios: tuple[Scenario, ...] = SCENARIOS,
+) -> dict[str, Any]:
+    """Runs every (model, sensors, scenario) walk and scores it (see the module docs).
+
+    Args:
+        seconds: the duration of every walk, s (default: each scenario's).
+        seed: seed of every walk's sensor noise and faults.
+        foreign_model: the foreign Go1 MJCF (default: the package's menagerie-style soft-foot
+            model, written to a temporary file).
+        jobs: walks run in parallel processes (1: in this process).
+        models, sensors, scenarios: subsets of :data:`MODELS`, the presets and
+            :data:`SCENARIOS`.
+
+    Returns:
+        ``rows`` (one per walk: the metrics of :func:`run_case` and its ``acceptance``),
+        ``bounds``, ``realistic_factor``, ``foreign_model`` and ``acceptance`` (every row's
+        checks, keyed ``model/sensors/scenario/check``).
+    """
+    unknown = [m for m in models if m not in MODELS]
+    if unknown:
+        raise ValueError(f"models: {unknown[0]!r} (expected {' or '.join(MODELS)})")
+    for name in sensors:
+        sensor_preset(name)  # a ConfigError naming the valid presets
+    if jobs < 1:
+        raise ValueError(f"jobs: {jobs!r} (expected an integer >= 1)")
+    with tempfile.TemporaryDirectory() as tmp:
+        if foreign_model is None:
+            from ..sim.foreign_model import write_menagerie_like_mjcf
+
+            foreign_path = str(write_menagerie_like_mjcf(os.path.join(tmp, "go1_soft_feet.xml")))
+            foreign_label = "builtin:menagerie_like_soft_feet"
+        else:
+            foreign_path = os.fspath(foreign_model)
+            if not os.path.isfile(foreign_path):
+                raise FileNotFoundError(f"foreign_model: {foreign_path!r} is not a file")
+            foreign_label = foreign_path
+        cases = [(m, s, sc, seconds, seed, foreign_path if m == "foreign" else None)
+                 for m in models for s in sensors for sc in scenarios]
+        from tqdm import tqdm
+
+        if jobs == 1:
+            rows = [_run_case_args(c) for c in tqdm(cases, unit="walk", leave=False)]
+        else:
+            with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
+                rows = list(tqdm(pool.map(_run_case_args, cases), total=len(cases),
+                                 unit="walk", leave=False))
+    acceptance: dict[str, dict[str, Any]] = {}
+    for row in rows:
+        row["acceptance"] = _checks(row)
+        for key, check in row["acceptance"].items():
+            acceptance[f"{row['model']}/{row['sensors']}/{row['scenario']}/{key}"] = check
+    return {"experiment": "sensors", "seed": seed, "foreign_model": foreign_label,
+            "bounds": BOUNDS, "realistic_factor": REALISTIC_FACTOR, "rows": rows,
+            "acceptance": acceptance}
+
+
+def _f(v: Any, scale: float = 1.0, digits: int = 2) -> str:
+    return "-" if v is None or not math.isfinite(v) else f"{scale * v:.{digits}f}"
+
+
+def format_table(results: dict[str, Any]) -> str:
+    """A text table of the sensor report: one line per walk, failed checks marked ``*``."""
+    lines = [
+        f"own vs foreign ({results['foreign_model']}) model, ideal vs realistic sensors "
+        f"(seed {results['seed']}); * = outside issue 11's bound (realistic: "
+        f"{results['realistic_factor']}x)",
+        f"{'model':8s} {'sensors':9s} {'scenario':10s} {'s':>4s} {'fell':>5s} "
+        f"{'z MAE cm':>9s} {'trunk cm':>9s} {'xy err %':>9s} {'map cm':>7s} {'vx':>5s}  "
+        "counters",
+    ]
+    for r in results["rows"]:
+        def mark(key: str, acc: dict[str, Any] = r["acceptance"]) -> str:
+            return "*" if key in acc and not acc[key]["passed"] else " "
+
+        counters = ", ".join(f"{k} {v}" for k, v in r["counters"].items() if v)
+        lines.append(
+            f"{r['model']:8s} {r['sensors']:9s} {r['scenario']:10s} {r['seconds']:4.0f} "
+            f"{str(r['fell']):>5s}{mark('no_fall')}"
+            f"{_f(r['height_mae_m'], 100):>8s}{mark('height_mae_m')} "
+            f"{_f(r['trunk_height_m'], 100, 1):>8s}{mark('trunk_height_error_m')} "
+            f"{_f(r['horizontal_error_pct']):>8s}{mark('horizontal_error_pct')} "
+            f"{_f(r['map_rmse_m'], 100):>6s}{mark('map_rmse_m')} "
+            f"{_f(r['mean_vx']):>5s}  {counters or '-'}"
+        )
+    failed = sum(not c["passed"] for c in results["acceptance"].values())
+    lines.append(f"{len(results['acceptance']) - failed}/{len(results['acceptance'])} checks "
+                 "passed")
+    return "\n".join(lines)

@@ -1,0 +1,43 @@
+"""The ``experiment sensors`` report: every model x sensors x scenario walk, scored, on a tiny
+duration (the figures of the full report are in docs/revisit.md)."""
+
+from __future__ import annotations
+
+import json
+
+from proprio_safe.cli import main
+from proprio_safe.experiments.sensors_report import MODELS, SCENARIOS, run_sensors_report
+from proprio_safe.sim import SENSOR_PRESETS
+from proprio_safe.sim.foreign_model import write_menagerie_like_mjcf
+
+
+def test_sensors_command_runs_every_model_sensor_and_scenario_walk(tmp_path, capsys):
+    code = main(["experiment", "sensors", "--seconds", "0.3", "--out", str(tmp_path)])
+    out = capsys.readouterr().out
+    data = json.loads((tmp_path / "sensors.json").read_text())
+    combos = {(r["model"], r["sensors"], r["scenario"]) for r in data["rows"]}
+    assert combos == {(m, s, sc.name) for m in MODELS for s in SENSOR_PRESETS for sc in SCENARIOS}
+    assert data["foreign_model"] == "builtin:menagerie_like_soft_feet"
+    for r in data["rows"]:
+        assert not r["fell"] and r["seconds"] > 0.29
+        assert 0 <= r["height_mae_m"] < 0.1  # the estimate starts on the true trunk
+        assert "stale_imu_samples" in r["counters"]
+    # 0.3 s is inside the 2 s settle: no trunk height is scored, so its checks fail
+    assert code == 1 and "checks passed" in out
+
+
+def test_foreign_model_path_and_jobs_run_the_same_walks(tmp_path):
+    path = write_menagerie_like_mjcf(tmp_path / "go1.xml")
+    kwargs = {"seconds": 0.2, "models": ("foreign",), "sensors": ("realistic",),
+              "scenarios": SCENARIOS[:1]}
+    serial = run_sensors_report(foreign_model=path, **kwargs)
+    parallel = run_sensors_report(foreign_model=str(path), jobs=2, **kwargs)
+    assert serial["foreign_model"] == str(path)
+    a, b = serial["rows"][0], parallel["rows"][0]
+    # a run is a function of its seed: the same walk in another process
+    assert a["height_mae_m"] == b["height_mae_m"] and a["counters"] == b["counters"]
+
+
+def test_sensors_command_rejects_a_missing_foreign_model(tmp_path, capsys):
+    assert main(["experiment", "sensors", "--foreign-model", str(tmp_path / "none.xml")]) == 2
+    assert "none.xml" in capsys.readouterr().err
