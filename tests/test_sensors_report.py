@@ -41,3 +41,14 @@ def test_foreign_model_path_and_jobs_run_the_same_walks(tmp_path):
 def test_sensors_command_rejects_a_missing_foreign_model(tmp_path, capsys):
     assert main(["experiment", "sensors", "--foreign-model", str(tmp_path / "none.xml")]) == 2
     assert "none.xml" in capsys.readouterr().err
+
+
+def test_contact_experiment_takes_the_realistic_sensors(tmp_path, capsys):
+    main(["experiment", "contact", "--seconds", "1", "--sensors", "realistic",
+          "--out", str(tmp_path)])
+    data = json.loads((tmp_path / "contact.json").read_text())
+    assert data["sensors"] == "realistic" and not data["fell"]
+    # the pseudo-contact model of the experiment is kept under the faults
+    assert data["pseudo_contact_settings"]["prob"] > 0
+    assert main(["experiment", "contact", "--sensors", "noisy"]) == 2
+    assert "noisy" in capsys.readouterr().err

@@ -69,28 +69,17 @@ def _cmd_contact(args: argparse.Namespace) -> int:
     return _finish("contact", results, exp.format_table(results), args.out)
 
 
-def _progress(seconds: float) -> Callable[[float], None]:
-    """A tqdm bar over the simulated seconds of one walk; call with the fraction done."""
-    from tqdm import tqdm
-
-    bar = tqdm(total=round(seconds), unit="sim s", leave=False)
-
-    def update(fraction: float) -> None:
-        bar.update(round(fraction * seconds) - bar.n)
-        if fraction >= 0.99:
-            bar.close()
-
-    return update
-
-
 def _cmd_revisit(args: argparse.Namespace) -> int:
     from ..experiments import revisit as exp
     from ..sim.sensors import sensor_preset
+    from .walk import ProgressBar
 
     seconds = exp.SECONDS if args.seconds is None else args.seconds
+    bar = ProgressBar("revisit", seconds)
     results = exp.run_revisit_experiment(
         seconds, seed=args.seed, sensors=sensor_preset(args.sensors), model_path=args.model,
-        progress=_progress(seconds))
+        progress=bar)
+    bar.finish()
     results["sensors"] = args.sensors
     return _finish("revisit", results, exp.format_table(results), args.out)
 

@@ -170,11 +170,13 @@ def run_sensors_report(
         from tqdm import tqdm
 
         if jobs == 1:
-            rows = [_run_case_args(c) for c in tqdm(cases, unit="walk", leave=False)]
+            # disable=None: a bar on a terminal only (a redirected log gets no frames)
+            rows = [_run_case_args(c) for c in tqdm(cases, unit="walk", leave=False,
+                                                    disable=None)]
         else:
             with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
                 rows = list(tqdm(pool.map(_run_case_args, cases), total=len(cases),
-                                 unit="walk", leave=False))
+                                 unit="walk", leave=False, disable=None))
     acceptance: dict[str, dict[str, Any]] = {}
     for row in rows:
         row["acceptance"] = _checks(row)
