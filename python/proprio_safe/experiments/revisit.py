@@ -378,6 +378,8 @@ def format_table(results: dict[str, Any]) -> str:
         f"{_cm(d['horizontal_error_max_m'])} cm); height error first minute "
         f"{_cm(d['height_error_mean_first_minute_m'])} cm, last minute "
         f"{_cm(d['height_error_mean_last_minute_m'])} cm",
+        "height error per minute, cm: "
+        + " ".join(_cm(v) for v in d["height_error_per_minute_m"]),
         f"memory after {m['after_s']:.0f} s: RSS {m['rss_mb']['first']:.1f} -> "
         f"{m['rss_mb']['last']:.1f} MB (max rise {m['rss_mb']['max_rise']:.2f} MB); window "
         f"{m['window_cells']['last']:.0f} cells (growth {m['window_cells']['growth']:.0f}), "
