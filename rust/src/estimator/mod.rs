@@ -13,13 +13,14 @@
 //!    method's own plane).
 //!
 //! Vertical drift (issue 11). A loaded foot sinks into the ground by an amount that depends on
-//! the foot (2-7 mm on the project's Go1 model, ~27 mm on menagerie-derived soft feet), and
-//! three things turned that sink into a height drift: the vertical leg velocity read the sink
-//! rate as trunk motion (`KfNoise::vertical_velocity_inflation`, applied once `sole` has seen a
-//! sink: on a stiff foot the inflated rows cost more than the sink rate), stance feet were held from
-//! touchdown to the scheduled lift-off though they sink in between (`stance`: vertical window
-//! from the release force), and the map was written by feet at touchdown but pinned them
-//! loaded (map gated by the same window). No foot model or compliance is needed.
+//! the foot (2-7 mm at impact on the project's Go1 model, ~24 mm on menagerie-derived soft feet),
+//! and three things turned that sink into a height drift: the vertical leg velocity read the sink
+//! rate as trunk motion (`KfNoise::vertical_velocity_inflation` ignores those rows), stance feet
+//! were held from touchdown to the scheduled lift-off though they sink in between (`stance`:
+//! vertical window from the release force; `KfNoise::vertical_stance_foot_factor` lets a held
+//! foot yield to the support plane), and the map was written by feet at touchdown but pinned
+//! them loaded (map gated by the same window). `sole` measures the sink online, so the rolling
+//! radius and the ground under a stance foot follow it. The same defaults serve every foot.
 //!
 //! The stance weight that scales the process and measurement noise of a leg is its contact
 //! decision (the paper's "estimated contact"), 0 while the controller swings the leg, ramped in
@@ -380,14 +381,7 @@ impl StateEstimator {
             plane: &kf_plane,
             foot_radius: radius,
         };
-        // The vertical leg-velocity rows are inflated only once the feet have shown a sole sink
-        // (`sole`): the sink rate they would read as trunk motion is then worth more than the
-        // rows, on a stiff foot it is not (our model on paper_slopes, closed loop: platform
-        // height error 0.80 cm with the rows as they are, 1.77 cm inflated).
-        let mut noise = self.cfg.noise;
-        if !self.sole.sink_seen() {
-            noise.vertical_velocity_inflation = 1.0;
-        }
+        let noise = self.cfg.noise;
         let v_pred = self.kf.velocity() + accel_world * dt;
         let stance = measurement::gated_stance(
             &self.kf,
@@ -429,6 +423,7 @@ impl StateEstimator {
         sole.update(
             &std::array::from_fn(|leg| c.contact[leg] && !input.scheduled_swing[leg]),
             &stance_trust.vertical_open(),
+            &input.scheduled_swing,
             &std::array::from_fn(|leg| (position + rotation * input.foot_pos_body[leg]).z),
             self.cfg.foot_radius,
         );

@@ -29,16 +29,20 @@ pub struct KfNoise {
     pub r_foot_height: f64,
     /// Inflation factor of swing legs' velocity and height rows.
     pub swing_inflation: f64,
-    /// Factor on `r_velocity` for the vertical leg-odometry row of every leg. A loaded sole sinks
-    /// and rises at up to 2 m/s at a soft foot's impact and a few cm/s while the load shifts
-    /// (the project's MuJoCo Go1), which the vertical leg velocity reads as trunk motion; at
-    /// 500 Hz an unbiased 0.1 m/s row would outweigh the IMU. With 100 (vertical rows good to
-    /// ~1 m/s) the trunk height comes from the accelerometer and the stance feet's kinematics:
-    /// replayed at 1 m/s on flat ground for 20 s the height MAE falls from 5.2 to 0.6 cm (our
-    /// model) and from 30 to 1.7 cm (menagerie-derived soft feet). The estimator applies it
-    /// only once its sole-sink estimate has seen a sink: in closed loop on paper_slopes it
-    /// raised our (stiff-footed) model's platform height error from 0.80 to 1.77 cm.
+    /// Factor on `r_velocity` for the vertical leg-odometry row of every leg. A loaded sole
+    /// sinks and rises at up to 2 m/s at a soft foot's impact and a few cm/s while the load
+    /// shifts, and on a damped contact it sits deeper at the same force while unloading than
+    /// while loading (the project's Go1 at 1 m/s: 0.8 mm per stance), which the vertical leg
+    /// velocity reads as trunk motion (+7.6 cm in 20 s on flat ground). With 1000 the rows are
+    /// ignored in practice and the trunk height comes from the accelerometer, the stance feet's
+    /// kinematics and the foot heights on the support plane (docs/foot_sink.md).
     pub vertical_velocity_inflation: f64,
+    /// Factor on `q_foot_stance` along the world vertical. A stance foot held too stiffly
+    /// carries every error of the moment its vertical window opens into the next stances
+    /// (closed loop on paper_slopes with 1: platform height error 1.8 cm); with 10 the held
+    /// foot yields to the support plane over a stance (0.7 cm) and its height still does not
+    /// follow the trunk's accelerometer-driven motion.
+    pub vertical_stance_foot_factor: f64,
     /// Initial variances after reset: position m^2, velocity (m/s)^2, feet m^2.
     pub p0_position: f64,
     pub p0_velocity: f64,
@@ -58,7 +62,8 @@ impl Default for KfNoise {
             r_velocity: 1e-2,
             r_foot_height: 1e-4,
             swing_inflation: 1e3,
-            vertical_velocity_inflation: 100.0,
+            vertical_velocity_inflation: 1000.0,
+            vertical_stance_foot_factor: 10.0,
             p0_position: 1e-6,
             p0_velocity: 1e-2,
             p0_foot: 1e-4,
@@ -82,6 +87,10 @@ impl KfNoise {
             (
                 "noise.vertical_velocity_inflation",
                 self.vertical_velocity_inflation,
+            ),
+            (
+                "noise.vertical_stance_foot_factor",
+                self.vertical_stance_foot_factor,
             ),
             ("noise.p0_position", self.p0_position),
             ("noise.p0_velocity", self.p0_velocity),

@@ -75,7 +75,8 @@ impl KalmanState {
     }
 
     /// Prediction step. `stance[leg][axis]` in [0, 1] is the leg's stance weight along a world
-    /// axis: the foot's process noise there is q_stance w + q_swing (1 - w), so a stance foot
+    /// axis: the foot's process noise there is q_stance w + q_swing (1 - w) (q_stance times
+    /// `vertical_stance_foot_factor` along z), so a stance foot
     /// stays put and a swing foot is free. A stance foot centre moves by w `roll[leg]` dt (its
     /// rolling velocity, world, m/s).
     pub fn predict(
@@ -109,7 +110,12 @@ impl KalmanState {
         }
         for (leg, w) in stance.iter().enumerate() {
             for axis in 0..3 {
-                let q = (noise.q_foot_stance * w[axis] + noise.q_foot_swing * (1.0 - w[axis])) * dt;
+                let q_stance = if axis == 2 {
+                    noise.q_foot_stance * noise.vertical_stance_foot_factor
+                } else {
+                    noise.q_foot_stance
+                };
+                let q = (q_stance * w[axis] + noise.q_foot_swing * (1.0 - w[axis])) * dt;
                 self.x[foot(leg, axis)] += w[axis] * roll[leg][axis] * dt;
                 self.p[(foot(leg, axis), foot(leg, axis))] += q;
             }
@@ -159,8 +165,14 @@ mod tests {
             expect[(vel(axis), vel(axis))] += noise.q_velocity * dt;
             for leg in 0..4 {
                 let w = [1.0, 0.0, 0.5, 1.0][leg];
+                let qs = noise.q_foot_stance
+                    * if axis == 2 {
+                        noise.vertical_stance_foot_factor
+                    } else {
+                        1.0
+                    };
                 expect[(foot(leg, axis), foot(leg, axis))] +=
-                    (noise.q_foot_stance * w + noise.q_foot_swing * (1.0 - w)) * dt;
+                    (qs * w + noise.q_foot_swing * (1.0 - w)) * dt;
             }
         }
         let acc = Vector3::new(0.1, -0.2, 0.3);
