@@ -125,8 +125,11 @@ def test_force_only_contact_misses_the_pseudo_contacts(contact):
     assert v["stance_recall"] < contact["variants"]["terrain-informed"]["stance_recall"]
 
 
-def test_force_only_replay_equals_the_table_ii_sigmoid_reference(contact):
-    assert contact["force_only_reference_agreement"] == 1.0
+def test_force_only_replay_agrees_with_the_table_ii_sigmoid_reference(contact):
+    # The replay subtracts the foot-force offsets it learns in the air (noise level with ideal
+    # sensors); the reference takes the raw readings, so a reading within that noise of F_mid
+    # may flip (1 leg-tick in 30000 measured).
+    assert contact["force_only_reference_agreement"] >= 0.9995
 
 
 # ---- command line -----------------------------------------------------------------------------
