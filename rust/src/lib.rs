@@ -12,6 +12,8 @@
 //! - [`swing`]: Raibert footholds on the support plane and swing-foot trajectories.
 //! - [`mpc`]: the convex single-rigid-body CBF-MPC over ground reaction forces (clarabel).
 //! - [`controller`]: one control tick, LowState fields in, LowCmd motor fields out.
+//! - [`sim_kernels`]: the simulator adapter's per-tick numerics (motor law, sensor readings,
+//!   contact tests), bit for bit those of its numpy formulation.
 //!
 //! The PyO3 bindings live in `python/` behind the `python` feature.
 
@@ -29,6 +31,7 @@ pub mod gait;
 pub mod mpc;
 pub mod plane;
 pub mod robot;
+pub mod sim_kernels;
 pub mod swing;
 pub mod terrain;
 

@@ -16,16 +16,10 @@ from ..sim.scene import Scene
 PATH_BAND_M = 0.15
 
 
-def _body_z(q: np.ndarray) -> np.ndarray:
-    """Body z axis in the world of a unit quaternion (w, x, y, z), body to world: the third
-    column of its rotation matrix."""
-    w, x, y, z = np.asarray(q, dtype=float).tolist()
-    return np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
-
-
-def _clip_unit(c: float) -> float:
-    """``float(np.clip(c, -1, 1))`` for a float (NaN stays NaN)."""
-    return min(max(c, -1.0), 1.0)
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise dot products of (n, 3) arrays, summed left to right as ``a[i] @ b[i]`` sums a
+    3-vector (so the scores are those of the per-sample formulation, bit for bit)."""
+    return a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1] + a[:, 2] * b[:, 2]
 
 
 class MapArchive:
@@ -84,48 +78,103 @@ class MapArchive:
 
 
 class WalkScorer:
-    """Accumulates per-tick estimation and safety errors of one walk."""
+    """Accumulates the ground truth and the estimates of one walk at its sampled ticks and
+    scores them at the end.
+
+    A sample only stores numbers (:meth:`sample`); the per-sample metrics, and the terrain
+    lookups they need, are evaluated over all samples at once when a block of the result is
+    asked for (:meth:`estimation`, :meth:`safety`, :meth:`settled_means`).
+    """
 
     def __init__(self, scene: Scene) -> None:
         self.scene = scene
-        self.pos_err: list[np.ndarray] = []
-        self.vel_err: list[np.ndarray] = []
-        self.plane_err_deg: list[float] = []
-        self.contact_hits = 0
-        self.contact_total = 0
-        self.path: list[np.ndarray] = []
-        self.margins: list[float] = []
-        self.attitude_err_deg: list[float] = []
-        self.hazard_ticks = 0
         self.ticks = 0
+        self.hazard_ticks = 0
         self.maps = MapArchive()
+        self._time: list[float] = []
+        self._truth: list[np.ndarray] = []  # per sample: pos (3), quat (4), v world (3), w body (3)
+        self._contact: list[np.ndarray] = []
+        self._est: list[tuple[Any, Any, Any]] = []  # position, velocity, plane normal
+        self._est_contact: list[Any] = []
+        self._scored: Optional[dict[str, Any]] = None
 
     def update(self, truth: Any, status: Any) -> None:
-        """One tick: ``truth`` from ``Go1Sim.truth()``, ``status`` from ``Controller.status()``."""
+        """One sample: ``truth`` from ``Go1Sim.truth()``, ``status`` from
+        ``Controller.status()``."""
+        self.sample(truth.time_s, truth.base_pos, truth.base_quat, truth.base_lin_vel_world,
+                    truth.base_ang_vel_body, truth.foot_contact, status)
+
+    def sample(self, time_s: float, base_pos: np.ndarray, base_quat: np.ndarray,
+               base_lin_vel_world: np.ndarray, base_ang_vel_body: np.ndarray,
+               foot_contact: np.ndarray, status: Any) -> None:
+        """One sample: the trunk's true state (the fields of ``Go1Sim.base_truth()``: position
+        m, quaternion (w, x, y, z), world-frame velocity m/s, body-frame angular velocity
+        rad/s), the feet's true contacts (4,) at ``time_s`` (s) and ``Controller.status()``."""
         self.ticks += 1
-        p = np.asarray(truth.base_pos)
-        self.path.append(p[:2].copy())
-        self.pos_err.append(np.abs(np.asarray(status.estimate_position) - p))
-        self.vel_err.append(
-            np.abs(np.asarray(status.estimate_velocity) - np.asarray(truth.base_lin_vel_world))
-        )
-        n_true = np.asarray(self.scene.normal_at(float(p[0]), float(p[1])), dtype=float)
-        n_est = np.asarray(status.estimate_plane_normal, dtype=float)
-        cosang = _clip_unit(float(n_true @ n_est / np.linalg.norm(n_est)))
-        self.plane_err_deg.append(math.degrees(math.acos(cosang)))
-        est_c = np.asarray(status.contact_estimate, dtype=bool)
-        self.contact_hits += int(np.sum(est_c == np.asarray(truth.foot_contact, dtype=bool)))
-        self.contact_total += 4
+        self._time.append(time_s)
+        self._truth.append(np.concatenate((base_pos, base_quat, base_lin_vel_world,
+                                           base_ang_vel_body)))
+        self._contact.append(foot_contact)
+        self._est.append((status.estimate_position, status.estimate_velocity,
+                          status.estimate_plane_normal))
+        self._est_contact.append(status.contact_estimate)
         if status.hazard is not None:
             self.hazard_ticks += 1
+        self._scored = None
+
+    def _score(self) -> dict[str, Any]:
+        """The per-sample errors, evaluated over all samples (cached until the next sample)."""
+        if self._scored is not None:
+            return self._scored
+        n = len(self._truth)
+        truth = np.asarray(self._truth, dtype=float).reshape(n, 13)
+        pos, quat, vel, omega = truth[:, :3], truth[:, 3:7], truth[:, 7:10], truth[:, 10:]
+        est = np.asarray(self._est, dtype=float).reshape(n, 3, 3)
+        n_true = np.asarray(self.scene.normal_at(pos[:, 0], pos[:, 1]), dtype=float).reshape(n, 3)
+        n_est = est[:, 2]
+        cos_plane = _dot(n_true, n_est) / np.sqrt(_dot(n_est, n_est))
+        w, x, y, z = quat.T
+        body_z = np.stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)],
+                          axis=1)
+        cos_att = _dot(body_z, n_true)
+        contact_true = np.asarray(self._contact, dtype=bool).reshape(n, 4)
+        contact_est = np.asarray(self._est_contact, dtype=bool).reshape(n, 4)
+        margins: list[float] = []
         if self.scene.cliff_edges:
-            margin = self._edge_margin(p[:2])
-            if margin is not None:
-                self.margins.append(margin)
-        # Body attitude vs the true slope seen with the body's heading.
-        self.attitude_err_deg.append(
-            math.degrees(math.acos(_clip_unit(float(_body_z(truth.base_quat) @ n_true))))
-        )
+            self._sides = self._edge_sides()
+            self._on_top = [False] * len(self._sides)  # the walk replayed from its start
+            for xy in pos[:, :2]:
+                margin = self._edge_margin(xy)
+                if margin is not None:
+                    margins.append(margin)
+        self._scored = {
+            "time": np.asarray(self._time, dtype=float),
+            "pos": pos, "quat": quat, "vel": vel, "omega": omega,
+            "pos_err": np.abs(est[:, 0] - pos),
+            "vel_err": np.abs(est[:, 1] - vel),
+            "plane_err_deg": np.degrees(np.arccos(np.clip(cos_plane, -1.0, 1.0))),
+            "attitude_err_deg": np.degrees(np.arccos(np.clip(cos_att, -1.0, 1.0))),
+            "contact_hits": int(np.sum(contact_est == contact_true)),
+            "margins": margins,
+        }
+        return self._scored
+
+    def settled_means(self, settle_s: float) -> tuple[np.ndarray, float]:
+        """Over the samples at or after ``settle_s`` (s): the mean body-frame (vx m/s, vy m/s,
+        yaw rate rad/s) and the mean trunk height above the terrain below it (m); NaN when there
+        is no such sample."""
+        sc = self._score()
+        keep = sc["time"] >= settle_s
+        if not keep.any():
+            return np.full(3, math.nan), math.nan
+        pos, quat, vel = sc["pos"][keep], sc["quat"][keep], sc["vel"][keep]
+        w, x, y, z = quat.T
+        # columns of the body-to-world rotation: v_body[i] = column i . v_world
+        col0 = np.stack([1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)], 1)
+        col1 = np.stack([2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x)], 1)
+        v_body = np.stack([_dot(col0, vel), _dot(col1, vel), sc["omega"][keep][:, 2]], axis=1)
+        ground = np.asarray(self.scene.height_at(pos[:, 0], pos[:, 1]), dtype=float)
+        return v_body.mean(axis=0), float(np.mean(pos[:, 2] - ground))
 
     def _edge_sides(self) -> list[tuple[np.ndarray, np.ndarray, float]]:
         """Per declared edge: its end points and the sign (+1/-1) of the cross product that
@@ -163,30 +212,34 @@ class WalkScorer:
 
     def estimation(self) -> dict[str, Any]:
         """The ``estimation`` block of the walk JSON."""
-        pe = np.asarray(self.pos_err)
-        ve = np.asarray(self.vel_err)
-        out: dict[str, Any] = {
-            "base_position_mae_m": pe.mean(axis=0).tolist() if pe.size else [math.nan] * 3,
-            "base_velocity_mae_mps": ve.mean(axis=0).tolist() if ve.size else [math.nan] * 3,
-            "plane_angle_error_deg_mean": float(np.mean(self.plane_err_deg))
-            if self.plane_err_deg
-            else math.nan,
-            "contact_accuracy": self.contact_hits / self.contact_total
-            if self.contact_total
-            else math.nan,
+        if not self._truth:
+            out: dict[str, Any] = {
+                "base_position_mae_m": [math.nan] * 3,
+                "base_velocity_mae_mps": [math.nan] * 3,
+                "plane_angle_error_deg_mean": math.nan,
+                "contact_accuracy": math.nan,
+            }
+            out.update(self.maps.score(self.scene, np.zeros((0, 2))))
+            return out
+        sc = self._score()
+        out = {
+            "base_position_mae_m": sc["pos_err"].mean(axis=0).tolist(),
+            "base_velocity_mae_mps": sc["vel_err"].mean(axis=0).tolist(),
+            "plane_angle_error_deg_mean": float(np.mean(sc["plane_err_deg"])),
+            "contact_accuracy": sc["contact_hits"] / (4 * len(self._truth)),
         }
-        out.update(self.maps.score(self.scene, np.asarray(self.path)))
+        out.update(self.maps.score(self.scene, sc["pos"][:, :2]))
         return out
 
     def safety(self, status: Any) -> dict[str, Any]:
         """The ``safety`` block of the walk JSON."""
         solves = max(1, int(status.mpc_solves))
+        sc = self._score() if self._truth else {"margins": [], "attitude_err_deg": np.zeros(0)}
+        attitude = sc["attitude_err_deg"].tolist()
         return {
             "hazard_detected": self.hazard_ticks > 0,
-            "min_margin_to_edge_m": float(min(self.margins)) if self.margins else None,
+            "min_margin_to_edge_m": float(min(sc["margins"])) if sc["margins"] else None,
             "cbf_active_fraction": int(status.hazard_solves) / solves,
-            "max_pitch_roll_error_deg": float(max(self.attitude_err_deg))
-            if self.attitude_err_deg
-            else math.nan,
+            "max_pitch_roll_error_deg": float(max(attitude)) if attitude else math.nan,
             "qp_relaxed_count": int(status.qp_relaxed_count),
         }

@@ -149,16 +149,15 @@ def run_walk(
     controller.reset(state, position=truth.base_pos)
 
     n_ticks = int(round(seconds / sim.control_dt))
-    vel_body: list[np.ndarray] = []
-    heights: list[float] = []
     fell = False
     fell_at: Optional[float] = None
     wall0 = time.perf_counter()
     report_every = max(1, n_ticks // 100)
     scorer = WalkScorer(scene_obj)
-    # Full truth (contacts, terrain) is read only at SCORE_EVERY ticks (100 Hz) and recorded
-    # ticks; the controller on truth reads the trunk state every tick; the fall check runs every
-    # tick.
+    # The trunk state and the feet's contacts are sampled for scoring at SCORE_EVERY ticks
+    # (100 Hz; the scorer evaluates its metrics over all samples at the end), full truth only at
+    # recorded ticks; the controller on truth reads the trunk state every tick; the fall check
+    # runs every tick.
     base_now = sim.base_truth()
     torques = np.zeros((n_ticks, sim.applied_torque.size))  # the peak is taken at the end
     ticks_run = 0
@@ -178,18 +177,11 @@ def run_walk(
             progress(tick / n_ticks)
         if use_truth:
             base_now = sim.base_truth()
-        sampled = tick % SCORE_EVERY == 0
-        recording = recorder is not None and tick % recorder.every == 0
-        if sampled or recording:
+        if tick % SCORE_EVERY == 0:
+            scorer.sample(t, *(base_now if use_truth else sim.base_truth()), sim.foot_contact(),
+                          controller.status())
+        if recorder is not None and tick % recorder.every == 0:
             truth = sim.truth()
-        if sampled and t >= SETTLE_S:
-            r = quat_to_rotation(truth.base_quat)
-            v_b = r.T @ truth.base_lin_vel_world
-            vel_body.append(np.array([v_b[0], v_b[1], truth.base_ang_vel_body[2]]))
-            heights.append(truth.base_height_above_terrain)
-        if sampled:
-            scorer.update(truth, controller.status())
-        if recording and recorder is not None:
             r = quat_to_rotation(truth.base_quat)
             recorder.t.append(t)
             recorder.base_pos.append(np.array(truth.base_pos))
@@ -209,7 +201,7 @@ def run_walk(
     sim_time = sim.time
     solve_ms = np.asarray(controller.solve_times_ms(), dtype=float)
     status = controller.status()
-    mean_v = np.mean(vel_body, axis=0) if vel_body else np.full(3, math.nan)
+    mean_v, height_mean = scorer.settled_means(SETTLE_S)
     first = route.segments[0].command if route.segments else Command()
     result: dict[str, Any] = {
         "scene": scene_obj.name,
@@ -224,7 +216,7 @@ def run_walk(
             "body_height": first.body_height,
         },
         "mean_velocity": {"vx": float(mean_v[0]), "vy": float(mean_v[1]), "wz": float(mean_v[2])},
-        "base_height_mean_m": float(np.mean(heights)) if heights else math.nan,
+        "base_height_mean_m": height_mean,
         "final_position": [float(v) for v in truth.base_pos],
         "mpc_solve_ms": {
             "median": float(np.median(solve_ms)) if solve_ms.size else math.nan,

@@ -6,9 +6,9 @@ state, as the motor drivers do at a rate much higher than the control loop. The 
 ``LowState`` is read from the model's sensors after the last substep (an ``mj_forward`` refreshes
 them), plus the sensor model of :mod:`proprio_safe.sim.sensors`.
 
-The tick runs every control period, so its Python part is kept to a few numpy calls on
-preallocated arrays (views of MuJoCo's state where the model's indices are contiguous). Its
-results are the same, bit for bit, as the plain formulation: motor law
+The tick runs every control period, so its numerics run in the core (``_core.MotorLaw``,
+``_core.ContactClassifier``, reading and writing MuJoCo's arrays in place) and its Python part
+is a few calls. Its results are the same, bit for bit, as the plain formulation: motor law
 :func:`~proprio_safe.lowlevel.motor_law` then ``mj_step`` per substep, then ``mj_forward``.
 The first substep of a tick starts from the state the previous tick's ``mj_forward`` has just
 evaluated, so it runs only ``mj_step2`` (the stages that depend on the new torques, and the
@@ -19,11 +19,12 @@ from __future__ import annotations
 
 import math
 import os
-from typing import Optional, Sequence, Union
+from typing import Optional, Union
 
 import mujoco
 import numpy as np
 
+from .. import _core
 from ..errors import ProprioSafeError
 from ..lowlevel import (
     MODE_SERVO,
@@ -33,7 +34,6 @@ from ..lowlevel import (
     LowLevelError,
     LowState,
     MotorCommand,
-    motor_law,
 )
 from .go1_model import POSES, build_model, pose_q
 from .model_index import Go1Indices
@@ -59,22 +59,10 @@ def _check_dt(name: str, value: float) -> float:
     return float(value)
 
 
-def _roll_pitch(quat: Sequence[float]) -> tuple:
-    w, x, y, z = quat
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    return roll, pitch
-
-
 _DIVERGENCE_WARNINGS = tuple(int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS,
                                               mujoco.mjtWarning.mjWARN_BADQVEL,
                                               mujoco.mjtWarning.mjWARN_BADQACC))
-_SERVO_MODES = bytes([MODE_SERVO] * NUM_MOTORS)
 _FLOAT_FIELDS = ("tau", "q", "dq", "kp", "kd")
-
-
-def _view(array: np.ndarray, span: Union[slice, np.ndarray]) -> Optional[np.ndarray]:
-    return array[span] if isinstance(span, slice) else None
 
 
 def _span(indices: np.ndarray) -> Union[slice, np.ndarray]:
@@ -83,14 +71,6 @@ def _span(indices: np.ndarray) -> Union[slice, np.ndarray]:
     if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
         return slice(int(idx[0]), int(idx[0]) + idx.size)
     return idx
-
-
-_F64 = np.dtype(np.float64)
-_SHAPE12 = (NUM_MOTORS,)
-
-
-def _is_float12(a: object) -> bool:
-    return type(a) is np.ndarray and a.shape == _SHAPE12 and a.dtype is _F64  # type: ignore
 
 
 class SimulationDivergedError(ProprioSafeError, RuntimeError):
@@ -145,28 +125,21 @@ class Go1Sim:
 
     def _init_tick_buffers(self) -> None:
         d, idx = self._data, self._idx
-        # Views of MuJoCo's arrays (d keeps its buffers for its lifetime). The motor-order parts
-        # are views where the model's indices are consecutive (the Go1 written here), else
-        # they are gathered per use (None).
+        # MuJoCo's arrays (d keeps its buffers for its lifetime); the kernels index them with
+        # the model's indices, so a foreign model's order needs no gathering.
         self._qpos, self._qvel, self._ctrl = d.qpos, d.qvel, d.ctrl
-        self._qpos_span, self._dof_span = _span(idx.qpos_adr), _span(idx.dof_adr)
         self._act_span, self._sensor_span = _span(idx.actuator), _span(idx.sensor)
-        self._q_view = _view(self._qpos, self._qpos_span)
-        self._dq_view = _view(self._qvel, self._dof_span)
-        self._ctrl_view = _view(self._ctrl, self._act_span)
-        self._raw_view = _view(d.sensordata, self._sensor_span)
+        self._raw_view = d.sensordata[self._sensor_span] if isinstance(
+            self._sensor_span, slice) else None
         self._warnings = d.warning.number  # a view: MuJoCo's warning counters
-        # the command of the current tick: tau, q, dq, kp, kd (a validated copy)
-        self._cmd_rows = tuple(np.zeros((len(_FLOAT_FIELDS), NUM_MOTORS)))
-        self._cmd_all_servo = True
-        self._cmd_mode: Optional[np.ndarray] = None
-        self._law_a = np.empty(NUM_MOTORS)
-        self._law_b = np.empty(NUM_MOTORS)
-        self._tau_lo, self._tau_hi = -TORQUE_LIMITS, TORQUE_LIMITS.copy()
-        # contact classes for fell(): 1 fall geom, 2 terrain (never both); foot geom -> leg
-        self._geom_fall_code = (idx.geom_falls.astype(int) + 2 * idx.geom_is_terrain).tolist()
-        self._geom_terrain = idx.geom_is_terrain.tolist()
+        # the command of the current tick, validated, and the motor law at the physics rate
+        self._law = _core.MotorLaw(idx.qpos_adr.tolist(), idx.dof_adr.tolist(),
+                                   idx.actuator.tolist(), TORQUE_LIMITS)
+        self._contacts = _core.ContactClassifier(idx.geom_is_terrain.tolist(),
+                                                 idx.geom_falls.tolist(),
+                                                 idx.foot_geom.tolist(), int(idx.base_qpos_adr))
         self._foot_leg = {int(g): leg for leg, g in enumerate(idx.foot_geom.tolist())}
+        self._geom_terrain = idx.geom_is_terrain.tolist()
         self._evaluated: Optional[tuple] = None  # (qpos, qvel) bytes mj_forward last evaluated
 
     # ---- properties ---------------------------------------------------------------------------
@@ -257,20 +230,21 @@ class Go1Sim:
         """
         self._load_command(cmd)
         m, d = self._model, self._data
-        if self._evaluated == (self._qpos.tobytes(), self._qvel.tobytes()):
+        law, qpos, qvel, ctrl = self._law.apply, self._qpos, self._qvel, self._ctrl
+        if self._evaluated == (qpos.tobytes(), qvel.tobytes()):
             # mj_forward has just evaluated this state: mj_step = checks + mj_step1 + mj_step2,
             # and mj_step1's results are already in d
             mujoco.mj_checkPos(m, d)
             mujoco.mj_checkVel(m, d)
-            self._apply_motor_law()
+            law(qpos, qvel, ctrl)
             mujoco.mj_step2(m, d)
         else:
-            self._apply_motor_law()
+            law(qpos, qvel, ctrl)
             mujoco.mj_step(m, d)
         for _ in range(self._substeps - 1):
-            self._apply_motor_law()
+            law(qpos, qvel, ctrl)
             mujoco.mj_step(m, d)
-        self._applied_tau = self._ctrl[self._act_span].copy()
+        self._applied_tau = ctrl[self._act_span].copy()
         mujoco.mj_forward(m, d)
         w = self._warnings
         if w[_DIVERGENCE_WARNINGS[0]] or w[_DIVERGENCE_WARNINGS[1]] or w[_DIVERGENCE_WARNINGS[2]]:
@@ -279,54 +253,20 @@ class Go1Sim:
                 f"physics diverged at t = {d.time:.4f} s (MuJoCo found a non-finite or huge "
                 "position, velocity or acceleration and reset the state); call reset()"
             )
-        self._remember_evaluated()
+        self._evaluated = (qpos.tobytes(), qvel.tobytes())
         return self._observe()
 
     def _remember_evaluated(self) -> None:
         self._evaluated = (self._qpos.tobytes(), self._qvel.tobytes())
 
     def _load_command(self, cmd: MotorCommand) -> None:
-        """Validate ``cmd`` (as :meth:`MotorCommand.validate`) and hold a copy for the tick's
-        substeps. The fast path checks float64 (12,) arrays in servo mode with two reductions;
-        anything else goes through ``cmd.validate()``, which names a bad field."""
-        tau, q, dq, kp, kd, mode = cmd.tau, cmd.q, cmd.dq, cmd.kp, cmd.kd, cmd.mode
-        fast = (_is_float12(tau) and _is_float12(q) and _is_float12(dq) and _is_float12(kp)
-                and _is_float12(kd) and type(mode) is np.ndarray and mode.dtype == np.uint8
-                and mode.tobytes() == _SERVO_MODES)
-        if fast:
-            rows = np.array((tau, q, dq, kp, kd))
-            # a sum is finite only if every entry is (a huge finite sum takes the slow path)
-            fast = (math.isfinite(float(np.add.reduce(rows, axis=None)))
-                    and float(np.minimum.reduce(rows[3:], axis=None)) >= 0.0)
-        if not fast:
+        """Validate ``cmd`` (as :meth:`MotorCommand.validate`) and hand it to the motor law for
+        the tick's substeps. The core takes float64 (12,) arrays in servo mode after checking
+        them; anything else goes through ``cmd.validate()``, which names a bad field."""
+        if not self._law.load(cmd.tau, cmd.q, cmd.dq, cmd.kp, cmd.kd, cmd.mode):
             cmd.validate()
-            rows = np.array([getattr(cmd, name) for name in _FLOAT_FIELDS])
-        self._cmd_rows = tuple(rows)
-        self._cmd_all_servo = fast or bool(np.all(cmd.mode == MODE_SERVO))
-        self._cmd_mode = None if self._cmd_all_servo else np.array(cmd.mode, dtype=np.uint8)
-
-    def _apply_motor_law(self) -> None:
-        """ctrl = motor_law(command, q, dq), clamped to the torque limits, without allocating:
-        the same operations in the same order as :func:`~proprio_safe.lowlevel.motor_law`."""
-        q = self._q_view if self._q_view is not None else self._qpos[self._qpos_span]
-        dq = self._dq_view if self._dq_view is not None else self._qvel[self._dof_span]
-        tau_ff, q_des, dq_des, kp, kd = self._cmd_rows
-        if self._cmd_mode is not None:  # not all servo
-            cmd = MotorCommand(tau=tau_ff, q=q_des, dq=dq_des, kp=kp, kd=kd, mode=self._cmd_mode)
-            self._ctrl[self._act_span] = motor_law(cmd, q, dq)
-            return
-        a, b = self._law_a, self._law_b
-        np.subtract(q_des, q, out=a)
-        np.multiply(kp, a, out=a)
-        np.add(tau_ff, a, out=a)
-        np.subtract(dq_des, dq, out=b)
-        np.multiply(kd, b, out=b)
-        np.add(a, b, out=a)
-        np.maximum(a, self._tau_lo, out=a)  # np.clip(x, lo, hi) is min(max(x, lo), hi)
-        if self._ctrl_view is not None:
-            np.minimum(a, self._tau_hi, out=self._ctrl_view)
-        else:
-            self._ctrl[self._act_span] = np.minimum(a, self._tau_hi)
+            self._law.set(*(getattr(cmd, name) for name in _FLOAT_FIELDS),
+                          (np.asarray(cmd.mode) == MODE_SERVO).tolist())
 
     def _observe(self) -> LowState:
         raw = self._raw_view if self._raw_view is not None else (
@@ -358,6 +298,11 @@ class Go1Sim:
             force[leg] += f_world if foot_is_second else -f_world
             contact[leg] = True
         return contact, force
+
+    def foot_contact(self) -> np.ndarray:
+        """Ground truth: whether each foot geom touches a terrain geom now, (4,) bool, leg order
+        FR, FL, RR, RL (the ``foot_contact`` of :meth:`truth`, without the forces)."""
+        return self._contacts.foot_contact(self._data.contact.geom)
 
     def base_truth(self) -> tuple:
         """Exact trunk state now, without the contact and terrain parts of :meth:`truth`:
@@ -394,18 +339,11 @@ class Go1Sim:
         """True if a trunk, hip or thigh geom touches the terrain, |roll| or |pitch| exceeds
         60 deg, or the trunk origin is less than 0.12 m above the terrain below it (or there is
         no terrain below it)."""
-        d, idx = self._data, self._idx
-        if d.ncon:
-            code = self._geom_fall_code  # a fall geom (1) touching a terrain geom (2): product 2
-            for g1, g2 in d.contact.geom.tolist():
-                if code[g1] * code[g2] == 2:
-                    return True
-        b = idx.base_qpos_adr
-        pose = self._qpos[b:b + 7].tolist()
-        roll, pitch = _roll_pitch(pose[3:])
-        if abs(roll) > FALL_TILT_RAD or abs(pitch) > FALL_TILT_RAD:
+        d = self._data
+        if self._contacts.contact_or_tilt_fall(d.contact.geom, self._qpos, FALL_TILT_RAD):
             return True
-        x, y, z = pose[:3]
+        b = self._idx.base_qpos_adr
+        x, y, z = self._qpos[b:b + 3].tolist()
         cx, cy, ground = self._terrain_below
         if not math.hypot(x - cx, y - cy) < FALL_HEIGHT_REUSE_M:
             ground = float(self._scene.height_at(x, y))

@@ -26,6 +26,7 @@ from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
+from .. import _core
 from ..errors import ConfigError
 from ..lowlevel import NUM_LEGS, NUM_MOTORS, LowState
 from .faults import FaultInjector, SensorFaults
@@ -43,15 +44,12 @@ RAW_SIZE = 38
 # foot force (4).
 _N_SIZE = 46
 
-# Layout of the one buffer a LowState's arrays are views of: quaternion, then the noisy readings
-# in the order of the draw above, so that one addition applies all the noise.
-_S_QUAT, _S_NOISY = slice(0, 4), slice(4, 50)
-_S_IMU = slice(4, 10)  # gyro, accelerometer (the biased readings)
+# Layout of the one buffer a LowState's arrays are views of (``_core.SensorReadings.fill``):
+# quaternion, then the noisy readings in the order of the draw above.
+_S_QUAT = slice(0, 4)
 _S_GYRO, _S_ACC = slice(4, 7), slice(7, 10)
-_S_Q, _S_DQ, _S_JOINTS = slice(10, 22), slice(22, 34), slice(10, 34)
+_S_Q, _S_DQ = slice(10, 22), slice(22, 34)
 _S_TAU, _S_FOOT = slice(34, 46), slice(46, 50)
-_S_SIZE = 50
-_RAW_IMU, _RAW_JOINTS = slice(4, 10), slice(10, 34)  # same order in the raw layout
 
 
 def _check_nonneg(name: str, value: float) -> None:
@@ -187,9 +185,10 @@ def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 class SensorModel:
     """Stateful sensor model: per-episode biases, stance tracking and pseudo-contact windows.
 
-    :meth:`observe` runs every control tick, so it works in preallocated buffers: the noise is
-    drawn into one, and each LowState's arrays are views of one fresh buffer (a LowState owns
-    its data, so a kept state never changes).
+    :meth:`observe` runs every control tick: the noise is drawn into a preallocated buffer, the
+    core (``_core.SensorReadings``) turns the exact readings, the biases and the draw into one
+    fresh buffer, and each LowState's arrays are views of it (a LowState owns its data, so a
+    kept state never changes).
     """
 
     def __init__(self, config: SensorConfig, seed: int) -> None:
@@ -202,6 +201,8 @@ class SensorModel:
             np.full(NUM_MOTORS, c.tau_est_noise_std), np.full(NUM_LEGS, c.foot_force_noise_std),
         ])
         self._noise = np.empty(_N_SIZE)
+        self._readings = _core.SensorReadings(self._std, float(c.foot_force_scale),
+                                              float(c.foot_force_offset))
         windows = np.array(c.pseudo_contact_windows, dtype=float).reshape(-1, 3)
         self._win_leg = windows[:, 0].astype(int)
         self._win_t0 = windows[:, 1]
@@ -218,6 +219,7 @@ class SensorModel:
         self._gyro_bias = self._rng.normal(0.0, 1.0, 3) * c.gyro_bias_std
         self._acc_bias = self._rng.normal(0.0, 1.0, 3) * c.accel_bias_std
         self._imu_bias = np.concatenate([self._gyro_bias, self._acc_bias])
+        self._readings.set_imu_bias(self._imu_bias)
         self._in_stance = np.zeros(NUM_LEGS, dtype=bool)
         self._rand_t0 = np.full(NUM_LEGS, np.inf)
         self._rand_t1 = np.full(NUM_LEGS, -np.inf)
@@ -254,28 +256,21 @@ class SensorModel:
         c = self.config
         noise = self._noise
         self._rng.standard_normal(out=noise)
-        noise *= self._std
-        out = np.empty(_S_SIZE)
+        # each reading is (exact + bias) + std * noise, in that order of operations
+        out = self._readings.fill(raw, applied_tau, noise)
         if c.orientation_noise_std > 0.0:
             half = 0.5 * self._rng.standard_normal(3) * c.orientation_noise_std
             angle = float(np.linalg.norm(half))
             axis_part = half * (math.sin(angle) / angle) if angle > 0.0 else half
             out[_S_QUAT] = _quat_mul(raw[RAW_QUAT], np.concatenate([[math.cos(angle)], axis_part]))
-        else:
-            out[_S_QUAT] = raw[RAW_QUAT]
-        # each reading is (exact + bias) + noise, in that order of additions
-        np.add(raw[_RAW_IMU], self._imu_bias, out=out[_S_IMU])
-        out[_S_JOINTS] = raw[_RAW_JOINTS]
-        out[_S_TAU] = applied_tau
-        normal_force = raw[RAW_FOOT]
         foot = out[_S_FOOT]
-        np.multiply(normal_force, c.foot_force_scale, out=foot)
-        foot += c.foot_force_offset
-        out[_S_NOISY] += noise
-        self.pseudo_active = active = self._update_pseudo(normal_force, time_s)
-        if active is not self._never_pseudo and active.any():
-            foot[active] = np.minimum(c.pseudo_contact_gain * foot[active],
-                                      c.pseudo_contact_ceiling)
+        if self._no_pseudo:
+            self.pseudo_active = self._never_pseudo  # never written to; readers copy it
+        else:
+            self.pseudo_active = active = self._update_pseudo(raw[RAW_FOOT], time_s)
+            if active.any():
+                foot[active] = np.minimum(c.pseudo_contact_gain * foot[active],
+                                          c.pseudo_contact_ceiling)
         state = LowState(
             quaternion=out[_S_QUAT],
             gyroscope=out[_S_GYRO],

@@ -14,6 +14,7 @@ mod controller;
 mod estimation;
 mod kinematics;
 mod mpc;
+mod sim;
 mod status;
 
 pyo3::create_exception!(
@@ -129,5 +130,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     kinematics::register(m)?;
     mpc::register(m)?;
     estimation::register(m)?;
+    sim::register(m)?;
     Ok(())
 }
