@@ -553,3 +553,60 @@ cls, config: Optional[dict[str, Any]] = None) -> Self: ...
         plane_d, plane_cells, plane_from_map, sole_sink (m)."""
     def map_arrays(self) -> dict[str, Any]:
         """The terrain map window (see :meth:`Estimator.map_arrays`)."""
+
+
+# ---- simulator adapter kernels (rust/src/python/sim.rs) ------------------------------------
+@final
+class MotorLaw:
+    """The Go1 motor law of one tick's command, applied at every physics substep: reads and
+    writes MuJoCo's ``qpos``, ``qvel`` and ``ctrl`` in place, bit for bit
+    ``lowlevel.motor_law``."""
+
+    def __new__(
+        cls,
+        qpos_adr: Sequence[int],
+        dof_adr: Sequence[int],
+        actuator: Sequence[int],
+        torque_limits: ArrayLike,
+    ) -> Self:
+        """Motor ``i`` reads ``qpos[qpos_adr[i]]``, ``qvel[dof_adr[i]]`` and drives
+        ``ctrl[actuator[i]]``, clamped to ``[-torque_limits, torque_limits]`` (N m)."""
+    def load(self, tau: object, q: object, dq: object, kp: object, kd: object,
+             mode: object) -> bool:
+        """Takes float64 (12,) fields, finite, gains >= 0, with a uint8 (12,) mode all servo;
+        false (the previous command kept) for anything else."""
+    def set(self, tau: ArrayLike, q: ArrayLike, dq: ArrayLike, kp: ArrayLike, kd: ArrayLike,
+            servo: Sequence[bool]) -> None:
+        """Takes a validated command (``servo``: per motor servo, else damping); raises
+        InputError naming a non-finite field or a negative gain."""
+    def apply(self, qpos: NDArray[np.float64], qvel: NDArray[np.float64],
+              ctrl: NDArray[np.float64]) -> None:
+        """``ctrl[actuator] = clamp(motor law at qpos[qpos_adr], qvel[dof_adr])``."""
+
+
+@final
+class SensorReadings:
+    """The sensor model's deterministic part (noise scaling, IMU biases, foot-force scale and
+    offset); the random draw stays with the caller's generator."""
+
+    def __new__(cls, noise_std: ArrayLike, foot_force_scale: float,
+                foot_force_offset: float) -> Self:
+        """``noise_std`` (46,): gyro (3), accelerometer (3), q, dq, tau_est (12 each), foot (4)."""
+    def set_imu_bias(self, bias: ArrayLike) -> None:
+        """Gyro (rad/s, 3) then accelerometer (m/s^2, 3) biases of the episode."""
+    def fill(self, raw: ArrayLike, applied_tau: ArrayLike,
+             normal: NDArray[np.float64]) -> NDArray[np.float64]:
+        """A fresh (50,) buffer: quaternion, then (exact + bias) + std * normal per reading."""
+
+
+@final
+class ContactClassifier:
+    """The robot's contacts with the terrain: the fall check's test, the feet's contact truth."""
+
+    def __new__(cls, is_terrain: Sequence[bool], falls: Sequence[bool],
+                foot_geom: Sequence[int], base_qpos_adr: int) -> Self: ...
+    def contact_or_tilt_fall(self, contact_geom: NDArray[np.int32], qpos: NDArray[np.float64],
+                             tilt_limit: float) -> bool:
+        """A fall geom touches the terrain, or |roll| or |pitch| > ``tilt_limit`` (rad)."""
+    def foot_contact(self, contact_geom: NDArray[np.int32]) -> NDArray[np.bool_]:
+        """(4,) bool: each foot (FR, FL, RR, RL) touches a terrain geom."""

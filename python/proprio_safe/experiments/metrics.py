@@ -234,11 +234,14 @@ class WalkScorer:
     def safety(self, status: Any) -> dict[str, Any]:
         """The ``safety`` block of the walk JSON."""
         solves = max(1, int(status.mpc_solves))
-        sc = self._score() if self._truth else {"margins": [], "attitude_err_deg": np.zeros(0)}
-        attitude = sc["attitude_err_deg"].tolist()
+        margins: list[float] = []
+        attitude: list[float] = []
+        if self._truth:
+            sc = self._score()
+            margins, attitude = sc["margins"], sc["attitude_err_deg"].tolist()
         return {
             "hazard_detected": self.hazard_ticks > 0,
-            "min_margin_to_edge_m": float(min(sc["margins"])) if sc["margins"] else None,
+            "min_margin_to_edge_m": float(min(margins)) if margins else None,
             "cbf_active_fraction": int(status.hazard_solves) / solves,
             "max_pitch_roll_error_deg": float(max(attitude)) if attitude else math.nan,
             "qp_relaxed_count": int(status.qp_relaxed_count),

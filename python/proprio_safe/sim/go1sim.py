@@ -62,9 +62,6 @@ def _check_dt(name: str, value: float) -> float:
 _DIVERGENCE_WARNINGS = tuple(int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS,
                                               mujoco.mjtWarning.mjWARN_BADQVEL,
                                               mujoco.mjtWarning.mjWARN_BADQACC))
-_FLOAT_FIELDS = ("tau", "q", "dq", "kp", "kd")
-
-
 def _span(indices: np.ndarray) -> Union[slice, np.ndarray]:
     """A slice for consecutive increasing indices (numpy then returns views), else the indices."""
     idx = np.asarray(indices)
@@ -265,7 +262,7 @@ class Go1Sim:
         them; anything else goes through ``cmd.validate()``, which names a bad field."""
         if not self._law.load(cmd.tau, cmd.q, cmd.dq, cmd.kp, cmd.kd, cmd.mode):
             cmd.validate()
-            self._law.set(*(getattr(cmd, name) for name in _FLOAT_FIELDS),
+            self._law.set(cmd.tau, cmd.q, cmd.dq, cmd.kp, cmd.kd,
                           (np.asarray(cmd.mode) == MODE_SERVO).tolist())
 
     def _observe(self) -> LowState:
@@ -304,7 +301,7 @@ class Go1Sim:
         FR, FL, RR, RL (the ``foot_contact`` of :meth:`truth`, without the forces)."""
         return self._contacts.foot_contact(self._data.contact.geom)
 
-    def base_truth(self) -> tuple:
+    def base_truth(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Exact trunk state now, without the contact and terrain parts of :meth:`truth`:
         (position m (3,), quaternion (w, x, y, z) (4,), linear velocity world frame m/s (3,),
         angular velocity body frame rad/s (3,)), the same values as the fields of

@@ -21,7 +21,7 @@ the true force.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Optional, Sequence, Tuple
 
 import numpy as np
@@ -43,6 +43,10 @@ RAW_SIZE = 38
 # The per-tick standard-normal draw: gyro (3), accelerometer (3), q, dq, tau_est (12 each),
 # foot force (4).
 _N_SIZE = 46
+# Ticks whose draws are taken at once when nothing else draws from the stream between ticks
+# (no orientation noise, no random pseudo-contacts): numpy fills an array value by value from
+# the same stream, so the values are those of one draw per tick.
+_BLOCK_TICKS = 256
 
 # Layout of the one buffer a LowState's arrays are views of (``_core.SensorReadings.fill``):
 # quaternion, then the noisy readings in the order of the draw above.
@@ -50,6 +54,11 @@ _S_QUAT = slice(0, 4)
 _S_GYRO, _S_ACC = slice(4, 7), slice(7, 10)
 _S_Q, _S_DQ = slice(10, 22), slice(22, 34)
 _S_TAU, _S_FOOT = slice(34, 46), slice(46, 50)
+# SensorModel.observe builds each LowState with positional arguments in this order.
+_LOWSTATE_FIELDS = ("quaternion", "gyroscope", "accelerometer", "q", "dq", "tau_est",
+                    "foot_force", "tick", "wireless_remote")
+if tuple(f.name for f in fields(LowState)) != _LOWSTATE_FIELDS:  # pragma: no cover
+    raise ImportError(f"LowState fields are not {_LOWSTATE_FIELDS}: update SensorModel.observe")
 
 
 def _check_nonneg(name: str, value: float) -> None:
@@ -200,7 +209,10 @@ class SensorModel:
             np.full(NUM_MOTORS, c.joint_pos_noise_std), np.full(NUM_MOTORS, c.joint_vel_noise_std),
             np.full(NUM_MOTORS, c.tau_est_noise_std), np.full(NUM_LEGS, c.foot_force_noise_std),
         ])
-        self._noise = np.empty(_N_SIZE)
+        # one draw per tick, or blocks of _BLOCK_TICKS draws when no other draw interleaves
+        self._block = c.orientation_noise_std == 0.0 and c.pseudo_contact_prob == 0.0
+        self._noise = np.empty(_N_SIZE * (_BLOCK_TICKS if self._block else 1))
+        self._noise_next = self._noise.size  # offset of the next tick's draw; at the end: draw
         self._readings = _core.SensorReadings(self._std, float(c.foot_force_scale),
                                               float(c.foot_force_offset))
         windows = np.array(c.pseudo_contact_windows, dtype=float).reshape(-1, 3)
@@ -220,6 +232,7 @@ class SensorModel:
         self._acc_bias = self._rng.normal(0.0, 1.0, 3) * c.accel_bias_std
         self._imu_bias = np.concatenate([self._gyro_bias, self._acc_bias])
         self._readings.set_imu_bias(self._imu_bias)
+        self._noise_next = self._noise.size  # the old stream's draws are discarded
         self._in_stance = np.zeros(NUM_LEGS, dtype=bool)
         self._rand_t0 = np.full(NUM_LEGS, np.inf)
         self._rand_t1 = np.full(NUM_LEGS, -np.inf)
@@ -254,10 +267,13 @@ class SensorModel:
         """A LowState from exact readings ``raw`` (layout ``RAW_*``; foot entries are normal
         forces in N), the applied torques (N m), the simulation time (s) and the remote bytes."""
         c = self.config
-        noise = self._noise
-        self._rng.standard_normal(out=noise)
+        noise, k = self._noise, self._noise_next
+        if k == noise.size:
+            self._rng.standard_normal(out=noise)
+            k = 0
+        self._noise_next = k + _N_SIZE
         # each reading is (exact + bias) + std * noise, in that order of operations
-        out = self._readings.fill(raw, applied_tau, noise)
+        out = self._readings.fill(raw, applied_tau, noise, k)
         if c.orientation_noise_std > 0.0:
             half = 0.5 * self._rng.standard_normal(3) * c.orientation_noise_std
             angle = float(np.linalg.norm(half))
@@ -271,17 +287,10 @@ class SensorModel:
             if active.any():
                 foot[active] = np.minimum(c.pseudo_contact_gain * foot[active],
                                           c.pseudo_contact_ceiling)
-        state = LowState(
-            quaternion=out[_S_QUAT],
-            gyroscope=out[_S_GYRO],
-            accelerometer=out[_S_ACC],
-            q=out[_S_Q],
-            dq=out[_S_DQ],
-            tau_est=out[_S_TAU],
-            foot_force=foot,
-            tick=int(round(time_s * 1000.0)) % (2**32),
-            wireless_remote=wireless_remote,
-        )
+        # positional: a third of the keyword call's cost (the order is checked at import)
+        state = LowState(out[_S_QUAT], out[_S_GYRO], out[_S_ACC], out[_S_Q], out[_S_DQ],
+                         out[_S_TAU], foot, int(round(time_s * 1000.0)) % (2**32),
+                         wireless_remote)
         if self.faults is not None:
             dt = 0.0 if self._last_time is None else max(time_s - self._last_time, 0.0)
             state = self.faults.apply(state, dt)

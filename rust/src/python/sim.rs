@@ -231,17 +231,31 @@ impl PySensorReadings {
     }
 
     /// A fresh (50,) buffer of one tick's readings (layout quaternion, then the 46 noisy ones)
-    /// from the exact `raw` (38,), the applied torques (12,) and a standard-normal draw (46,).
+    /// from the exact `raw` (38,), the applied torques (12,) and the 46 standard-normal values
+    /// of `normal` from index `offset` on (a block drawn for several ticks at once).
+    #[pyo3(signature = (raw, applied_tau, normal, offset = 0))]
     fn fill<'py>(
         &mut self,
         py: Python<'py>,
         raw: Array1<'py>,
         applied_tau: Array1<'py>,
         normal: PyReadonlyArray1<'py, f64>,
+        offset: usize,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         copy_into("raw", raw.as_array(), &mut self.raw)?;
         copy_into("applied_tau", applied_tau.as_array(), &mut self.tau)?;
-        copy_into("normal", normal.as_array(), &mut self.normal)?;
+        let normal = normal.as_array();
+        let block = offset
+            .checked_add(NOISY_SIZE)
+            .filter(|end| *end <= normal.len())
+            .map(|end| normal.slice(numpy::ndarray::s![offset..end]))
+            .ok_or_else(|| {
+                input_err(format!(
+                    "normal: {} values, expected {NOISY_SIZE} from offset {offset}",
+                    normal.len()
+                ))
+            })?;
+        copy_into("normal", block, &mut self.normal)?;
         let mut out = [0.0; READING_SIZE];
         self.model
             .fill(&self.raw, &self.tau, &self.normal, &mut out);
