@@ -545,3 +545,53 @@ def test_lowstates_own_their_data_across_ticks():
     for _ in range(5):
         sim.step(stand_cmd())
     np.testing.assert_array_equal(as_vector(first), kept)
+
+
+# ---- the core's kernels of the tick ----------------------------------------------------------
+def test_sensor_readings_equal_the_numpy_formulation_bit_for_bit():
+    from proprio_safe import _core
+
+    rng = np.random.default_rng(5)
+    std = rng.uniform(0.0, 0.5, 46)
+    readings = _core.SensorReadings(std, 1.3, 0.7)
+    bias = rng.normal(0.0, 0.1, 6)
+    readings.set_imu_bias(bias)
+    for _ in range(20):
+        raw, tau = rng.normal(0.0, 10.0, 38), rng.normal(0.0, 20.0, 12)
+        block = rng.standard_normal(3 * 46)
+        k = 46 * int(rng.integers(0, 3))
+        noise = block[k:k + 46] * std
+        want = np.concatenate([raw[:4], raw[4:10] + bias, raw[10:34], tau,
+                               raw[34:38] * 1.3 + 0.7])
+        want[4:] += noise
+        np.testing.assert_array_equal(readings.fill(raw, tau, block, k), want)
+
+
+def test_motor_law_kernel_refuses_a_bad_validated_command_naming_the_field():
+    from proprio_safe import _core
+
+    law = _core.MotorLaw(list(range(12)), list(range(12)), list(range(12)), TORQUE_LIMITS)
+    z = np.zeros(12)
+    bad = z.copy()
+    bad[4] = -1.0
+    with pytest.raises(ValueError, match="MotorCommand.kd"):
+        law.set(z, z, z, z, bad, [True] * 12)
+    nan = z.copy()
+    nan[0] = math.nan
+    assert not law.load(nan, z, z, z, z, np.full(12, 0x0A, np.uint8))
+    assert not law.load(z, z, z, z, z, np.zeros(12, np.uint8))  # damping: the validated path
+    assert law.load(z, z, z, z, z, np.full(12, 0x0A, np.uint8))
+    with pytest.raises(ValueError, match="qpos: index 5 outside the array of 5 values"):
+        law.apply(np.zeros(5), np.zeros(12), np.zeros(12))
+
+
+def test_contact_truth_and_fall_test_classify_the_geoms_of_each_contact():
+    sim = Go1Sim("flat", seed=0)
+    sim.reset(pose="lying")
+    sim.step(stand_cmd(kp=0.0, kd=0.0))
+    assert sim.fell()
+    sim.reset()
+    for _ in range(20):
+        sim.step(stand_cmd())
+    np.testing.assert_array_equal(sim.foot_contact(), sim.truth().foot_contact)
+    assert sim.foot_contact().all() and not sim.fell()
