@@ -174,6 +174,10 @@ def run_case(scene: str, vx: float, source: str, mode: str, seconds: float,
         "setup_and_scoring_wall_s": total - wall,
         "realtime_factor": r["realtime_factor"],
         "wall_share": shares,
+        # the glue's wall time per tick, and in units of MuJoCo's (the same calls in every
+        # tree, so this ratio cancels most of the machine's load)
+        "glue_us_per_tick": 1e6 * shares["glue"] * wall / max(r["sim_time_s"] / 0.002, 1.0),
+        "glue_over_mujoco": shares["glue"] / shares["mujoco"] if shares["mujoco"] else None,
         "mpc_solve_ms": solves,
         "fell": r["fell"],
     }
@@ -235,6 +239,8 @@ def _median_row(rows: list[dict[str, Any]]) -> dict[str, Any]:
     out["wall_share"] = {k: float(np.median([r["wall_share"][k] for r in rows]))
                          for k in rows[0]["wall_share"]}
     out["fell"] = any(r["fell"] for r in rows)
+    ratios = [r["glue_over_mujoco"] for r in rows if r.get("glue_over_mujoco") is not None]
+    out["glue_over_mujoco"] = float(np.median(ratios)) if ratios else None
     return out
 
 
@@ -310,7 +316,8 @@ def main() -> int:
                     print(_row_line(name, row, label) + (f"  round {k + 1}" if rounds > 1 else ""))
     summary = []
     if rounds > 1 or len(trees) > 1:
-        print(f"\nmedian over {rounds} alternating round(s); ratio = RTF of this tree / tree's")
+        print(f"\nmedian over {rounds} alternating round(s); ratio = RTF of this tree / tree's; "
+              "glue/mujoco = the glue's wall time over MuJoCo's")
     for mode in modes:
         for case in cases:
             mine = rows.get(("this", case, mode))
@@ -327,7 +334,9 @@ def main() -> int:
                 if len(trees) > 1:
                     label = mode if mode == "sync" else f"async+{med['mpc_latency_ticks']}"
                     ratio = med.get("rtf_ratio_this_over_tree")
+                    glue = med.get("glue_over_mujoco")
                     print(_row_line(name, med, label)
+                          + (f"  glue/mujoco {glue:4.2f}" if glue is not None else "")
                           + (f"  ratio {ratio:5.2f}" if ratio is not None else ""))
     print("target: real-time factor >= 5x (one core; other load on the machine lowers it)")
     out = {
