@@ -594,9 +594,10 @@ class SensorReadings:
         """``noise_std`` (46,): gyro (3), accelerometer (3), q, dq, tau_est (12 each), foot (4)."""
     def set_imu_bias(self, bias: ArrayLike) -> None:
         """Gyro (rad/s, 3) then accelerometer (m/s^2, 3) biases of the episode."""
-    def fill(self, raw: ArrayLike, applied_tau: ArrayLike,
-             normal: NDArray[np.float64]) -> NDArray[np.float64]:
-        """A fresh (50,) buffer: quaternion, then (exact + bias) + std * normal per reading."""
+    def fill(self, raw: ArrayLike, applied_tau: ArrayLike, normal: NDArray[np.float64],
+             offset: int = 0) -> NDArray[np.float64]:
+        """A fresh (50,) buffer: quaternion, then (exact + bias) + std * normal per reading, with
+        the 46 values of ``normal`` from ``offset`` on."""
 
 
 @final
