@@ -80,3 +80,16 @@ def add_model_option(parser: argparse.ArgumentParser) -> None:
 def add_json_option(parser: argparse.ArgumentParser, what: str = "the result") -> None:
     """``--json FILE``: where the command writes ``what`` as strict JSON."""
     parser.add_argument("--json", default=None, help=f"write {what} as JSON to this file")
+
+
+def sensors_preset(text: str) -> str:
+    """argparse type of ``--sensors NAME``: a simulated sensor preset, one of
+    :data:`proprio_safe.sim.SENSOR_PRESETS` (``ideal``: the paper's noise model, no faults;
+    ``realistic``: every fault of a real Go1, docs/sensors.md)."""
+    from ..sim.sensors import SENSOR_PRESETS
+
+    if text not in SENSOR_PRESETS:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a sensor preset (expected one of {', '.join(SENSOR_PRESETS)})"
+        )
+    return text
