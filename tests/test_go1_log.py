@@ -84,8 +84,8 @@ def test_files_that_are_not_logs_are_rejected(tmp_path):
     path.write_bytes(MAGIC + struct.pack("<II", 1, len(header)) + header)
     with pytest.raises(LogFormatError, match="format"):
         read_log(path)
-    path.write_bytes(MAGIC + struct.pack("<II", 2, 0))
-    with pytest.raises(LogFormatError, match="version 2"):
+    path.write_bytes(MAGIC + struct.pack("<II", 99, 0))
+    with pytest.raises(LogFormatError, match="version 99"):
         read_log(path)
 
 

@@ -17,6 +17,7 @@ from .args import (
     add_scene_option,
     command_triple,
     positive_seconds,
+    sensors_preset,
 )
 
 
@@ -111,6 +112,29 @@ def load_walk_inputs(args: argparse.Namespace) -> tuple[Any, Any, Any, float]:
     return scene, config, Route.constant(command, seconds), seconds
 
 
+def load_sensors(args: argparse.Namespace) -> tuple[Any, str]:
+    """The simulated sensors of ``--sensors NAME`` or ``--sensors-file FILE`` (a TOML
+    ``[sensors]`` table: ``preset`` plus overrides, docs/sensors.md) and a label for the
+    result; the ideal preset when neither is given."""
+    from ..errors import ConfigError
+    from ..sim.sensors import SensorConfig, sensor_preset
+
+    name = getattr(args, "sensors", None)
+    path = getattr(args, "sensors_file", None)
+    if name is not None and path is not None:
+        raise UsageError("--sensors-file", "cannot be combined with --sensors (the file's "
+                         "[sensors] table names its preset)")
+    if path is not None:
+        if not Path(path).is_file():
+            raise UsageError("--sensors-file", f"{path!r}: no such file")
+        try:
+            return SensorConfig.from_toml(path), str(path)
+        except ConfigError as e:
+            raise UsageError("--sensors-file", str(e)) from None
+    name = name or "ideal"
+    return sensor_preset(name), name
+
+
 def summary(result: dict[str, Any]) -> str:
     """The text summary of a walk result (what ``walk`` and ``demo`` print)."""
     from ..experiments.walk import SETTLE_S
@@ -122,7 +146,7 @@ def summary(result: dict[str, Any]) -> str:
         [
             f"walk on {result['scene']}: {outcome}; {result['sim_time_s']:.2f} s simulated "
             f"(real-time factor {result['realtime_factor']:.1f}), state source "
-            f"{result['state_source']}",
+            f"{result['state_source']}, sensors {result.get('sensors', 'ideal')}",
             f"  command       vx {c['vx']:.3f} m/s  vy {c['vy']:.3f} m/s  wz {c['yaw_rate']:.3f} "
             f"rad/s  ({c['gait']}, body height {c['body_height']:.2f} m)",
             f"  mean (truth)  vx {v['vx']:.3f} m/s  vy {v['vy']:.3f} m/s  wz {v['wz']:.3f} rad/s  "
@@ -155,6 +179,7 @@ def run_walk_outputs(
         if path and Path(path).suffix.lower() != suffix:
             raise UsageError(arg, f"{path!r}: expected a {suffix} file name")
     scene, config, route, seconds = load_walk_inputs(args)
+    sensors, sensors_label = load_sensors(args)
     progress = ProgressBar(progress_label, seconds, quiet=quiet)
     recorder = WalkRecorder() if plot_path else None
     video = None
@@ -174,6 +199,7 @@ def run_walk_outputs(
             frame_every=video.frame_every if video is not None else 17,
             progress=progress,
             recorder=recorder,
+            sensors=sensors,
         )
     finally:
         if video is not None:
@@ -181,6 +207,7 @@ def run_walk_outputs(
     progress.finish()
     result = dict(result)
     result["config"] = config.to_dict()
+    result["sensors"] = sensors_label
     if args.route is not None:
         result["route"] = [
             {"duration": seg.duration, **dataclasses.asdict(seg.command)}
@@ -246,6 +273,12 @@ def register(subparsers: Any) -> None:
     p.add_argument("--config", default=None, help="controller configuration TOML")
     add_model_option(p)
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
+    p.add_argument("--sensors", type=sensors_preset, default=None, metavar="PRESET",
+                   help="simulated sensors: 'ideal' (the paper's noise, the default) or "
+                   "'realistic' (a real Go1's faults, docs/sensors.md)")
+    p.add_argument("--sensors-file", default=None, metavar="TOML",
+                   help="simulated sensors from the [sensors] table of a TOML file (preset "
+                   "plus overrides, [sensors.faults] for the fault magnitudes)")
     add_json_option(p, "the result (and config)")
     p.add_argument("--video", default=None, help="write an MP4 video (tracking camera) here")
     p.add_argument("--plot", default=None, help="write a PNG figure of the walk here")

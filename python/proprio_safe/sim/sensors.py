@@ -21,14 +21,15 @@ the true force.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Optional, Sequence, Tuple
+import os
+from dataclasses import dataclass, fields, replace
+from typing import Any, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
 from ..errors import ConfigError
 from ..lowlevel import NUM_LEGS, NUM_MOTORS, LowState
-from .faults import FaultInjector, SensorFaults
+from .faults import FaultInjector, SensorFaults, _read_toml
 
 #: Layout of the raw reading vector the simulator hands to :meth:`SensorModel.observe`.
 RAW_QUAT = slice(0, 4)
@@ -56,17 +57,17 @@ _RAW_IMU, _RAW_JOINTS = slice(4, 10), slice(10, 34)  # same order in the raw lay
 
 def _check_nonneg(name: str, value: float) -> None:
     if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
-        raise ValueError(f"SensorConfig.{name}: {value!r} (expected a finite number >= 0)")
+        raise ConfigError(f"SensorConfig.{name}: {value!r} (expected a finite number >= 0)")
 
 
 def _check_interval(name: str, value: Sequence[float]) -> None:
     if len(value) != 2:
-        raise ValueError(f"SensorConfig.{name}: {value!r} (expected (low, high))")
+        raise ConfigError(f"SensorConfig.{name}: {value!r} (expected (low, high))")
     lo, hi = value
     _check_nonneg(f"{name}[0]", lo)
     _check_nonneg(f"{name}[1]", hi)
     if hi < lo:
-        raise ValueError(f"SensorConfig.{name}: {value!r} (expected low <= high)")
+        raise ConfigError(f"SensorConfig.{name}: {value!r} (expected low <= high)")
 
 
 @dataclass(frozen=True)
@@ -75,9 +76,11 @@ class SensorConfig:
 
     Attributes:
         gyro_noise_std: white noise on each gyro axis, rad/s (MEMS IMU class, 0.005).
-        gyro_bias_std: std of a constant per-episode gyro bias drawn at reset, rad/s.
+        gyro_bias_std: std of a constant per-episode gyro bias drawn at reset, rad/s (0.002,
+            ~0.1 deg/s: the turn-on bias of a consumer MEMS gyro, assumed; docs/sensors.md).
         accel_noise_std: white noise on each accelerometer axis, m/s^2.
-        accel_bias_std: std of a constant per-episode accelerometer bias, m/s^2.
+        accel_bias_std: std of a constant per-episode accelerometer bias, m/s^2 (0.02, ~2 mg:
+            the same IMU class, assumed). The faults add a slow random walk to both biases.
         orientation_noise_std: small-angle white noise on the IMU quaternion, rad per axis
             (0: the onboard filter's output is taken as exact).
         joint_pos_noise_std: encoder noise, rad.
@@ -127,28 +130,74 @@ class SensorConfig:
             _check_nonneg(name, getattr(self, name))
         if not (isinstance(self.foot_force_offset, (int, float))
                 and math.isfinite(self.foot_force_offset)):
-            raise ValueError(
+            raise ConfigError(
                 f"SensorConfig.foot_force_offset: {self.foot_force_offset!r} (expected finite)"
             )
         p = self.pseudo_contact_prob
         if not (isinstance(p, (int, float)) and 0.0 <= p <= 1.0):
-            raise ValueError(f"SensorConfig.pseudo_contact_prob: {p!r} (expected 0 <= p <= 1)")
+            raise ConfigError(f"SensorConfig.pseudo_contact_prob: {p!r} (expected 0 <= p <= 1)")
         _check_interval("pseudo_contact_delay_s", self.pseudo_contact_delay_s)
         _check_interval("pseudo_contact_duration_s", self.pseudo_contact_duration_s)
         for i, window in enumerate(self.pseudo_contact_windows):
             where = f"SensorConfig.pseudo_contact_windows[{i}]"
             if len(window) != 3:
-                raise ValueError(f"{where}: {window!r} (expected (leg, t_start_s, t_end_s))")
+                raise ConfigError(f"{where}: {window!r} (expected (leg, t_start_s, t_end_s))")
             leg, t0, t1 = window
             if not (isinstance(leg, (int, np.integer)) and 0 <= leg < NUM_LEGS):
-                raise ValueError(f"{where}: leg {leg!r} (expected 0..3, order FR FL RR RL)")
+                raise ConfigError(f"{where}: leg {leg!r} (expected 0..3, order FR FL RR RL)")
             if not (math.isfinite(t0) and math.isfinite(t1) and t1 > t0):
-                raise ValueError(f"{where}: ({t0!r}, {t1!r}) (expected finite t_start < t_end)")
+                raise ConfigError(f"{where}: ({t0!r}, {t1!r}) (expected finite t_start < t_end)")
 
     @classmethod
     def realistic(cls) -> SensorConfig:
         """The default noise plus every fault of a real Go1 (:meth:`SensorFaults.realistic`)."""
         return cls(faults=SensorFaults.realistic())
+
+    @classmethod
+    def from_dict(cls, table: dict[str, Any]) -> SensorConfig:
+        """From a ``[sensors]`` TOML table: ``preset = "ideal" | "realistic"`` (default
+        ``ideal``) is the starting point, other keys override its noise fields, and a
+        ``faults`` subtable overrides the preset's fault magnitudes (keys of
+        :class:`~proprio_safe.sim.faults.SensorFaults`).
+
+        Raises:
+            ConfigError: naming an unknown key or a bad value.
+        """
+        if not isinstance(table, dict):
+            raise ConfigError(f"sensors: {table!r} (expected a table)")
+        table = dict(table)
+        base = sensor_preset(table.pop("preset", "ideal"))
+        fault_table = table.pop("faults", None)
+        known = {f.name for f in fields(cls)} - {"faults"}
+        unknown = sorted(set(table) - known)
+        if unknown:
+            raise ConfigError(f"sensors: unknown keys {unknown} (expected 'preset', 'faults' or "
+                              f"some of {sorted(known)})")
+        for key in ("pseudo_contact_delay_s", "pseudo_contact_duration_s"):
+            if key in table and isinstance(table[key], list):
+                table[key] = tuple(table[key])
+        if "pseudo_contact_windows" in table:
+            table["pseudo_contact_windows"] = tuple(tuple(w) for w in
+                                                    table["pseudo_contact_windows"])
+        faults = base.faults
+        if fault_table is not None:
+            if not isinstance(fault_table, dict):
+                raise ConfigError(f"sensors.faults: {fault_table!r} (expected a table)")
+            faults = SensorFaults.from_dict(fault_table, base=faults)
+        return replace(base, faults=faults, **table)
+
+    @classmethod
+    def from_toml(cls, path: Union[str, os.PathLike]) -> SensorConfig:
+        """From the ``[sensors]`` table of a TOML file (defaults when it has none).
+
+        Raises:
+            ConfigError: a malformed file or a bad key, naming the file and the key.
+        """
+        data = _read_toml(path)
+        try:
+            return cls.from_dict(data.get("sensors", {}))
+        except ConfigError as e:
+            raise ConfigError(f"{os.fspath(path)}: {e}") from None
 
     @classmethod
     def noiseless(cls) -> SensorConfig:

@@ -507,6 +507,11 @@ impl Controller {
         self.status.contact_estimate = est.contact;
         self.status.plane_cells = est.plane_cells;
         self.status.stale_imu_samples = est.stale_imu_samples;
+        self.status.repeated_states = self.proprio.repeated_states();
+        let force = self.proprio.estimator().force_sensors();
+        self.status.force_calibrations = force.calibrations();
+        self.status.force_offsets = *force.offsets();
+        self.status.force_gains = *force.gains();
         match self.cfg.state_source {
             StateSource::Truth => {
                 let b = supplied.ok_or(Error::InvalidConfig {

@@ -18,6 +18,10 @@ pub struct Proprioception {
     dt: f64,
     /// Foot normal forces of the previous tick, N (None right after a reset).
     last_force: Option<[f64; NUM_LEGS]>,
+    /// The previous tick's LowState fields, to detect a repeated state.
+    last_sensors: Option<SensorInput>,
+    /// Ticks whose LowState fields repeated the previous tick's bit for bit, since construction.
+    repeated_states: u64,
 }
 
 impl Proprioception {
@@ -27,6 +31,8 @@ impl Proprioception {
             estimator: StateEstimator::new(cfg)?,
             dt,
             last_force: None,
+            last_sensors: None,
+            repeated_states: 0,
         })
     }
 
@@ -35,6 +41,7 @@ impl Proprioception {
         sensors.validate()?;
         let legs = leg_kinematics(sensors);
         self.last_force = None;
+        self.last_sensors = None;
         self.estimator
             .reset(position, sensors.quaternion, &legs.map(|l| l.p_body))
     }
@@ -47,6 +54,13 @@ impl Proprioception {
         legs: &[LegKinematics; NUM_LEGS],
         scheduled_swing: &[bool; NUM_LEGS],
     ) -> Result<&EstimatorOutput> {
+        // A LowState lost on the link is handed on again by the driver: the sensor noise makes
+        // two genuine states differ in some bit, so an identical one is a repeat (its IMU part
+        // is also counted as stale by the estimator).
+        if self.last_sensors.as_ref() == Some(sensors) {
+            self.repeated_states += 1;
+        }
+        self.last_sensors = Some(*sensors);
         let rot = *sensors.orientation().to_rotation_matrix().matrix();
         let roll = self.foot_roll_velocities(sensors, &rot);
         let (shift, shift_rate) = self.compression(sensors, &rot);
@@ -66,14 +80,20 @@ impl Proprioception {
         self.estimator.step(&input)
     }
 
+    /// LowStates that repeated the previous tick's bit for bit (lost packets handed on by the
+    /// driver), since construction.
+    pub fn repeated_states(&self) -> u64 {
+        self.repeated_states
+    }
+
     /// The estimator (map, plane, state).
     pub fn estimator(&self) -> &StateEstimator {
         &self.estimator
     }
 
     /// Offsets (body frame, m) from each foot centre to where the centre of the undeformed foot
-    /// would be, c F n with c `foot_compliance`, F the normal force (force_scale x (reading -
-    /// learnt offset), >= 0)
+    /// would be, c F n with c `foot_compliance`, F the normal force (force_scale x the reading
+    /// corrected by the learnt offset and gain, >= 0)
     /// and n the last plane normal, and their rates (m/s, from the previous tick's force).
     /// A loaded foot sinks (MuJoCo: ~1.7 mm at touchdown to ~3.4 mm at 130 N) and rises again as
     /// the load comes off; the filter trusts the vertical odometry from contact onset to the
@@ -86,11 +106,13 @@ impl Proprioception {
         rot: &Matrix3<f64>,
     ) -> ([Vector3<f64>; NUM_LEGS], [Vector3<f64>; NUM_LEGS]) {
         let cfg = self.estimator.config();
-        let (offsets, _) = self.estimator.force_offsets();
+        let corrected = self
+            .estimator
+            .force_sensors()
+            .corrected(&sensors.foot_force);
         let n_body = rot.transpose() * self.estimator.output().plane.normal;
-        let force: [f64; NUM_LEGS] = std::array::from_fn(|i| {
-            ((sensors.foot_force[i] - offsets[i]) * cfg.contact.force_scale).max(0.0)
-        });
+        let force: [f64; NUM_LEGS] =
+            std::array::from_fn(|i| (corrected[i] * cfg.contact.force_scale).max(0.0));
         let last = self.last_force.unwrap_or(force);
         self.last_force = Some(force);
         let c = cfg.foot_compliance;

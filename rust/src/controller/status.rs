@@ -68,6 +68,15 @@ pub struct ControllerStatus {
     pub plane_cells: usize,
     /// Estimator: stale (repeated) IMU samples since construction.
     pub stale_imu_samples: u64,
+    /// LowStates identical to the previous tick's (a lost packet handed on again), since
+    /// construction.
+    pub repeated_states: u64,
+    /// Foot-force calibrations on the stand (known weight, four still feet) since construction.
+    pub force_calibrations: u64,
+    /// Current foot-force offsets per leg, sensor units (learnt in the air and on the stand).
+    pub force_offsets: [f64; NUM_LEGS],
+    /// Current relative foot-force gains per leg (1: nominal), from the stand.
+    pub force_gains: [f64; NUM_LEGS],
     /// Hazard found by the last search (None: none found or search off).
     pub hazard: Option<Hazard>,
     /// MPC solves with an active hazard (global CBF rows on).
@@ -138,6 +147,10 @@ impl ControllerStatus {
             contact_estimate: [true; NUM_LEGS],
             plane_cells: 0,
             stale_imu_samples: 0,
+            repeated_states: 0,
+            force_calibrations: 0,
+            force_offsets: [0.0; NUM_LEGS],
+            force_gains: [1.0; NUM_LEGS],
             hazard: None,
             hazard_solves: 0,
             torque_saturations: 0,

@@ -32,6 +32,7 @@
 //!
 //! The orientation is the IMU's (not estimated). Nothing allocates after [`StateEstimator::new`].
 
+pub mod force_calibration;
 pub mod force_offset;
 pub mod input;
 pub mod measurement;
@@ -361,6 +362,21 @@ impl StateEstimator {
         }
         let mut offsets = self.force_offsets;
         offsets.update(&input.foot_force, &distance, &input.scheduled_swing, dt);
+        // Standing still on four feet: offsets and gains from the known weight.
+        offsets.update_stand(
+            &force_calibration::StandSample {
+                reading: &input.foot_force,
+                foot_pos_body: &input.foot_pos_body,
+                foot_vel_body: &input.foot_vel_body,
+                gyro: &input.gyro,
+                rotation: &rotation,
+                ground_normal: &kf_plane.normal,
+                scheduled_swing: &input.scheduled_swing,
+                distance: &distance,
+                dt,
+            },
+            self.cfg.contact.force_scale,
+        );
         let foot_force = offsets.corrected(&input.foot_force);
         let mut contact = self.contact.clone();
         let c = contact.update(&distance, &foot_force);
@@ -483,6 +499,12 @@ impl StateEstimator {
     /// Foot-force offsets learnt in the air (sensor units per leg) and the air ticks behind them.
     pub fn force_offsets(&self) -> (&[f64; 4], u64) {
         (self.force_offsets.offsets(), self.force_offsets.updates())
+    }
+
+    /// The foot-force sensor model: offsets, gains and stand calibrations
+    /// ([`force_offset`], [`force_calibration`]).
+    pub fn force_sensors(&self) -> &force_offset::ForceOffsets {
+        &self.force_offsets
     }
 
     /// The active terrain method's map (all unknown for local slope).

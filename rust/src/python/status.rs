@@ -32,7 +32,7 @@ pub struct PyStatus {
 }
 
 /// The attribute names, in the order of `to_dict`.
-const NAMES: [&str; 46] = [
+const NAMES: [&str; 50] = [
     "state_source",
     "tick",
     "base_position",
@@ -79,6 +79,10 @@ const NAMES: [&str; 46] = [
     "mpc_fallback",
     "mpc_solution_age_s",
     "mpc_wait_time_s",
+    "repeated_states",
+    "force_calibrations",
+    "force_offsets",
+    "force_gains",
 ];
 
 impl PyStatus {
@@ -150,6 +154,10 @@ impl PyStatus {
                 .into_any(),
             "mpc_solution_age_s" => s.mpc_solution_age_s.into_pyobject(py)?.into_any(),
             "mpc_wait_time_s" => s.mpc_wait_time_s.into_pyobject(py)?.into_any(),
+            "repeated_states" => s.repeated_states.into_pyobject(py)?.into_any(),
+            "force_calibrations" => s.force_calibrations.into_pyobject(py)?.into_any(),
+            "force_offsets" => s.force_offsets.to_vec().into_pyobject(py)?,
+            "force_gains" => s.force_gains.to_vec().into_pyobject(py)?,
             other => {
                 return Err(pyo3::exceptions::PyAttributeError::new_err(
                     other.to_string(),
@@ -240,4 +248,8 @@ getters!(
     mpc_fallback,
     mpc_solution_age_s,
     mpc_wait_time_s,
+    repeated_states,
+    force_calibrations,
+    force_offsets,
+    force_gains,
 );

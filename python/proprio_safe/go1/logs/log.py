@@ -39,7 +39,11 @@ from ..protocol.wire import subfield
 
 MAGIC = b"PSGO1LOG"
 TRAILER_MAGIC = b"PSLOGEND"
-LOG_FORMAT_VERSION = 1
+LOG_FORMAT_VERSION = 2
+#: Versions :func:`read_log` reads. Version 2 added the runner's sensor-fault columns
+#: (:data:`~proprio_safe.go1.logs.records.RUNNER_FIELDS_SINCE_V2`); a version-1 runner log gets
+#: them filled (zero counters, NaN offsets and gains) so that readers see one layout.
+READABLE_VERSIONS = (1, 2)
 FORMAT_NAME = "proprio_safe.go1.log"
 
 _PREFIX = struct.Struct("<8sII")
@@ -229,6 +233,20 @@ class LogWriter:
         self.close()
 
 
+def _fill_missing_runner_fields(out: dict[str, Any], n: int) -> None:
+    """Adds the columns an older runner log lacks (records.RUNNER_FIELDS_SINCE_V2): zero
+    counters, NaN floats."""
+    from .records import RUNNER_FIELDS_SINCE_V2, RUNNER_RECORD
+
+    for name in RUNNER_FIELDS_SINCE_V2:
+        if name in out:
+            continue
+        sub, _ = subfield(RUNNER_RECORD, name)
+        base = sub.base if sub.shape else sub
+        fill = np.nan if base.kind == "f" else 0
+        out[name] = np.full((n, *sub.shape), fill, dtype=base)
+
+
 def read_log(path: str | os.PathLike[str]) -> dict[str, Any]:
     """Reads a log file.
 
@@ -241,6 +259,9 @@ def read_log(path: str | os.PathLike[str]) -> dict[str, Any]:
 
     Raises:
         LogFormatError: not a log file, unknown version or a malformed header.
+
+    A runner log of an older format version gets the columns added since (zero counters, NaN
+    floats; :data:`READABLE_VERSIONS`).
     """
     where = os.fspath(path)
     with open(where, "rb") as f:
@@ -250,8 +271,9 @@ def read_log(path: str | os.PathLike[str]) -> dict[str, Any]:
     magic, version, header_len = _PREFIX.unpack_from(data, 0)
     if magic != MAGIC:
         raise LogFormatError(f"{where}: magic {magic!r}, expected {MAGIC!r}")
-    if version != LOG_FORMAT_VERSION:
-        raise LogFormatError(f"{where}: format version {version}, expected {LOG_FORMAT_VERSION}")
+    if version not in READABLE_VERSIONS:
+        raise LogFormatError(f"{where}: format version {version}, expected one of "
+                             f"{', '.join(map(str, READABLE_VERSIONS))}")
     start = _PREFIX.size + header_len
     if start > len(data):
         raise LogFormatError(f"{where}: header of {header_len} bytes runs past the end of the file")
@@ -280,6 +302,8 @@ def read_log(path: str | os.PathLike[str]) -> dict[str, Any]:
     n = (end - start) // dtype.itemsize
     records = np.frombuffer(data, dtype, count=n, offset=start)
     out: dict[str, Any] = {name: np.array(records[name]) for name in dtype.names or ()}
+    if header.get("kind") == "runner":
+        _fill_missing_runner_fields(out, int(n))
     out["meta"] = {
         "format_version": version,
         "kind": header.get("kind"),

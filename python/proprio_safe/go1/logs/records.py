@@ -9,7 +9,7 @@ hip, thigh, calf) or leg order; "no value" is NaN for floats.
 from __future__ import annotations
 
 from enum import IntEnum
-from typing import Any, Mapping
+from typing import Any, Mapping, Tuple
 
 import numpy as np
 
@@ -88,8 +88,20 @@ RUNNER_RECORD = np.dtype(
         ("link_stale", "<u4", ()),
         ("link_duplicated", "<u4", ()),
         ("link_lost", "<u4", ()),
+        # Sensor-fault counters of the controller (since its reset) and the foot-force model
+        # (format version 2; absent from version-1 logs).
+        ("stale_imu_samples", "<u4", ()),
+        ("repeated_states", "<u4", ()),
+        ("force_calibrations", "<u4", ()),
+        ("force_offsets", "<f4", (L,)),
+        ("force_gains", "<f4", (L,)),
     ]
 )
+
+#: RUNNER_RECORD fields added by log format version 2 (a version-1 runner log has all the
+#: others): :func:`~proprio_safe.go1.logs.log.read_log` fills them for an old log.
+RUNNER_FIELDS_SINCE_V2 = ("stale_imu_samples", "repeated_states", "force_calibrations",
+                          "force_offsets", "force_gains")
 
 #: One Go1Emulator tick (includes ground truth: the emulator log is for scoring only).
 EMULATOR_RECORD = np.dtype(
@@ -126,6 +138,10 @@ STATUS_FIELDS: Mapping[str, str] = {
 OPTIONAL_STATUS_FIELDS: Mapping[str, str] = {
     "mpc_solution_age_s": "mpc_solution_age_s",
 }
+#: The sensor-fault counters and the foot-force model: logged when the controller reports them
+#: (zero counters, NaN offsets and gains otherwise); never counted as missing.
+FAULT_STATUS_FIELDS: Tuple[str, ...] = RUNNER_FIELDS_SINCE_V2
+_FAULT_COUNTERS = ("stale_imu_samples", "repeated_states", "force_calibrations")
 _FLOAT_STATUS = tuple(
     log
     for log in (*STATUS_FIELDS.values(), *OPTIONAL_STATUS_FIELDS.values())
@@ -173,6 +189,7 @@ def fill_status(row: np.void, status: Mapping[str, Any] | None, missing: set[str
     if status is None:
         for name in _FLOAT_STATUS:
             row[name] = np.nan
+        fill_fault_status(row, None)
         return
     for key, name in STATUS_FIELDS.items():
         value = status.get(key)
@@ -185,6 +202,18 @@ def fill_status(row: np.void, status: Mapping[str, Any] | None, missing: set[str
     for key, name in OPTIONAL_STATUS_FIELDS.items():
         value = status.get(key)
         row[name] = np.nan if value is None else value
+    fill_fault_status(row, status)
+
+
+def fill_fault_status(row: np.void, status: Mapping[str, Any] | None) -> None:
+    """Writes the fault counters (saturating at 2**32 - 1; 0 when not reported) and the
+    foot-force offsets and gains (NaN when not reported)."""
+    for name in FAULT_STATUS_FIELDS:
+        value = None if status is None else status.get(name)
+        if name in _FAULT_COUNTERS:
+            row[name] = 0 if value is None else min(int(value), 2**32 - 1)
+        else:
+            row[name] = np.nan if value is None else value
 
 
 def fill_link(row: np.void, c: LinkCounters) -> None:

@@ -11,13 +11,17 @@ float32 columns.
 from __future__ import annotations
 
 import math
+import struct
 from functools import partial
 from typing import Any, Callable, Mapping, Protocol
 
 import numpy as np
 
 from .columns import field_block
-from .records import RUNNER_RECORD, fill_status
+from .records import RUNNER_RECORD, fill_fault_status, fill_status
+
+_COUNTERS = struct.Struct("<3I")  # stale_imu_samples, repeated_states, force_calibrations
+_CAP = 2**32 - 1
 
 
 class StatusSource(Protocol):
@@ -46,6 +50,10 @@ class StatusColumns:
         self._times = field_block(buffer, RUNNER_RECORD, "last_solve_time_s",
                                   "mpc_solution_age_s")
         self._solves = field_block(buffer, RUNNER_RECORD, "mpc_solves", "mpc_solves")
+        self._buffer = buffer
+        self._counters_at = RUNNER_RECORD.fields["stale_imu_samples"][1]
+        force = field_block(buffer, RUNNER_RECORD, "force_offsets", "force_gains")
+        self._force_offsets, self._force_gains = force[:4], force[4:]
         self.missing: set[str] = set()
 
     def read(self, controller: StatusSource) -> None:
@@ -72,6 +80,12 @@ class StatusColumns:
             age = get("mpc_solution_age_s")
             self._times[0] = get("last_solve_time_s")
             self._times[1] = math.nan if age is None else age
+            _COUNTERS.pack_into(self._buffer, self._counters_at,
+                                min(get("stale_imu_samples"), _CAP),
+                                min(get("repeated_states"), _CAP),
+                                min(get("force_calibrations"), _CAP))
+            self._force_offsets[:] = get("force_offsets")
+            self._force_gains[:] = get("force_gains")
         except (KeyError, AttributeError, TypeError, ValueError):  # missing or mis-shaped
             self.clear()
             fill_status(self._row, st if isinstance(st, Mapping) else st.to_dict(), self.missing)
@@ -84,3 +98,4 @@ class StatusColumns:
         self._forces[...] = np.nan
         self._times[:] = np.nan
         self._solves[0] = 0
+        fill_fault_status(self._row, None)
