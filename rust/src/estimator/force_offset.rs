@@ -15,10 +15,12 @@
 //! model's `force_scale`, g a relative gain, 1 nominal); the corrected reading handed to contact
 //! estimation is (r - o) / g, in the nominal sensor units. The air gives o only; the stand, with
 //! the robot's known weight on four still feet ([`super::force_calibration`]), gives a second
-//! point (F_i, r_i) per leg: g = s (r - o) / F for a leg whose offset the air has refreshed since
-//! the last calibration (at least `MIN_AIR_TICKS`), else o = r - g F / s with the gain kept
-//! (at start-up, before the first swing). Gains are clamped to [`GAIN_MIN`, `GAIN_MAX`]: a
-//! reading outside that is a broken sensor, not a gain.
+//! point (F_i, r_i) per leg: g = s (r - o) / F for a leg whose offset the air has measured (at
+//! least `MIN_AIR_TICKS` since the stand last set it), else o = r - g F / s with the gain kept
+//! (at start-up, before the first swing). A long stand recalibrates every window, so the last
+//! gain is the one of the most settled load distribution. Gains are clamped to [`GAIN_MIN`, `GAIN_MAX`]: a
+//! reading outside that is a broken sensor, not a gain. A leg whose static load is below
+//! `MIN_GAIN_LOAD_N` keeps its gain (the load's model error would dominate).
 
 /// Swing time before a foot's reading is taken as its offset, s (the unloading transient of
 /// lift-off is over within ~20 ms in MuJoCo).
@@ -28,11 +30,14 @@ pub const AIR_DISTANCE_M: f64 = 0.02;
 /// Time constant of the offset filter, s.
 pub const TAU_S: f64 = 0.3;
 
-/// Air ticks since the last calibration from which a leg's offset counts as measured, 50 ms.
+/// Air ticks since the stand last set a leg's offset from which it counts as measured, 50 ms.
 pub const MIN_AIR_TICKS: u32 = 25;
 /// Accepted range of a calibrated gain.
 pub const GAIN_MIN: f64 = 0.5;
 pub const GAIN_MAX: f64 = 2.0;
+/// Smallest static load that calibrates a gain, N: the load's model error (CoM of the home pose,
+/// minimum-norm split, ~1 N) would be a large part of a smaller one.
+pub const MIN_GAIN_LOAD_N: f64 = 15.0;
 
 /// Per-leg offsets, gains and swing times.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -41,7 +46,7 @@ pub struct ForceOffsets {
     gain: [f64; 4],
     swing_age: [f64; 4],
     updates: u64,
-    /// Air updates per leg since the last calibration.
+    /// Air updates per leg since the stand last set the offset.
     air_ticks: [u32; 4],
     /// Air updates per leg since construction.
     air_total: [u32; 4],
@@ -145,14 +150,19 @@ impl ForceOffsets {
         for leg in 0..4 {
             let (r, load) = (window.reading[leg], window.load[leg]);
             if self.air_ticks[leg] >= MIN_AIR_TICKS {
+                if load < MIN_GAIN_LOAD_N {
+                    continue;
+                }
                 let g = force_scale * (r - self.offset[leg]) / load;
                 if g.is_finite() {
                     self.gain[leg] = g.clamp(GAIN_MIN, GAIN_MAX);
                 }
             } else {
+                // The stand now defines the offset; the air must measure it again before it
+                // can anchor a gain.
                 self.offset[leg] = r - self.gain[leg] * load / force_scale;
+                self.air_ticks[leg] = 0;
             }
-            self.air_ticks[leg] = 0;
         }
         self.calibrations += 1;
     }
