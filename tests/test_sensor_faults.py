@@ -214,3 +214,83 @@ def test_realistic_estimates_stay_within_1_5x_of_the_ideal_ones(preset_walks):
     acc_i = ideal["estimation"]["contact_accuracy"]
     acc_r = real["estimation"]["contact_accuracy"]
     assert acc_r >= acc_i - 0.03, (acc_r, acc_i)
+
+
+# --- the onboard runner's log records carry the fault counters -----------------------------
+
+
+def test_runner_log_records_carry_the_fault_counters_and_the_force_model_of_the_status():
+    from proprio_safe.go1.logs.records import RUNNER_RECORD
+    from proprio_safe.go1.logs.runner_row import RunnerRow
+
+    faults = SensorFaults(imu_stale_prob=0.05, lost_state_prob=0.05, foot_force_offset_std=20.0)
+    _, ctl, _ = _walk(faults, phases=((STAND, 0.6),))
+    st = ctl.status()
+    assert st.stale_imu_samples > 0 and st.repeated_states > 0 and st.force_calibrations > 0
+    row = RunnerRow()
+    row.status.read(ctl)
+    rec = np.frombuffer(bytes(row.buffer), RUNNER_RECORD)[0]
+    assert rec["stale_imu_samples"] == st.stale_imu_samples
+    assert rec["repeated_states"] == st.repeated_states
+    assert rec["force_calibrations"] == st.force_calibrations
+    np.testing.assert_allclose(rec["force_offsets"], st.force_offsets, rtol=1e-6)
+    np.testing.assert_allclose(rec["force_gains"], st.force_gains, rtol=1e-6)
+    row.status.clear()  # a tick without a status: zero counters, NaN force model
+    rec = np.frombuffer(bytes(row.buffer), RUNNER_RECORD)[0]
+    assert rec["repeated_states"] == 0 and np.isnan(rec["force_gains"]).all()
+    # A status without the fault fields (an older controller, a test double): the same.
+    row.status.read(type("Old", (), {"status": lambda self: {"mpc_solves": 3}})())
+    rec = np.frombuffer(bytes(row.buffer), RUNNER_RECORD)[0]
+    assert rec["stale_imu_samples"] == 0 and np.isnan(rec["force_offsets"]).all()
+
+
+def test_a_version_1_runner_log_is_still_read_with_the_fault_columns_filled(tmp_path):
+    import struct
+
+    from proprio_safe.go1.logs.log import MAGIC, LogWriter, read_log
+    from proprio_safe.go1.logs.records import RUNNER_FIELDS_SINCE_V2, RUNNER_RECORD
+
+    v1 = np.dtype([(n, RUNNER_RECORD.fields[n][0]) for n in RUNNER_RECORD.names
+                   if n not in RUNNER_FIELDS_SINCE_V2])
+    path = tmp_path / "old.log"
+    with LogWriter(path, v1, kind="runner") as w:
+        rec = np.zeros(1, v1)
+        for k in range(3):
+            rec["loop_tick"] = k
+            w.append(rec.tobytes())
+    data = bytearray(path.read_bytes())
+    struct.pack_into("<I", data, len(MAGIC), 1)  # what a version-1 writer wrote
+    path.write_bytes(bytes(data))
+    log = read_log(path)
+    assert log["meta"]["format_version"] == 1 and log["meta"]["records"] == 3
+    np.testing.assert_array_equal(log["loop_tick"], [0, 1, 2])
+    assert (log["stale_imu_samples"] == 0).all() and log["force_gains"].shape == (3, 4)
+    assert np.isnan(log["force_gains"]).all()
+
+
+# --- command line ----------------------------------------------------------------------------
+
+
+def test_walk_takes_a_sensor_preset_or_a_sensors_toml_and_names_a_bad_one(tmp_path, capsys):
+    from proprio_safe.cli import build_parser
+    from proprio_safe.cli.args import UsageError
+    from proprio_safe.cli.walk import load_sensors
+
+    parser = build_parser()
+    args = parser.parse_args(["walk", "--sensors", "realistic"])
+    assert load_sensors(args) == (SensorConfig.realistic(), "realistic")
+    assert load_sensors(parser.parse_args(["walk"]))[1] == "ideal"
+    with pytest.raises(SystemExit):
+        parser.parse_args(["walk", "--sensors", "noisy"])
+    assert "--sensors: 'noisy' is not a sensor preset (expected one of ideal, realistic)" in (
+        capsys.readouterr().err)
+    p = tmp_path / "s.toml"
+    p.write_text('[sensors]\npreset = "realistic"\n[sensors.faults]\nimu_stale_prob = 0.0\n')
+    sensors, label = load_sensors(parser.parse_args(["walk", "--sensors-file", str(p)]))
+    assert sensors.faults.imu_stale_prob == 0.0 and sensors.faults.lost_state_prob > 0
+    assert label == str(p)
+    p.write_text('[sensors]\nprest = "realistic"\n')
+    with pytest.raises(UsageError, match="--sensors-file: .*unknown keys.*prest"):
+        load_sensors(parser.parse_args(["walk", "--sensors-file", str(p)]))
+    with pytest.raises(UsageError, match="cannot be combined"):
+        load_sensors(parser.parse_args(["walk", "--sensors", "ideal", "--sensors-file", str(p)]))

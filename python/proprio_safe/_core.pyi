@@ -472,6 +472,20 @@ class Status:
     def mpc_solution_age_s(self) -> Optional[float]: ...
     @property
     def mpc_wait_time_s(self) -> float: ...
+    @property
+    def repeated_states(self) -> int:
+        """LowStates identical to the previous tick's bit for bit (a lost packet handed on
+        again by the driver) since construction."""
+    @property
+    def force_calibrations(self) -> int:
+        """Foot-force calibrations on the stand (known weight, four still feet) since
+        construction."""
+    @property
+    def force_offsets(self) -> list[float]:
+        """Current foot-force offset per leg, sensor units (air and stand)."""
+    @property
+    def force_gains(self) -> list[float]:
+        """Current relative foot-force gain per leg (1: nominal), from the stand."""
     def to_dict(self) -> dict[str, Any]:
         """Every attribute in one dict (for logs)."""
 

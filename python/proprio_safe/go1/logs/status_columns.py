@@ -17,6 +17,7 @@ from typing import Any, Callable, Mapping, Protocol
 
 import numpy as np
 
+from ..protocol.wire import subfield
 from .columns import field_block
 from .records import RUNNER_RECORD, fill_fault_status, fill_status
 
@@ -51,7 +52,7 @@ class StatusColumns:
                                   "mpc_solution_age_s")
         self._solves = field_block(buffer, RUNNER_RECORD, "mpc_solves", "mpc_solves")
         self._buffer = buffer
-        self._counters_at = RUNNER_RECORD.fields["stale_imu_samples"][1]
+        self._counters_at = subfield(RUNNER_RECORD, "stale_imu_samples")[1]
         force = field_block(buffer, RUNNER_RECORD, "force_offsets", "force_gains")
         self._force_offsets, self._force_gains = force[:4], force[4:]
         self.missing: set[str] = set()
