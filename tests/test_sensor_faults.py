@@ -242,6 +242,11 @@ def test_runner_log_records_carry_the_fault_counters_and_the_force_model_of_the_
     row.status.read(type("Old", (), {"status": lambda self: {"mpc_solves": 3}})())
     rec = np.frombuffer(bytes(row.buffer), RUNNER_RECORD)[0]
     assert rec["stale_imu_samples"] == 0 and np.isnan(rec["force_offsets"]).all()
+    # A counter beyond uint32 saturates.
+    full = dict(st.to_dict(), stale_imu_samples=2**40)
+    row.status.read(type("Big", (), {"status": lambda self: full})())
+    rec = np.frombuffer(bytes(row.buffer), RUNNER_RECORD)[0]
+    assert rec["stale_imu_samples"] == 2**32 - 1 and rec["repeated_states"] == st.repeated_states
 
 
 def test_a_version_1_runner_log_is_still_read_with_the_fault_columns_filled(tmp_path):

@@ -22,7 +22,6 @@ from .columns import field_block
 from .records import RUNNER_RECORD, fill_fault_status, fill_status
 
 _COUNTERS = struct.Struct("<3I")  # stale_imu_samples, repeated_states, force_calibrations
-_CAP = 2**32 - 1
 
 
 class StatusSource(Protocol):
@@ -53,8 +52,7 @@ class StatusColumns:
         self._solves = field_block(buffer, RUNNER_RECORD, "mpc_solves", "mpc_solves")
         self._buffer = buffer
         self._counters_at = subfield(RUNNER_RECORD, "stale_imu_samples")[1]
-        force = field_block(buffer, RUNNER_RECORD, "force_offsets", "force_gains")
-        self._force_offsets, self._force_gains = force[:4], force[4:]
+        self._force = field_block(buffer, RUNNER_RECORD, "force_offsets", "force_gains")
         self.missing: set[str] = set()
 
     def read(self, controller: StatusSource) -> None:
@@ -81,13 +79,13 @@ class StatusColumns:
             age = get("mpc_solution_age_s")
             self._times[0] = get("last_solve_time_s")
             self._times[1] = math.nan if age is None else age
-            _COUNTERS.pack_into(self._buffer, self._counters_at,
-                                min(get("stale_imu_samples"), _CAP),
-                                min(get("repeated_states"), _CAP),
-                                min(get("force_calibrations"), _CAP))
-            self._force_offsets[:] = get("force_offsets")
-            self._force_gains[:] = get("force_gains")
-        except (KeyError, AttributeError, TypeError, ValueError):  # missing or mis-shaped
+            # A counter beyond uint32 (99 days of events at 500 Hz) fails the pack: the slow
+            # path below saturates it.
+            _COUNTERS.pack_into(self._buffer, self._counters_at, get("stale_imu_samples"),
+                                get("repeated_states"), get("force_calibrations"))
+            self._force[:] = get("force_offsets") + get("force_gains")
+        except (KeyError, AttributeError, TypeError, ValueError, struct.error):
+            # missing or mis-shaped
             self.clear()
             fill_status(self._row, st if isinstance(st, Mapping) else st.to_dict(), self.missing)
 
