@@ -5,7 +5,8 @@ The columns are those of :data:`~proprio_safe.go1.logs.records.STATUS_FIELDS` an
 :data:`~proprio_safe.go1.logs.records.OPTIONAL_STATUS_FIELDS` in a
 :data:`~proprio_safe.go1.logs.records.RUNNER_RECORD` buffer. The status is read once per
 logged WALK tick; the estimate block (position, velocity, rpy, plane) is written as one run of
-float32 columns.
+float32 columns. The fault counters are read every tick; the foot-force offsets and gains,
+which move slowly, every :data:`FORCE_EVERY` ticks.
 """
 
 from __future__ import annotations
@@ -22,6 +23,9 @@ from .columns import field_block
 from .records import RUNNER_RECORD, fill_fault_status, fill_status
 
 _COUNTERS = struct.Struct("<3I")  # stale_imu_samples, repeated_states, force_calibrations
+#: Reads between two refreshes of the foot-force offsets and gains (10: 50 Hz at 500 Hz); the
+#: fault counters are read every tick.
+FORCE_EVERY = 10
 
 
 class StatusSource(Protocol):
@@ -53,6 +57,8 @@ class StatusColumns:
         self._buffer = buffer
         self._counters_at = subfield(RUNNER_RECORD, "stale_imu_samples")[1]
         self._force = field_block(buffer, RUNNER_RECORD, "force_offsets", "force_gains")
+        self._force[:] = np.nan
+        self._reads = FORCE_EVERY - 1  # the first read refreshes
         self.missing: set[str] = set()
 
     def read(self, controller: StatusSource) -> None:
@@ -83,7 +89,12 @@ class StatusColumns:
             # path below saturates it.
             _COUNTERS.pack_into(self._buffer, self._counters_at, get("stale_imu_samples"),
                                 get("repeated_states"), get("force_calibrations"))
-            self._force[:] = get("force_offsets") + get("force_gains")
+            # The force model moves slowly (air filter 0.3 s, stand windows 0.3 s): refreshed
+            # every FORCE_EVERY reads, the record keeps the last values in between.
+            self._reads += 1
+            if self._reads >= FORCE_EVERY:
+                self._reads = 0
+                self._force[:] = get("force_offsets") + get("force_gains")
         except (KeyError, AttributeError, TypeError, ValueError, struct.error):
             # missing or mis-shaped
             self.clear()
@@ -98,3 +109,4 @@ class StatusColumns:
         self._times[:] = np.nan
         self._solves[0] = 0
         fill_fault_status(self._row, None)
+        self._reads = FORCE_EVERY - 1
