@@ -20,7 +20,7 @@ import numpy as np
 
 from ..protocol.wire import subfield
 from .columns import field_block
-from .records import RUNNER_RECORD, fill_fault_status, fill_status
+from .records import RUNNER_RECORD, fill_status
 
 _COUNTERS = struct.Struct("<3I")  # stale_imu_samples, repeated_states, force_calibrations
 #: Reads between two refreshes of the foot-force offsets and gains (10: 50 Hz at 500 Hz); the
@@ -108,5 +108,6 @@ class StatusColumns:
         self._forces[...] = np.nan
         self._times[:] = np.nan
         self._solves[0] = 0
-        fill_fault_status(self._row, None)
+        _COUNTERS.pack_into(self._buffer, self._counters_at, 0, 0, 0)
+        self._force[:] = np.nan
         self._reads = FORCE_EVERY - 1
