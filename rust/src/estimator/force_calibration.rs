@@ -151,9 +151,9 @@ impl StandCalibrator {
             self.restart();
             return None;
         };
-        for leg in 0..4 {
+        for (leg, load) in loads.iter().enumerate() {
             self.sum_reading[leg] += s.reading[leg];
-            self.sum_load[leg] += loads[leg];
+            self.sum_load[leg] += load;
         }
         self.ticks += 1;
         if self.still_s < SETTLE_S + WINDOW_S {

@@ -196,8 +196,8 @@ mod tests {
             f.update(&o, &[0.05; 4], &[true; 4], 0.002);
         }
         f.calibrate(&window, 1.0);
-        for leg in 0..4 {
-            assert!((f.gains()[leg] - g[leg]).abs() < 2e-2, "{:?}", f.gains());
+        for (got, want) in f.gains().iter().zip(&g) {
+            assert!((got - want).abs() < 2e-2, "{:?}", f.gains());
         }
         let c = f.corrected(&std::array::from_fn(|i| o[i] + g[i] * 50.0));
         assert!(c.iter().all(|v| (v - 50.0).abs() < 1.0), "{c:?}");
