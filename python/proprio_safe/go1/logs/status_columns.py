@@ -5,19 +5,27 @@ The columns are those of :data:`~proprio_safe.go1.logs.records.STATUS_FIELDS` an
 :data:`~proprio_safe.go1.logs.records.OPTIONAL_STATUS_FIELDS` in a
 :data:`~proprio_safe.go1.logs.records.RUNNER_RECORD` buffer. The status is read once per
 logged WALK tick; the estimate block (position, velocity, rpy, plane) is written as one run of
-float32 columns.
+float32 columns. The fault counters are read every tick; the foot-force offsets and gains,
+which move slowly, every :data:`FORCE_EVERY` ticks.
 """
 
 from __future__ import annotations
 
 import math
+import struct
 from functools import partial
 from typing import Any, Callable, Mapping, Protocol
 
 import numpy as np
 
+from ..protocol.wire import subfield
 from .columns import field_block
 from .records import RUNNER_RECORD, fill_status
+
+_COUNTERS = struct.Struct("<3I")  # stale_imu_samples, repeated_states, force_calibrations
+#: Reads between two refreshes of the foot-force offsets and gains (10: 50 Hz at 500 Hz); the
+#: fault counters are read every tick.
+FORCE_EVERY = 10
 
 
 class StatusSource(Protocol):
@@ -46,6 +54,11 @@ class StatusColumns:
         self._times = field_block(buffer, RUNNER_RECORD, "last_solve_time_s",
                                   "mpc_solution_age_s")
         self._solves = field_block(buffer, RUNNER_RECORD, "mpc_solves", "mpc_solves")
+        self._buffer = buffer
+        self._counters_at = subfield(RUNNER_RECORD, "stale_imu_samples")[1]
+        self._force = field_block(buffer, RUNNER_RECORD, "force_offsets", "force_gains")
+        self._force[:] = np.nan
+        self._reads = FORCE_EVERY - 1  # the first read refreshes
         self.missing: set[str] = set()
 
     def read(self, controller: StatusSource) -> None:
@@ -72,7 +85,18 @@ class StatusColumns:
             age = get("mpc_solution_age_s")
             self._times[0] = get("last_solve_time_s")
             self._times[1] = math.nan if age is None else age
-        except (KeyError, AttributeError, TypeError, ValueError):  # missing or mis-shaped
+            # A counter beyond uint32 (99 days of events at 500 Hz) fails the pack: the slow
+            # path below saturates it.
+            _COUNTERS.pack_into(self._buffer, self._counters_at, get("stale_imu_samples"),
+                                get("repeated_states"), get("force_calibrations"))
+            # The force model moves slowly (air filter 0.3 s, stand windows 0.3 s): refreshed
+            # every FORCE_EVERY reads, the record keeps the last values in between.
+            self._reads += 1
+            if self._reads >= FORCE_EVERY:
+                self._reads = 0
+                self._force[:] = get("force_offsets") + get("force_gains")
+        except (KeyError, AttributeError, TypeError, ValueError, struct.error):
+            # missing or mis-shaped
             self.clear()
             fill_status(self._row, st if isinstance(st, Mapping) else st.to_dict(), self.missing)
 
@@ -84,3 +108,6 @@ class StatusColumns:
         self._forces[...] = np.nan
         self._times[:] = np.nan
         self._solves[0] = 0
+        _COUNTERS.pack_into(self._buffer, self._counters_at, 0, 0, 0)
+        self._force[:] = np.nan
+        self._reads = FORCE_EVERY - 1
