@@ -28,7 +28,8 @@ from proprio_safe.jsonio import write_json
 from proprio_safe.mpc_reference import MpcParams, build_qp, random_problem, solve_qp
 
 RUST_FORMULATIONS = ("full", "sparse", "condensed")
-"""Rust formulations benchmarked (``_core.Mpc(formulation=...)``); ratios are to "rust full"."""
+"""Rust formulations benchmarked (``_core.Mpc({"mpc": {"formulation": ...}})``); ratios are to
+"rust full"."""
 
 BACKENDS = {
     "ref clarabel": ("clarabel", {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "tol_feas": 1e-7}),
@@ -51,14 +52,14 @@ def main() -> None:
     parser.add_argument("--json", type=Path, default=Path("target/bench/bench_mpc.json"))
     args = parser.parse_args()
 
-    params = MpcParams.from_config(_core.Mpc().config)
+    params = MpcParams.of(_core.Mpc())
     rng = np.random.default_rng(0)
     problems = [random_problem(rng, params) for _ in range(args.instances)]
     warm = [random_problem(np.random.default_rng(1), params) for _ in range(40)]
 
     # "call" is the Python call (conversions + update + solve); "solve" is the update + solve
     # time the Rust core measures itself. The formulations alternate instance by instance.
-    mpcs = {f"rust {f}": _core.Mpc(formulation=f) for f in RUST_FORMULATIONS}
+    mpcs = {f"rust {f}": _core.Mpc({"mpc": {"formulation": f}}) for f in RUST_FORMULATIONS}
     for p in warm + problems[:40]:  # warm-up, and every pattern's solver built
         for mpc in mpcs.values():
             mpc.solve(**p.solve_kwargs())

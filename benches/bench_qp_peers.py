@@ -443,7 +443,7 @@ def run(instances: list[Instance], peers: list[Peer], warmup: int = 3) -> dict:
     """Solves every instance with the Rust core, then (interleaved, so load drifts hit all
     alike) with each available peer; returns the per-solver rows and the per-instance records."""
     mpc = _core.Mpc()
-    horizon = int(mpc.config["horizon"])
+    horizon = int(mpc.config()["mpc"]["horizon"])
     for inst in instances[:warmup]:
         mpc.solve(**inst.problem.solve_kwargs())
     unavailable = {p.name: availability(p) for p in peers}
@@ -640,7 +640,7 @@ def main() -> None:
     if args.instances < 1:
         parser.error(f"--instances: got {args.instances}, expected >= 1")
 
-    params = MpcParams.from_config(_core.Mpc().config)
+    params = MpcParams.of(_core.Mpc())
     instances = make_instances(args.instances, args.seed, params)
     t0 = time.perf_counter()
     result = run(instances, [PEERS[s] for s in names])

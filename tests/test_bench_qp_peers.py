@@ -31,13 +31,13 @@ INSTANCES = (1, 3)
 def solved() -> list[tuple[dict, dict, object]]:
     """(Rust output, raw qp_data, converted QP) for the two test instances."""
     mpc = _core.Mpc()
-    params = bench.MpcParams.from_config(mpc.config)
+    params = bench.MpcParams.of(mpc)
     instances = bench.make_instances(4, 0, params)
     out = []
     for i in INSTANCES:
         res = mpc.solve(**instances[i].problem.solve_kwargs())
         raw = mpc.qp_data()
-        out.append((res, raw, bench.convert_qp(raw, int(mpc.config["horizon"]))))
+        out.append((res, raw, bench.convert_qp(raw, int(mpc.config()["mpc"]["horizon"]))))
     return out
 
 
@@ -118,7 +118,7 @@ def test_walk_support_keeps_three_feet_down_and_trot_pairs_diagonals():
 
 
 def test_run_reports_agreement_and_a_fastest_peer_verdict():
-    params = bench.MpcParams.from_config(_core.Mpc().config)
+    params = bench.MpcParams.of(_core.Mpc())
     result = bench.run(bench.make_instances(2, 0, params), [bench.PEERS["clarabel"]], warmup=1)
     rows = result["rows"]
     assert rows["rust"]["agree"] == 2 and rows["clarabel"]["agree"] == 2

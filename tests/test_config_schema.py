@@ -2,18 +2,22 @@
 round-trips TOML -> Python -> Rust -> Python, unknown keys fail the same way on every path, and
 the values that used to disagree between the copies are settled (docs/configuration.md)."""
 
+import ast
 import dataclasses
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from proprio_safe import _core, errors
+from proprio_safe import config as config_module
 from proprio_safe.config import (
     SECTIONS,
     ConfigError,
     ControllerConfig,
+    MpcConfig,
     config_from_dict,
     load_config,
     schema,
@@ -54,6 +58,26 @@ def test_python_dataclasses_have_the_cores_keys_and_defaults():
         for key, spec in SCHEMA[table].items():
             assert getattr(_section(cfg, table), key) == spec["default"], f"{table}.{key}"
     assert _core.normalize_config(cfg.to_dict()) == _core.normalize_config()
+
+
+def test_the_python_tables_state_no_default_of_their_own():
+    """Every field of a configuration table is declared ``= _CORE`` (the core's default) or is
+    a sub-table: no number, name or flag of the schema is written again in Python."""
+    tree = ast.parse(Path(config_module.__file__).read_text())
+    tables = {}
+    for node in tree.body:
+        if isinstance(node, ast.ClassDef) and any(
+            isinstance(b, ast.Name) and b.id == "_Table" for b in node.bases
+        ):
+            tables[node.name] = [s for s in node.body if isinstance(s, ast.AnnAssign)]
+    expected = {cls.__name__ for cls in SECTIONS.values()} | {"ControllerConfig"}
+    assert set(tables) == expected
+    for name, rows in tables.items():
+        for row in rows:
+            v = row.value
+            core = isinstance(v, ast.Name) and v.id == "_CORE"
+            sub_table = isinstance(v, ast.Call) and ast.unparse(v.func) == "field"
+            assert core or sub_table, f"{name}.{ast.unparse(row.target)} = {ast.unparse(v)}"
 
 
 def _changed_values(table, key):
@@ -115,6 +139,11 @@ def test_an_unknown_key_gives_the_same_named_error_on_every_path(tmp_path):
         "_core.normalize_config": lambda: _core.normalize_config(data),
         "_core.Controller": lambda: _core.Controller(data),
         "_core.Proprioception": lambda: _core.Proprioception(data),
+        "_core.Mpc": lambda: _core.Mpc(data),
+        "_core.Estimator": lambda: _core.Estimator(data),
+        "_core.TerrainMap": lambda: _core.TerrainMap(data),
+        "MpcConfig constructor": lambda: MpcConfig(horizn=3),
+        "dataclasses.replace": lambda: dataclasses.replace(MpcConfig(), horizn=3),
     }
     for name, call in paths.items():
         with pytest.raises(errors.ConfigError) as info:
@@ -122,12 +151,17 @@ def test_an_unknown_key_gives_the_same_named_error_on_every_path(tmp_path):
         assert UNKNOWN in str(info.value), name
     with pytest.raises(ConfigError, match=r"^fast_mode: unknown key \(expected one of"):
         ControllerConfig().replace(fast_mode=True)
+    with pytest.raises(ConfigError, match=r"^fast_mode: unknown key \(expected one of"):
+        ControllerConfig(fast_mode=True)
+    for table, cls in SECTIONS.items():
+        with pytest.raises(ConfigError, match=rf"^{table}\.nope: unknown key \(expected one of"):
+            cls(nope=1)
 
 
 def test_max_iter_is_100_everywhere_the_value_the_walks_ran_with():
     assert ControllerConfig().mpc.max_iter == 100
     assert SCHEMA["mpc"]["max_iter"]["default"] == 100
-    assert _core.Mpc().config["max_iter"] == 100
+    assert _core.Mpc().config()["mpc"]["max_iter"] == 100
 
 
 def test_horizon_bounds_are_the_solvers_1_to_200_on_every_path():
@@ -135,8 +169,8 @@ def test_horizon_bounds_are_the_solvers_1_to_200_on_every_path():
     for bad in (0, 201):
         with pytest.raises(ConfigError, match=r"mpc\.horizon: value .* is outside \[1, 200\]"):
             ControllerConfig.from_dict({"mpc": {"horizon": bad}})
-    with pytest.raises(errors.InputError, match="mpc.horizon"):
-        _core.Mpc(horizon=201)
+    with pytest.raises(ConfigError, match=r"mpc\.horizon: value 201 is outside \[1, 200\]"):
+        _core.Mpc({"mpc": {"horizon": 201}})
 
 
 def test_mu_bounds_are_0_to_3_on_every_path():
@@ -144,8 +178,8 @@ def test_mu_bounds_are_0_to_3_on_every_path():
     for bad in (0.0, 3.5):
         with pytest.raises(ConfigError, match=r"mpc\.mu: value .* is outside \(0, 3\]"):
             ControllerConfig.from_dict({"mpc": {"mu": bad}})
-    with pytest.raises(ValueError, match="mpc.mu"):
-        _core.Mpc(mu=3.5)
+    with pytest.raises(ConfigError, match=r"mpc\.mu: value 3\.5 is outside \(0, 3\]"):
+        _core.Mpc({"mpc": {"mu": 3.5}})
 
 
 def test_duty_range_is_the_gait_schedulers_for_every_gait():
@@ -179,9 +213,9 @@ def test_renamed_keys_reach_their_places_in_the_core():
 def test_mpc_mass_and_inertia_default_to_the_robot_models_composite():
     mass, _, inertia = _core.composite_inertia(np.tile([0.0, 0.9, -1.8], 4))
     assert ControllerConfig().mass == mass == pytest.approx(13.100, abs=5e-4)
-    mpc = _core.Mpc().config
-    assert mpc["mass"] == mass
-    np.testing.assert_array_equal(np.asarray(mpc["inertia"]), inertia)
+    mpc = _core.Mpc()
+    assert mpc.config()["mass"] == mass
+    np.testing.assert_array_equal(mpc.inertia, inertia)
 
 
 def test_exception_classes_share_the_package_base_and_keep_value_error():

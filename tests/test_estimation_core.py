@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from proprio_safe import _core
+from proprio_safe.errors import ConfigError
 
 FOOT_OFFSETS = np.array([[0.19, -0.13], [0.19, 0.13], [-0.19, -0.13], [-0.19, 0.13]])
 PHASE = np.array([0.0, 0.5, 0.5, 0.0])  # trot: FR + RL, then FL + RR
@@ -109,8 +110,9 @@ def walk_terrain(
         terrain.update(feet + noise * rng.standard_normal((4, 3)), np.where(stance, 0.8, 0.02))
 
 
-def started(trot: Trot, **kwargs) -> _core.Estimator:
-    est = _core.Estimator(**kwargs)
+def started(trot: Trot, **estimator_keys: object) -> _core.Estimator:
+    """An estimator with the ``estimator`` table ``estimator_keys``, reset at the walk's start."""
+    est = _core.Estimator({"estimator": estimator_keys})
     base, _ = trot.base(0.0)
     feet, _, _ = trot.feet(0.0)
     est.reset(base, IDENTITY_Q, feet - base)
@@ -139,8 +141,8 @@ def known_cells(arrays: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def test_fused_slope_map_is_accurate_and_has_no_trench_unlike_point_updating():
     trot = Trot(slope_normal(10.0, 20.0))
-    fused = _core.TerrainMap("fusion", 0.05)
-    point = _core.TerrainMap("point", 0.05)
+    fused = _core.TerrainMap()
+    point = _core.TerrainMap({"estimator": {"map_method": "point"}})
     walk_terrain(trot, fused, 2000, noise=0.003, seed=1)  # 1.6 m
     walk_terrain(trot, point, 2000, noise=0.003, seed=1)
 
@@ -165,7 +167,7 @@ def test_fused_slope_map_is_accurate_and_has_no_trench_unlike_point_updating():
 
 def test_pca_plane_on_a_15_degree_slope_is_within_a_tenth_of_a_degree():
     trot = Trot(slope_normal(15.0, 30.0), d=-0.2)
-    terrain = _core.TerrainMap("fusion", 0.05)
+    terrain = _core.TerrainMap()
     walk_terrain(trot, terrain, 1500, noise=0.003, seed=2)
     base, _ = trot.base(1000 * trot.dt)
     fit = terrain.fit_plane(base[:2], 0.0)
@@ -184,15 +186,15 @@ def test_kalman_filter_converges_on_a_noisy_constant_velocity_walk():
     trot = Trot(slope_normal(0.0), velocity=(0.5, 0.1))
     est = started(trot)
     # Reset at rest while the walk already moves at 0.51 m/s.
-    np.testing.assert_array_equal(est.output()["velocity"], np.zeros(3))
+    np.testing.assert_array_equal(est.output().velocity, np.zeros(3))
     log = run(trot, est, 1500, NOISE, seed=3)
-    vel_err = np.array([np.linalg.norm(o["velocity"] - t[1]) for o, t in log])
-    pos_err = np.array([np.linalg.norm(o["position"] - t[0]) for o, t in log])
+    vel_err = np.array([np.linalg.norm(o.velocity - t[1]) for o, t in log])
+    pos_err = np.array([np.linalg.norm(o.position - t[0]) for o, t in log])
     assert vel_err[750:].mean() < 0.05, f"velocity error {vel_err[750:].mean():.3f} m/s"
     assert pos_err[-1] < 0.05, f"position error after 0.76 m: {pos_err[-1]:.3f} m"
     out = log[-1][0]
-    assert out["plane_from_map"]
-    assert np.linalg.norm(out["foot_pos_world"] - log[-1][1][2], axis=1).max() < 0.05
+    assert out.plane_from_map
+    assert np.linalg.norm(out.foot_pos_world - log[-1][1][2], axis=1).max() < 0.05
 
 
 def test_coupled_base_height_error_is_smaller_than_decoupled_on_a_slope():
@@ -201,7 +203,7 @@ def test_coupled_base_height_error_is_smaller_than_decoupled_on_a_slope():
         trot = Trot(slope_normal(12.0))
         est = started(trot, mode=mode)
         log = run(trot, est, 2000, {"accel": 0.1, "foot": 0.002, "foot_vel": 0.03}, seed=5)
-        errors[mode] = np.mean([abs(o["position"][2] - t[0][2]) for o, t in log[1000:]])
+        errors[mode] = np.mean([abs(o.position[2] - t[0][2]) for o, t in log[1000:]])
     assert errors["coupled"] < 0.5 * errors["decoupled"], errors
     assert errors["coupled"] < 0.02, errors
 
@@ -220,15 +222,15 @@ def test_bad_input_is_rejected_by_name_and_leaves_the_estimate_unchanged():
     with pytest.raises(ValueError, match="foot_pos_body: shape"):
         est.step(**{**s, "foot_pos_body": np.zeros((3, 3))})
     after = est.output()
-    assert after["rejected_inputs"] == before["rejected_inputs"] + 1
-    np.testing.assert_array_equal(after["position"], before["position"])
-    np.testing.assert_array_equal(after["foot_pos_world"], before["foot_pos_world"])
-    with pytest.raises(ValueError, match="map_method"):
-        _core.Estimator(map_method="grid")
-    with pytest.raises(ValueError, match="unknown keyword"):
-        _core.Estimator(k_poss=0.3)
-    with pytest.raises(ValueError, match="contact.k_pos"):
-        _core.Estimator(k_pos=0.3)  # k_pos + k_force must be 1
+    assert after.rejected_inputs == before.rejected_inputs + 1
+    np.testing.assert_array_equal(after.position, before.position)
+    np.testing.assert_array_equal(after.foot_pos_world, before.foot_pos_world)
+    with pytest.raises(ConfigError, match=r'estimator\.map_method: "grid" is not one of fusion'):
+        _core.Estimator({"estimator": {"map_method": "grid"}})
+    with pytest.raises(ConfigError, match=r"contact\.k_poss: unknown key \(expected one of k_pos,"):
+        _core.Estimator({"contact": {"k_poss": 0.3}})
+    with pytest.raises(ConfigError, match=r"contact\.k_pos"):
+        _core.Estimator({"contact": {"k_pos": 0.3}})  # k_pos + k_force must be 1
 
 
 def test_map_export_matches_point_queries_and_local_slope_exports_nothing():
@@ -247,8 +249,8 @@ def test_map_export_matches_point_queries_and_local_slope_exports_nothing():
     slope = started(trot, map_method="local-slope")
     log = run(trot, slope, 400, {}, seed=0)
     assert np.isnan(slope.map_arrays()["heights"]).all()
-    assert not log[-1][0]["plane_from_map"]
-    n = log[-1][0]["plane"][0]
+    assert not log[-1][0].plane_from_map
+    n = log[-1][0].plane_normal
     assert math.degrees(math.acos(n[2])) == pytest.approx(5.0, abs=0.5)
 
 
@@ -259,7 +261,7 @@ def test_hazard_search_finds_a_mapped_cliff_ahead_and_nothing_elsewhere():
             return np.where(np.asarray(x) < 1.0, 0.0, -0.8)
 
     trot = Cliff(slope_normal(0.0))
-    terrain = _core.TerrainMap("fusion", 0.05)
+    terrain = _core.TerrainMap()
     walk_terrain(trot, terrain, 3000)  # 2.4 m: the map covers the drop
     up = np.array([0.0, 0.0, 1.0])
     h = _core.find_hazard(terrain, [0.2, 0.0], [1.0, 0.0], up, 0.0)

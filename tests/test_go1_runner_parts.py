@@ -172,7 +172,7 @@ def test_runner_config_real_time_and_mpc_fields_are_checked_and_loadable(tmp_pat
     cfg = load_runner_config(path)
     assert (cfg.mpc_execution, cfg.rt_priority, cfg.cpu, cfg.gc_freeze) == ("sync", 20, 1, False)
     for bad, match in (({"mpc_execution": "fast"}, "runner.mpc_execution: 'fast'"),
-                       ({"rt_priority": 100}, r"runner.rt_priority: 100 .*\[0, 99\]"),
+                       ({"rt_priority": 100}, r"rt_priority: value 100 is outside \[0, 99\]"),
                        ({"cpu": -2}, "runner.cpu"), ({"mpc_latency_ticks": 2.5}, "latency")):
         with pytest.raises(ConfigError, match=match):
             dataclasses.replace(RunnerConfig(), **bad).validate()

@@ -24,7 +24,7 @@ from proprio_safe.mpc_reference import (
 
 # The cost is very flat along internal forces (R = 1e-5 against Q up to 200), so forces agree
 # to 1e-3 only when both solvers converge tightly; the comparison runs the Rust MPC at tol 1e-10.
-TIGHT = {"tol": 1e-10, "max_iter": 200}
+TIGHT = {"mpc": {"tol": 1e-10, "max_iter": 200}}
 REF_TIGHT = {"tol_gap_abs": 1e-11, "tol_gap_rel": 1e-11, "tol_feas": 1e-11}
 N = 10
 DT = 0.034
@@ -139,11 +139,11 @@ def hand_built_problems() -> dict[str, MpcProblem]:
 
 @pytest.fixture(scope="module")
 def tight_mpc() -> _core.Mpc:
-    return _core.Mpc(**TIGHT)
+    return _core.Mpc(TIGHT)
 
 
 def test_qp_data_equals_reference_matrices(tight_mpc: _core.Mpc) -> None:
-    params = MpcParams.from_config(tight_mpc.config)
+    params = MpcParams.of(tight_mpc)
     problem = random_problem(np.random.default_rng(11), params)
     solve_rust(tight_mpc, problem)
     data = tight_mpc.qp_data()
@@ -164,7 +164,7 @@ def test_qp_data_equals_reference_matrices(tight_mpc: _core.Mpc) -> None:
 
 
 def test_local_rows_of_an_axis_a_line_support_cannot_hold_are_inactive(tight_mpc) -> None:
-    params = MpcParams.from_config(tight_mpc.config)
+    params = MpcParams.of(tight_mpc)
     problems = hand_built_problems()
     for name, released in (
         ("pace_on_slope_roll_rows_released", (2, 3)),
@@ -184,7 +184,7 @@ def test_local_rows_of_an_axis_a_line_support_cannot_hold_are_inactive(tight_mpc
 
 
 def test_forces_match_clarabel_reference_on_seeded_random_instances(tight_mpc) -> None:
-    params = MpcParams.from_config(tight_mpc.config)
+    params = MpcParams.of(tight_mpc)
     rng = np.random.default_rng(2024)
     diffs = []
     for _ in range(30):
@@ -204,7 +204,7 @@ def test_forces_match_osqp_reference_where_it_converges(tight_mpc) -> None:
     """OSQP (ADMM) reports "solved" at eps 1e-9 while its polish step can fail; its forces were
     then measured up to 1.4e-3 away from the tight interior-point solution (which the Rust
     forces match to 1e-6), so the bound here is looser than for the clarabel reference."""
-    params = MpcParams.from_config(tight_mpc.config)
+    params = MpcParams.of(tight_mpc)
     rng = np.random.default_rng(7)
     diffs = []
     for _ in range(6):
@@ -225,7 +225,7 @@ def test_forces_match_osqp_reference_where_it_converges(tight_mpc) -> None:
 @pytest.mark.parametrize("name", sorted(hand_built_problems()))
 def test_hand_built_instance_matches_reference(tight_mpc, name: str) -> None:
     problem = hand_built_problems()[name]
-    params = MpcParams.from_config(tight_mpc.config)
+    params = MpcParams.of(tight_mpc)
     out = solve_rust(tight_mpc, problem)
     ref = solve_reference(params, problem, "clarabel", **REF_TIGHT)
     assert solved(out) and ref is not None
@@ -237,7 +237,7 @@ def test_default_tolerance_matches_reference_net_wrench() -> None:
     """At the default tol 1e-7 the wrench on the body agrees tightly; individual forces differ
     more along the (nearly free) internal-force directions."""
     mpc = _core.Mpc()
-    params = MpcParams.from_config(mpc.config)
+    params = MpcParams.of(mpc)
     rng = np.random.default_rng(99)
     force_diffs, wrench_diffs = [], []
     for _ in range(30):
@@ -257,7 +257,7 @@ def test_default_tolerance_matches_reference_net_wrench() -> None:
 
 
 def test_forces_respect_plane_frame_pyramid_on_tilted_planes(tight_mpc) -> None:
-    params = MpcParams.from_config(tight_mpc.config)
+    params = MpcParams.of(tight_mpc)
     rng = np.random.default_rng(5)
     for _ in range(10):
         problem = random_problem(rng, params)
@@ -284,23 +284,23 @@ def test_bad_inputs_raise_errors_naming_the_field() -> None:
     with pytest.raises(ValueError, match=r"plane\.normal"):
         mpc.solve(**dict(kwargs, plane_normal=[1.0, 0.0, 0.0]))
     with pytest.raises(ValueError, match=r"mpc\.f_min"):
-        _core.Mpc(f_min=200.0)
+        _core.Mpc({"mpc": {"f_min": 200.0}})
 
 
 def test_config_reports_constructor_values() -> None:
-    mpc = _core.Mpc(horizon=6, mu=0.7, global_cbf=False)
-    c = mpc.config
-    assert (c["horizon"], c["mu"], c["global_cbf"]) == (6, 0.7, False)
-    assert c["inertia"].shape == (3, 3) and c["q_weights"].shape == (12,)
-    assert MpcParams.from_config(c).horizon == 6
+    mpc = _core.Mpc({"mpc": {"horizon": 6, "mu": 0.7}, "safety": {"global_cbf": False}})
+    c = mpc.config()
+    assert (c["mpc"]["horizon"], c["mpc"]["mu"], c["safety"]["global_cbf"]) == (6, 0.7, False)
+    assert mpc.inertia.shape == (3, 3) and len(c["mpc"]["q_weights"]) == 12
+    assert MpcParams.of(mpc).horizon == 6
 
 
 @pytest.mark.parametrize("formulation", ["sparse", "condensed"])
 def test_reduced_formulations_match_the_full_one_and_fill_the_force_plan(formulation: str) -> None:
-    full = _core.Mpc(**TIGHT)
-    reduced = _core.Mpc(formulation=formulation, **TIGHT)
-    assert reduced.config["formulation"] == formulation
-    params = MpcParams.from_config(full.config)
+    full = _core.Mpc(TIGHT)
+    reduced = _core.Mpc({"mpc": {**TIGHT["mpc"], "formulation": formulation}})
+    assert reduced.config()["mpc"]["formulation"] == formulation
+    params = MpcParams.of(full)
     rng = np.random.default_rng(31)
     for _ in range(8):
         problem = random_problem(rng, params)
@@ -317,7 +317,7 @@ def test_reduced_formulations_match_the_full_one_and_fill_the_force_plan(formula
 
 def test_without_qpsolvers_solving_names_the_reference_extra(monkeypatch) -> None:
     monkeypatch.setitem(sys.modules, "qpsolvers", None)  # import qpsolvers -> ImportError
-    params = MpcParams.from_config(_core.Mpc(**TIGHT).config)
+    params = MpcParams.of(_core.Mpc(TIGHT))
     problem = random_problem(np.random.default_rng(3), params)
     build_qp(params, problem)  # building the QP needs NumPy and SciPy alone
     named = r"qpsolvers.*'reference' extra.*proprio_safe\[reference\]"
@@ -329,7 +329,7 @@ def test_a_missing_backend_names_it_and_the_reference_extra(monkeypatch) -> None
     import qpsolvers
 
     monkeypatch.setattr(qpsolvers, "available_solvers", ["clarabel"])
-    params = MpcParams.from_config(_core.Mpc(**TIGHT).config)
+    params = MpcParams.of(_core.Mpc(TIGHT))
     problem = random_problem(np.random.default_rng(3), params)
     with pytest.raises(ImportError, match=r"backend 'osqp' is not installed.*'reference' extra"):
         solve_reference(params, problem, "osqp")

@@ -13,6 +13,7 @@ from typing_extensions import Self
 __all__ = [
     "ConfigError",
     "Controller",
+    "Estimate",
     "Estimator",
     "InputError",
     "Mpc",
@@ -122,50 +123,66 @@ def composite_inertia(
     the 12 rotors.
     """
 @final
+class Estimate:
+    """One tick's state and terrain estimate, read by attribute (each converted when read);
+    ``to_dict()`` gives every attribute in one dict (for logs)."""
+
+    @property
+    def position(self) -> NDArray[np.float64]:
+        """Trunk position (3,), world, m."""
+    @property
+    def velocity(self) -> NDArray[np.float64]:
+        """Trunk velocity (3,), world, m/s."""
+    @property
+    def rotation(self) -> NDArray[np.float64]:
+        """Body-to-world rotation (3, 3)."""
+    @property
+    def omega_world(self) -> NDArray[np.float64]:
+        """Angular velocity (3,), world, rad/s."""
+    @property
+    def foot_pos_world(self) -> NDArray[np.float64]:
+        """Foot centres (4, 3), world, m."""
+    @property
+    def contact_prob(self) -> NDArray[np.float64]:
+        """Fused contact probabilities (4,) (paper eq. 3)."""
+    @property
+    def contact(self) -> NDArray[np.bool_]:
+        """Contact decisions (4,)."""
+    @property
+    def plane_normal(self) -> NDArray[np.float64]:
+        """Unit normal (3,) of the support plane n . p + d = 0, n_z > 0."""
+    @property
+    def plane_d(self) -> float:
+        """Offset d of the support plane, m."""
+    @property
+    def plane_cells(self) -> int:
+        """Map cells the plane fit used (0: the feet fallback)."""
+    @property
+    def plane_from_map(self) -> bool:
+        """Whether the plane came from the map."""
+    @property
+    def rejected_inputs(self) -> int:
+        """Inputs rejected so far (non-finite or implausible)."""
+    @property
+    def stale_imu_samples(self) -> int:
+        """Repeated IMU samples seen so far."""
+    @property
+    def sole_sink(self) -> float:
+        """Estimated sink of a loaded foot, m."""
+    def to_dict(self) -> dict[str, Any]:
+        """Every attribute in one dict (arrays as numpy arrays)."""
+
+@final
 class Estimator:
     """Contact + 18-state Kalman filter + terrain map (paper Sec. III), one ``step`` per tick.
 
-    Args:
-        mode: ``"coupled"`` (the last support plane feeds the contact distance and the foot-height
-            measurements) or ``"decoupled"`` (flat ground z = 0; force-only contact by default).
-        map_method: ``"fusion"`` (the paper's support-triangle fusion), ``"point"`` (point updating
-            baseline) or ``"local-slope"`` (four-foot plane baseline; its map stays all unknown).
-        resolution: map cell side, m.
-        contact_source: ``"fused"`` or ``"force-only"``; default: fused when coupled, force-only
-            when decoupled.
-        **kwargs: overrides of the Rust defaults, all floats:
-            map: ``map_length`` (8.0, window side, m), ``recentre_distance`` (1.0 m),
-            ``foot_radius`` (0.02 m), ``foothold_min_prob`` (0.5);
-            fusion: ``confidence_cap`` (50), ``min_triangle_area`` (1e-3 m^2),
-            ``min_triangle_confidence`` (0.05);
-            point updating: ``inpaint_radius`` (0.06 m), ``mean_radius`` (0.2 m);
-            local slope: ``slope_alpha`` (0.1);
-            plane: ``footprint_length`` (0.45 m), ``footprint_width`` (0.30 m),
-            ``min_plane_cells`` (4);
-            contact (Table II; distance in cm, force in sensor units): ``k_pos`` (0.4),
-            ``k_force`` (0.6), ``sigma_pos`` (1.28 1/cm), ``p_mid`` (0.01 cm),
-            ``sigma_force`` (0.78), ``f_mid`` (5.0), ``force_scale`` (1.0),
-            ``on_threshold`` (0.5), ``off_threshold`` (0.12), ``force_only_threshold`` (0.5);
-            Kalman noise: ``q_position`` (1e-4 m^2/s), ``q_velocity`` (4e-2 m^2/s^3),
-            ``q_foot_stance`` (1e-4 m^2/s), ``q_foot_swing`` (10 m^2/s),
-            ``r_foot_position`` (1e-4 m^2), ``r_velocity`` (1e-2 m^2/s^2),
-            ``r_foot_height`` (1e-4 m^2), ``swing_inflation`` (1e3);
-            outlier rules: ``leg_velocity_gate`` (16.3), ``max_accel`` (160 m/s^2),
-            ``max_gyro`` (35 rad/s), ``max_foot_force`` (1e4), ``dt_max`` (0.1 s);
-            stance weights: ``touchdown_ramp_s`` (0.03 s).
-
-    Raises:
-        ValueError: for an unknown keyword or an invalid value (the message names the field).
+    ``config`` is the controller's nested configuration dict (as :class:`Controller` takes it;
+    absent keys keep the core's defaults, see :func:`config_schema`); the estimator reads its
+    ``contact`` and ``estimator`` tables. Raises ConfigError naming the key for an unknown key
+    or a bad value.
     """
 
-    def __new__(
-        cls,
-        mode: str = "coupled",
-        map_method: str = "fusion",
-        resolution: float = 0.05,
-        contact_source: Optional[str] = None,
-        **kwargs: float,
-    ) -> Self: ...
+    def __new__(cls, config: Optional[dict[str, Any]] = None) -> Self: ...
     def reset(self, position: ArrayLike, quaternion: ArrayLike, foot_pos_body: ArrayLike) -> None:
         """Restart at trunk ``position`` (3,) world m, ``quaternion`` (4,), feet ``foot_pos_body``
         (4, 3) in the body frame, at rest, empty map; the robot is assumed to stand on its feet."""
@@ -180,25 +197,21 @@ class Estimator:
         dt: float,
         scheduled_swing: Optional[Sequence[bool]] = None,
         foot_roll_velocity: Optional[ArrayLike] = None,
-    ) -> dict[str, Any]:
+    ) -> Estimate:
         """One tick. Inputs: IMU quaternion (4,), gyro (3,) body rad/s, accelerometer specific
         force (3,) body m/s^2, feet relative to the trunk (4, 3) body m and their sole-point
         velocities (4, 3) body m/s, foot force readings (4,) sensor units, dt s; the legs the
         controller swings (4 bools, default none) and the feet centres' rolling velocities
         (4, 3) world m/s (default zeros).
 
-        Returns a dict: ``position`` (3,), ``velocity`` (3,), ``rotation`` (3, 3),
-        ``omega_world`` (3,), ``foot_pos_world`` (4, 3), ``contact_prob`` (4,), ``contact`` (4,)
-        bool, ``plane`` (normal (3,), d) with n . p + d = 0 and n_z > 0, ``plane_cells`` int,
-        ``plane_from_map`` bool, ``rejected_inputs`` int, ``stale_imu_samples`` int (repeated IMU
-        samples), ``sole_sink`` float (m, estimated sink of a loaded foot).
+        Returns the estimate (:class:`Estimate`).
 
         Raises:
             ValueError: non-finite or implausible input, naming the field (e.g.
                 ``estimator.foot_force[2]``); the estimate is left unchanged.
         """
-    def output(self) -> dict[str, Any]:
-        """The last estimate (the dict of ``step``)."""
+    def output(self) -> Estimate:
+        """The last estimate (as ``step`` returns it)."""
     def map_arrays(self) -> dict[str, Any]:
         """The map: ``heights`` (H, W) m with NaN for unknown, ``confidence`` (H, W), ``known``
         (H, W) bool, ``x0``, ``y0`` (world position of the lower-left corner, m), ``resolution``.
@@ -222,16 +235,12 @@ class Estimator:
 class TerrainMap:
     """Standalone terrain estimator: footholds + map method + support plane.
 
-    Args:
-        method: ``"fusion"``, ``"point"`` or ``"local-slope"``.
-        resolution: cell side, m.
-        **kwargs: the map / fusion / point updating / local slope / plane keywords of
-            :class:`Estimator`.
+    ``config``: the controller's nested configuration dict; the map reads the terrain keys of
+    its ``estimator`` table (``map_method``, ``resolution``, ``map_size``, ``foot_radius``).
+    Raises ConfigError naming the key for an unknown key or a bad value.
     """
 
-    def __new__(
-        cls, method: str = "fusion", resolution: float = 0.05, **kwargs: float
-    ) -> Self: ...
+    def __new__(cls, config: Optional[dict[str, Any]] = None) -> Self: ...
     def recentre(self, x: float, y: float) -> None:
         """Scroll the window if (x, y) is farther than ``recentre_distance`` from its centre."""
     def update(self, feet: ArrayLike, prob: ArrayLike) -> None:
@@ -286,46 +295,22 @@ class Mpc:
 
     State x = [roll, pitch, yaw, p_com (3), omega (3), v_com (3)] in rad, m, rad/s, m/s (world
     frame except the Euler angles); forces in the world frame, N, leg order FR, FL, RR, RL.
-    Every argument left at None takes the Rust default:
-    horizon 10, dt 0.034 s, q_weights (50, 50, 50, 50, 50, 200, 1, 1, 10, 10, 20, 10),
-    r_weight 1e-5, mass and inertia the robot model's Go1 composite at the home pose (13.100 kg;
-    body frame, kg m^2),
-    mu 0.5, f_min 0 N, f_max 150 N, gamma 0.15 m, alpha_global 1.5 1/s, alpha_local 0.5 1/s,
-    delta_pitch = delta_roll = 10 deg (in rad), global_cbf = local_cbf = True,
-    slack_linear 1e5, slack_quadratic 1e6 (penalty per CBF slack: lin s + quad s^2),
-    tol 1e-7 (clarabel gap/feasibility tolerance), max_iter 100, formulation "full" ("full",
-    "sparse" or "condensed": the same QP with all variables, without swing forces and inactive
-    CBF rows, or with the states also eliminated; see docs/mpc_qp.md).
-    Raises ValueError naming the field for an invalid configuration.
+    ``config`` is the controller's nested configuration dict (as :class:`Controller` takes it;
+    absent keys keep the core's defaults, see :func:`config_schema`): the MPC reads its ``mpc``
+    table (``formulation`` "full", "sparse" or "condensed": the same QP with all variables,
+    without swing forces and inactive CBF rows, or with the states also eliminated; see
+    docs/mpc_qp.md), the CBF keys of ``safety`` and the top-level ``mass``. The inertia is the
+    robot model's composite at the home pose. Raises ConfigError naming the key for an unknown
+    key or a bad value.
     """
 
-    def __new__(
-        cls,
-        horizon: Optional[int] = None,
-        dt: Optional[float] = None,
-        q_weights: Optional[Sequence[float]] = None,
-        r_weight: Optional[float] = None,
-        mass: Optional[float] = None,
-        inertia: Optional[ArrayLike] = None,
-        mu: Optional[float] = None,
-        f_min: Optional[float] = None,
-        f_max: Optional[float] = None,
-        gamma: Optional[float] = None,
-        alpha_global: Optional[float] = None,
-        alpha_local: Optional[float] = None,
-        delta_pitch: Optional[float] = None,
-        delta_roll: Optional[float] = None,
-        global_cbf: Optional[bool] = None,
-        local_cbf: Optional[bool] = None,
-        slack_linear: Optional[float] = None,
-        slack_quadratic: Optional[float] = None,
-        tol: Optional[float] = None,
-        max_iter: Optional[int] = None,
-        formulation: Optional[str] = None,
-    ) -> Self: ...
-    @property
+    def __new__(cls, config: Optional[dict[str, Any]] = None) -> Self: ...
     def config(self) -> dict[str, Any]:
-        """The effective configuration (constructor keys; q_weights (12,), inertia (3, 3))."""
+        """The configuration as the full nested dict (the keys the constructor takes)."""
+    @property
+    def inertia(self) -> NDArray[np.float64]:
+        """Body-frame inertia about the centre of mass (3, 3), kg m^2 (not a configuration
+        key: the robot model's composite at the home pose)."""
     def solve(
         self,
         x0: ArrayLike,
@@ -547,9 +532,8 @@ cls, config: Optional[dict[str, Any]] = None) -> Self: ...
         dq: ArrayLike,
         foot_force: ArrayLike,
         scheduled_swing: Optional[Sequence[bool]] = None,
-    ) -> dict[str, Any]:
+    ) -> Estimate:
         """One tick (``scheduled_swing``: the legs the controller swung, default none); returns
-        position, velocity (world), foot_pos_world (4, 3), contact_prob, contact, plane_normal,
-        plane_d, plane_cells, plane_from_map, sole_sink (m)."""
+        the estimate (:class:`Estimate`)."""
     def map_arrays(self) -> dict[str, Any]:
         """The terrain map window (see :meth:`Estimator.map_arrays`)."""

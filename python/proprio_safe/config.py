@@ -15,14 +15,34 @@ from (paper Tables I and II for safety and contact).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import os
 import sys
 from dataclasses import dataclass, field, fields
-from typing import Any, Callable, Mapping, TypeVar
+from typing import (
+    TYPE_CHECKING,
+    Any,
+    Callable,
+    ClassVar,
+    Mapping,
+    Optional,
+    Sequence,
+    TypeVar,
+    cast,
+)
 
 from . import _core
 from .errors import ConfigError
+
+if TYPE_CHECKING:
+    from typing_extensions import dataclass_transform
+else:
+
+    def dataclass_transform(**_: Any) -> Callable[[Any], Any]:
+        """Marks :class:`_Table` for type checkers only (PEP 681); a no-op at run time."""
+        return lambda cls: cls
+
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -53,175 +73,153 @@ def schema() -> dict[str, dict[str, dict[str, Any]]]:
     return {t: {k: dict(v) for k, v in keys.items()} for t, keys in _SCHEMA.items()}
 
 
-def _d(table: str, key: str) -> Any:
-    """The core's default of ``table.key`` (arrays as tuples)."""
-    return _SCHEMA[table][key]["default"]
+#: Stands for "the core's default" in a field declaration; :class:`_Table` replaces it by the
+#: schema's default of the key (so the class body names each key once and states no number).
+_CORE: Any = object()
+
+_T = TypeVar("_T", bound="_Table")
 
 
-def _t(table: str, key: str) -> Any:
-    """A dataclass field whose default (an immutable tuple) is the core's."""
-    value = _d(table, key)
-    return field(default_factory=lambda: value)
+def _reject_unknown(table: str, key: str) -> None:
+    """Raises the core's ConfigError for an unknown ``table.key`` (the message every path
+    gives: the key and the valid ones)."""
+    _core.normalize_config({table: {key: None}} if table else {key: None})
+    raise ConfigError(f"{key}: unknown key")  # pragma: no cover - the core raises first
 
 
-_C = TypeVar("_C")
+@dataclass_transform(frozen_default=True, field_specifiers=(field,))
+class _Table:
+    """Base of the configuration tables: ``class X(_Table, table="mpc")`` makes ``X`` a frozen
+    dataclass of the schema table ``mpc`` whose ``_CORE`` fields take the core's defaults, whose
+    docstring lists the keys with the core's unit and doc, and whose constructor (and so
+    ``dataclasses.replace``) raises the core's :class:`ConfigError` for an unknown key."""
 
+    _table: ClassVar[str]
 
-def _documented(table: str) -> Callable[[type[_C]], type[_C]]:
-    """Appends the keys of ``table`` with unit and doc from the core's schema to the class
-    docstring (the doc strings live in the core only)."""
-
-    def wrap(cls: type[_C]) -> type[_C]:
+    def __init_subclass__(cls, *, table: str, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        cls._table = table
+        for key in cls.__dict__.get("__annotations__", {}):
+            if cls.__dict__.get(key) is _CORE:
+                setattr(cls, key, _SCHEMA[table][key]["default"])
+        dataclass(frozen=True)(cls)
         lines = [(cls.__doc__ or "").rstrip(), "", "Attributes:"]
         for key, spec in _SCHEMA[table].items():
             unit = f", {spec['unit']}" if spec["unit"] not in ("", "-") else ""
             lines.append(f"    {key}: {spec['doc']}{unit}.")
         cls.__doc__ = "\n".join(lines)
-        return cls
+        init = cls.__init__
+        names = frozenset(f.name for f in fields(cast(Any, cls)))
 
-    return wrap
+        @functools.wraps(init)
+        def checked_init(self: Any, *args: Any, **changes: Any) -> None:
+            for key in changes.keys() - names:
+                _reject_unknown(table, key)
+            init(self, *args, **changes)
+
+        cls.__init__ = checked_init  # type: ignore[method-assign]
+
+    def validate(self: _T) -> _T:
+        """Checks the table by the core (the other tables at their defaults); returns self.
+        Raises ConfigError naming the key."""
+        _core.normalize_config({self._table: _to_plain(dataclasses.asdict(cast(Any, self)))})
+        return self
 
 
-def _check(table: str, section: Any) -> None:
-    """Validates one table by the core (the other tables at their defaults)."""
-    _core.normalize_config({table: _to_plain(dataclasses.asdict(section))})
-
-
-@_documented("contact")
-@dataclass(frozen=True)
-class ContactConfig:
+class ContactConfig(_Table, table="contact"):
     """Contact probability fusion, paper eq. 3-6 (Table II).
 
     ``P(c) = k_pos P_pos + k_force P_force`` with ``P_pos`` falling with the signed distance of
     the foot to the support plane and ``P_force`` rising with the force reading.
     """
 
-    k_pos: float = _d("contact", "k_pos")
-    k_force: float = _d("contact", "k_force")
-    sigma_pos: float = _d("contact", "sigma_pos")
-    p_mid: float = _d("contact", "p_mid")
-    sigma_force: float = _d("contact", "sigma_force")
-    f_mid: float = _d("contact", "f_mid")
-    force_scale: float = _d("contact", "force_scale")
-    on_threshold: float = _d("contact", "on_threshold")
-    off_threshold: float = _d("contact", "off_threshold")
-
-    def validate(self) -> ContactConfig:
-        """Checks the table by the core; returns self. Raises ConfigError naming the key."""
-        _check("contact", self)
-        return self
+    k_pos: float = _CORE
+    k_force: float = _CORE
+    sigma_pos: float = _CORE
+    p_mid: float = _CORE
+    sigma_force: float = _CORE
+    f_mid: float = _CORE
+    force_scale: float = _CORE
+    on_threshold: float = _CORE
+    off_threshold: float = _CORE
 
 
-@_documented("safety")
-@dataclass(frozen=True)
-class SafetyConfig:
+class SafetyConfig(_Table, table="safety"):
     """Terrain-informed control barrier functions, paper Sec. IV (Table I)."""
 
-    global_cbf: bool = _d("safety", "global_cbf")
-    local_cbf: bool = _d("safety", "local_cbf")
-    h_thr: float = _d("safety", "h_thr")
-    l_min: float = _d("safety", "l_min")
-    l_max: float = _d("safety", "l_max")
-    theta_thr: float = _d("safety", "theta_thr")
-    gamma: float = _d("safety", "gamma")
-    delta_pitch: float = _d("safety", "delta_pitch")
-    delta_roll: float = _d("safety", "delta_roll")
-    alpha_global: float = _d("safety", "alpha_global")
-    alpha_local: float = _d("safety", "alpha_local")
-    corridor_half_width: float = _d("safety", "corridor_half_width")
-    preset: str = _d("safety", "preset")
-
-    def validate(self) -> SafetyConfig:
-        """Checks the table by the core; returns self. Raises ConfigError naming the key."""
-        _check("safety", self)
-        return self
+    global_cbf: bool = _CORE
+    local_cbf: bool = _CORE
+    h_thr: float = _CORE
+    l_min: float = _CORE
+    l_max: float = _CORE
+    theta_thr: float = _CORE
+    gamma: float = _CORE
+    delta_pitch: float = _CORE
+    delta_roll: float = _CORE
+    alpha_global: float = _CORE
+    alpha_local: float = _CORE
+    corridor_half_width: float = _CORE
+    preset: str = _CORE
 
 
-@_documented("mpc")
-@dataclass(frozen=True)
-class MpcConfig:
+class MpcConfig(_Table, table="mpc"):
     """Convex single-rigid-body MPC over ground reaction forces (paper eq. MPC).
 
     ``execution`` and ``latency_ticks``: docs/async_mpc.md; for ``latency_ticks`` see also
     :func:`proprio_safe.controller.latency_ticks_for`.
     """
 
-    horizon: int = _d("mpc", "horizon")
-    dt: float = _d("mpc", "dt")
-    q_weights: tuple[float, ...] = _t("mpc", "q_weights")
-    r_weight: float = _d("mpc", "r_weight")
-    mu: float = _d("mpc", "mu")
-    f_min: float = _d("mpc", "f_min")
-    f_max: float = _d("mpc", "f_max")
-    slack_linear: float = _d("mpc", "slack_linear")
-    slack_quadratic: float = _d("mpc", "slack_quadratic")
-    tol: float = _d("mpc", "tol")
-    max_iter: int = _d("mpc", "max_iter")
-    solve_every_ticks: int = _d("mpc", "solve_every_ticks")
-    execution: str = _d("mpc", "execution")
-    latency_ticks: int | None = _d("mpc", "latency_ticks")
-
-    def validate(self) -> MpcConfig:
-        """Checks the table by the core; returns self. Raises ConfigError naming the key."""
-        _check("mpc", self)
-        return self
+    horizon: int = _CORE
+    dt: float = _CORE
+    q_weights: tuple[float, ...] = _CORE
+    r_weight: float = _CORE
+    mu: float = _CORE
+    f_min: float = _CORE
+    f_max: float = _CORE
+    slack_linear: float = _CORE
+    slack_quadratic: float = _CORE
+    tol: float = _CORE
+    max_iter: int = _CORE
+    solve_every_ticks: int = _CORE
+    execution: str = _CORE
+    latency_ticks: Optional[int] = _CORE
+    formulation: str = _CORE
 
 
-@_documented("gait")
-@dataclass(frozen=True)
-class GaitConfig:
+class GaitConfig(_Table, table="gait"):
     """Gait timing (period and stance fraction per gait)."""
 
-    trot_period: float = _d("gait", "trot_period")
-    trot_duty: float = _d("gait", "trot_duty")
-    walk_period: float = _d("gait", "walk_period")
-    walk_duty: float = _d("gait", "walk_duty")
-    pace_period: float = _d("gait", "pace_period")
-    pace_duty: float = _d("gait", "pace_duty")
-    bound_period: float = _d("gait", "bound_period")
-    bound_duty: float = _d("gait", "bound_duty")
-
-    def validate(self) -> GaitConfig:
-        """Checks the table by the core; returns self. Raises ConfigError naming the key."""
-        _check("gait", self)
-        return self
+    trot_period: float = _CORE
+    trot_duty: float = _CORE
+    walk_period: float = _CORE
+    walk_duty: float = _CORE
+    pace_period: float = _CORE
+    pace_duty: float = _CORE
+    bound_period: float = _CORE
+    bound_duty: float = _CORE
 
 
-@_documented("swing")
-@dataclass(frozen=True)
-class SwingConfig:
+class SwingConfig(_Table, table="swing"):
     """Footsteps and swing-leg control."""
 
-    apex_height: float = _d("swing", "apex_height")
-    raibert_gain: float = _d("swing", "raibert_gain")
-    foothold_clamp: float = _d("swing", "foothold_clamp")
-    kp: float = _d("swing", "kp")
-    kd: float = _d("swing", "kd")
-    joint_kd: float = _d("swing", "joint_kd")
-
-    def validate(self) -> SwingConfig:
-        """Checks the table by the core; returns self. Raises ConfigError naming the key."""
-        _check("swing", self)
-        return self
+    apex_height: float = _CORE
+    raibert_gain: float = _CORE
+    foothold_clamp: float = _CORE
+    kp: float = _CORE
+    kd: float = _CORE
+    joint_kd: float = _CORE
 
 
-@_documented("estimator")
-@dataclass(frozen=True)
-class EstimatorConfig:
+class EstimatorConfig(_Table, table="estimator"):
     """State and terrain estimation (paper Sec. III)."""
 
-    mode: str = _d("estimator", "mode")
-    map_method: str = _d("estimator", "map_method")
-    resolution: float = _d("estimator", "resolution")
-    map_size: float = _d("estimator", "map_size")
-    foot_radius: float = _d("estimator", "foot_radius")
-    foot_compliance: float = _d("estimator", "foot_compliance")
-    touchdown_ramp_s: float = _d("estimator", "touchdown_ramp_s")
-
-    def validate(self) -> EstimatorConfig:
-        """Checks the table by the core; returns self. Raises ConfigError naming the key."""
-        _check("estimator", self)
-        return self
+    mode: str = _CORE
+    map_method: str = _CORE
+    resolution: float = _CORE
+    map_size: float = _CORE
+    foot_radius: float = _CORE
+    foot_compliance: float = _CORE
+    touchdown_ramp_s: float = _CORE
 
 
 #: The tables of the tree and their dataclasses, in the schema's order.
@@ -235,14 +233,12 @@ SECTIONS: Mapping[str, type] = {
 }
 
 
-@_documented("")
-@dataclass(frozen=True)
-class ControllerConfig:
+class ControllerConfig(_Table, table=""):
     """Everything the :class:`proprio_safe.Controller` needs: the top-level keys below and the
     tables ``contact``, ``safety``, ``mpc``, ``gait``, ``swing`` and ``estimator``."""
 
-    state_source: str = _d("", "state_source")
-    mass: float = _d("", "mass")
+    state_source: str = _CORE
+    mass: float = _CORE
     contact: ContactConfig = field(default_factory=ContactConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     mpc: MpcConfig = field(default_factory=MpcConfig)
@@ -296,16 +292,78 @@ def _to_plain(value: Any) -> Any:
     return value
 
 
+_V = TypeVar("_V")
+
+
+def bounded(default: _V, lo: float, hi: float, *, lo_open: bool = False) -> _V:
+    """A field of a package dataclass other than the controller's (e.g. the runner's) with the
+    interval its value must lie in, ``[lo, hi]`` (``(lo, hi]`` with ``lo_open``), checked by
+    :func:`check_fields`; its kind is that of ``default``."""
+    return cast(_V, field(default=default, metadata={"bounds": (lo, hi, lo_open)}))
+
+
+def one_of(default: str, choices: Sequence[str]) -> str:
+    """A string field whose value must be one of ``choices`` (checked by :func:`check_fields`)."""
+    return cast(str, field(default=default, metadata={"choices": tuple(choices)}))
+
+
+def _checked_kind(path: str, default: Any, value: Any) -> Any:
+    """``value`` in the kind of ``default`` (bool, int, float, str, tuple of numbers; an int is
+    taken for a float); ConfigError naming ``path`` otherwise."""
+    def number(v: Any) -> bool:
+        return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+    if isinstance(default, bool):
+        ok, expected = isinstance(value, bool), "true or false"
+    elif isinstance(default, int):
+        ok, expected = isinstance(value, int) and not isinstance(value, bool), "an integer"
+    elif isinstance(default, float):
+        ok, expected = number(value), "a number"
+        value = float(value) if ok else value
+    elif isinstance(default, str):
+        ok, expected = isinstance(value, str), "a string"
+    elif isinstance(default, tuple):
+        ok = isinstance(value, (list, tuple)) and all(number(v) for v in value)
+        expected = "an array of numbers"
+        value = tuple(float(v) for v in value) if ok else value
+    else:  # pragma: no cover - every field type of the package is handled above
+        ok, expected = False, "a supported value"
+    if not ok:
+        raise ConfigError(f"{path}: expected {expected}, got {value!r}")
+    return value
+
+
+def check_fields(obj: Any, prefix: str) -> None:
+    """Checks every field of the dataclass instance ``obj`` but its nested dataclasses: the
+    kind of its default, and the interval of :func:`bounded` / the names of :func:`one_of`.
+    Errors are :class:`ConfigError` naming ``prefix + name`` in the core's wording."""
+    for f in fields(obj):
+        value = getattr(obj, f.name)
+        if dataclasses.is_dataclass(value):
+            continue
+        path = f"{prefix}{f.name}"
+        _checked_kind(path, f.default, value)
+        if "bounds" in f.metadata:
+            lo, hi, lo_open = f.metadata["bounds"]
+            inside = math.isfinite(value) and (value > lo if lo_open else value >= lo)
+            if not (inside and value <= hi):
+                interval = f"{'(' if lo_open else '['}{lo:g}, {hi:g}]"
+                raise ConfigError(f"{path}: value {value!r} is outside {interval}")
+        if "choices" in f.metadata and value not in f.metadata["choices"]:
+            names = ", ".join(f.metadata["choices"])
+            raise ConfigError(f"{path}: {value!r} is not one of {names}")
+
+
 def build_dataclass(
     cls: type, data: Mapping[str, Any], prefix: str, exclude: frozenset[str] = frozenset()
 ) -> Any:
     """An instance of a frozen dataclass of the package other than the controller's
     configuration (which the core converts, :func:`config_from_dict`), e.g. the runner's, from
-    a TOML-like mapping: absent keys keep
-    their defaults, nested dataclasses come from tables, values are type-checked against the
-    defaults (bool, int, float, str, tuple of numbers). Fields in ``exclude`` cannot be set.
-    Errors are :class:`ConfigError` naming the key as ``prefix + key`` (``prefix`` ends with a
-    dot when not empty). The result is not validated."""
+    a TOML-like mapping: absent keys keep their defaults, nested dataclasses come from tables,
+    values are type-checked against the defaults (bool, int, float, str, tuple of numbers).
+    Fields in ``exclude`` cannot be set. Errors are :class:`ConfigError` naming the key as
+    ``prefix + key`` (``prefix`` ends with a dot when not empty). The result is not validated
+    (:func:`check_fields` checks the bounds)."""
     known = {f.name: f for f in fields(cls) if f.name not in exclude}
     kwargs: dict[str, Any] = {}
     for key, value in data.items():
@@ -317,30 +375,8 @@ def build_dataclass(
             if not isinstance(value, Mapping):
                 raise ConfigError(f"{path}: expected a table, got {type(value).__name__}")
             kwargs[key] = build_dataclass(type(default), value, f"{path}.")
-        elif isinstance(default, bool):
-            if not isinstance(value, bool):
-                raise ConfigError(f"{path}: expected true or false, got {value!r}")
-            kwargs[key] = value
-        elif isinstance(default, int) and not isinstance(default, bool):
-            if not isinstance(value, int) or isinstance(value, bool):
-                raise ConfigError(f"{path}: expected an integer, got {value!r}")
-            kwargs[key] = value
-        elif isinstance(default, float):
-            if not isinstance(value, (int, float)) or isinstance(value, bool):
-                raise ConfigError(f"{path}: expected a number, got {value!r}")
-            kwargs[key] = float(value)
-        elif isinstance(default, str):
-            if not isinstance(value, str):
-                raise ConfigError(f"{path}: expected a string, got {value!r}")
-            kwargs[key] = value
-        elif isinstance(default, tuple):
-            if not isinstance(value, list) or not all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
-            ):
-                raise ConfigError(f"{path}: expected an array of numbers, got {value!r}")
-            kwargs[key] = tuple(float(v) for v in value)
-        else:  # pragma: no cover - every field type is handled above
-            raise ConfigError(f"{path}: unsupported field type")
+        else:
+            kwargs[key] = _checked_kind(path, default, value)
     return cls(**kwargs)
 
 

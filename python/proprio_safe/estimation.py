@@ -16,6 +16,9 @@ from .config import ControllerConfig
 from .errors import InputError
 from .lowlevel import LowState
 
+#: The LowState fields ``_core.Proprioception.step`` takes, in its argument order.
+_SENSOR_FIELDS = ("quaternion", "gyroscope", "accelerometer", "q", "dq", "foot_force")
+
 
 class Proprioception:
     """The estimation pipeline of one tick, without the controller.
@@ -39,10 +42,11 @@ class Proprioception:
 
     def step(
         self, state: LowState, scheduled_swing: Optional[Sequence[bool]] = None
-    ) -> dict[str, Any]:
-        """One 0.002 s tick; returns position and velocity (world, m and m/s), foot positions
-        (world, m), contact probabilities and decisions, the support plane (unit normal and
-        offset d, ``n . p + d = 0``) and the number of map cells the plane used.
+    ) -> _core.Estimate:
+        """One 0.002 s tick; returns the estimate, read by attribute (``position``,
+        ``velocity``: world, m and m/s; ``foot_pos_world`` (4, 3), world, m;
+        ``contact_prob``, ``contact``; the support plane ``plane_normal``, ``plane_d`` with
+        ``n . p + d = 0``; ``plane_cells``, ...; ``to_dict()`` for logs).
 
         Args:
             state: the LowState of the tick.
@@ -57,17 +61,10 @@ class Proprioception:
                 raise InputError(
                     f"scheduled_swing: {len(swing)} values (expected 4, leg order FR, FL, RR, RL)"
                 )
-        return dict(
-            self._core.step(
-                np.asarray(state.quaternion, float),
-                np.asarray(state.gyroscope, float),
-                np.asarray(state.accelerometer, float),
-                np.asarray(state.q, float),
-                np.asarray(state.dq, float),
-                np.asarray(state.foot_force, float),
-                swing,
-            )
+        quat, gyro, accel, q, dq, force = (
+            np.asarray(getattr(state, name), float) for name in _SENSOR_FIELDS
         )
+        return self._core.step(quat, gyro, accel, q, dq, force, swing)
 
     def map_arrays(self) -> dict[str, Any]:
         """The terrain map window (see :meth:`proprio_safe.controller.Controller.map_arrays`)."""
@@ -117,8 +114,8 @@ def replay(
                 )
         est = pipe.step(state, swing)
         for key in keys:
-            out[key].append(est[key])
-        out["plane_d"].append(est["plane_d"])
+            out[key].append(getattr(est, key))
+        out["plane_d"].append(est.plane_d)
     arrays: dict[str, Any] = {k: np.asarray(v) for k, v in out.items()}
     arrays["map"] = pipe.map_arrays()
     return arrays

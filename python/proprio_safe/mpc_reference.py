@@ -27,7 +27,7 @@ lower-bound rows of a swing foot get bound 1 (its force is pinned to zero by the
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Optional, Tuple
+from typing import Any, Optional, Tuple
 
 import numpy as np
 import scipy.sparse as sp
@@ -35,9 +35,17 @@ import scipy.sparse as sp
 from . import _core
 from ._core import GRAVITY
 
+
+def _flat(mpc: _core.Mpc) -> dict[str, Any]:
+    """The QP parameters of a ``_core.Mpc``: the keys of its configuration's ``mpc`` and
+    ``safety`` tables (no name is shared between them), ``mass`` and the model's ``inertia``."""
+    cfg = mpc.config()
+    return {**cfg["safety"], **cfg["mpc"], "mass": cfg["mass"], "inertia": mpc.inertia}
+
+
 #: The core's MPC defaults (the robot model's composite mass and inertia, the Go1 trot numbers):
 #: the reference states none of its own.
-_CORE = _core.Mpc().config
+_CORE = _flat(_core.Mpc())
 
 LEVER_SIGNS = np.array([[1.0, -1.0], [1.0, 1.0], [-1.0, -1.0], [-1.0, 1.0]])
 """Hip-corner signs (x, y) of the legs FR, FL, RR, RL."""
@@ -45,7 +53,8 @@ LEVER_SIGNS = np.array([[1.0, -1.0], [1.0, 1.0], [-1.0, -1.0], [-1.0, 1.0]])
 
 @dataclass(frozen=True)
 class MpcParams:
-    """Parameters of the QP; field names and units as in the ``_core.Mpc`` constructor."""
+    """Parameters of the QP; field names and units as the configuration keys of ``_core.Mpc``
+    (``mpc`` and ``safety`` tables, ``mass``) and its ``inertia``."""
 
     horizon: int = int(_CORE["horizon"])
     dt: float = float(_CORE["dt"])
@@ -69,13 +78,13 @@ class MpcParams:
     slack_quadratic: float = float(_CORE["slack_quadratic"])
 
     @classmethod
-    def from_config(cls, config: Mapping[str, Any]) -> MpcParams:
-        """From the ``config`` dict of a ``_core.Mpc`` (extra keys such as ``tol`` are ignored)."""
-        names = cls.__dataclass_fields__.keys()
-        kw = {k: config[k] for k in names if k in config}
-        kw["q_weights"] = tuple(float(v) for v in kw.get("q_weights", cls.q_weights))
-        if "inertia" in kw:
-            kw["inertia"] = np.asarray(kw["inertia"], dtype=float)
+    def of(cls, mpc: _core.Mpc) -> MpcParams:
+        """The parameters a ``_core.Mpc`` was built with (keys the QP does not use, such as
+        ``tol``, are left out)."""
+        flat = _flat(mpc)
+        kw = {k: flat[k] for k in cls.__dataclass_fields__}
+        kw["q_weights"] = tuple(float(v) for v in kw["q_weights"])
+        kw["inertia"] = np.asarray(kw["inertia"], dtype=float)
         return cls(**kw)
 
 

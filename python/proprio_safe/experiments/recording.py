@@ -197,7 +197,7 @@ def replay_recording(
     for k, state in enumerate(recording.states):
         est = pipe.step(state, recording.scheduled_swing[k])
         for key in keys:
-            out[key].append(est[key])
+            out[key].append(getattr(est, key))
         if k % snapshot_every == snapshot_every - 1:
             archive.add(pipe.map_arrays())
     final = pipe.map_arrays()

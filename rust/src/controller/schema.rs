@@ -16,6 +16,7 @@ use crate::error::{Error, Result};
 use crate::estimator::{EstimatorConfig, EstimatorMode};
 use crate::gait::{DUTY_RANGE, PERIOD_RANGE_S};
 use crate::mpc::config::{MAX_HORIZON, MAX_MU};
+use crate::mpc::MpcFormulation;
 use crate::terrain::MapMethod;
 
 use super::config::{ControllerConfig, MpcExecution, SafetyPreset, StateSource};
@@ -336,6 +337,7 @@ const EXECUTIONS: [&str; 2] = ["sync", "async"];
 const SAFETY_PRESETS: [&str; 2] = ["paper", "measured"];
 const MODES: [&str; 2] = ["coupled", "decoupled"];
 const MAP_METHODS: [&str; 3] = ["fusion", "point", "local-slope"];
+const FORMULATIONS: [&str; 3] = ["full", "sparse", "condensed"];
 const DUTY: Option<Bounds> = closed(DUTY_RANGE.0, DUTY_RANGE.1);
 const PERIOD: Option<Bounds> = closed(PERIOD_RANGE_S.0, PERIOD_RANGE_S.1);
 const HALF_PI: f64 = std::f64::consts::FRAC_PI_2;
@@ -487,6 +489,10 @@ pub static FIELDS: &[FieldSpec] = &[
     field!("mpc.latency_ticks", Kind::OptionalInt, closed(0.0, f64::INFINITY), "-",
         "control ticks d from the tick a problem is built at to the first tick applying its solution, or None; sync: the inline solution is held back d ticks (None = 0); async: tick k + d waits for the solution of tick k (bit-reproducible), None = real time; at most round(dt / 0.002) * horizon",
         |c| c.mpc_latency_ticks),
+    choice!("mpc.formulation", FORMULATIONS,
+        [MpcFormulation::Full, MpcFormulation::Sparse, MpcFormulation::Condensed],
+        "QP the MPC solves, the same forces up to the tolerance: \"full\" (all states and forces, one fixed pattern), \"sparse\" (without swing forces and inactive CBF rows) or \"condensed\" (states eliminated, horizon at most 50)",
+        |c| c.mpc.formulation),
     // gait timing
     field!("gait.trot_period", Kind::Float, PERIOD, "s", "trot cycle", |c| c.gaits.trot.period_s),
     field!("gait.trot_duty", Kind::Float, DUTY, "-", "stance fraction of the trot", |c| c.gaits.trot.duty),

@@ -102,7 +102,7 @@ fn apply_py(
 
 /// The configuration of a nested dict (tables as dicts; absent keys keep their defaults),
 /// validated. Every error is a `ConfigError` naming the key.
-pub(crate) fn config_from_py(d: Option<&Bound<'_, PyDict>>) -> PyResult<ControllerConfig> {
+fn config_from_py(d: Option<&Bound<'_, PyDict>>) -> PyResult<ControllerConfig> {
     let mut cfg = ControllerConfig::default();
     if let Some(d) = d {
         for (k, v) in d.iter() {
@@ -132,6 +132,16 @@ pub(crate) fn config_from_py(d: Option<&Bound<'_, PyDict>>) -> PyResult<Controll
     }
     cfg.validate().map_err(config_err)?;
     Ok(cfg)
+}
+
+/// A core object made by `make` from the configuration of a nested dict (`config_from_py`);
+/// an error of `make` is a `ConfigError` too. The constructors of every binding that takes a
+/// configuration.
+pub(crate) fn build_from_py<T>(
+    config: Option<&Bound<'_, PyDict>>,
+    make: impl FnOnce(ControllerConfig) -> crate::error::Result<T>,
+) -> PyResult<T> {
+    make(config_from_py(config)?).map_err(config_err)
 }
 
 /// The full nested dict of `cfg` (every key of the schema; arrays as tuples).

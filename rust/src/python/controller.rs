@@ -7,9 +7,10 @@ use pyo3::prelude::*;
 use pyo3::types::{PyAny, PyDict};
 
 use super::arrays::{fixed, Array1};
-use super::config::{config_from_py, config_to_py};
+use super::config::{build_from_py, config_to_py};
+use super::estimate::PyEstimate;
 use super::status::PyStatus;
-use super::{config_err, input_err, to_py_err};
+use super::{input_err, to_py_err};
 use crate::controller::legs::leg_kinematics;
 use crate::controller::proprioception::Proprioception;
 use crate::controller::{Controller, SensorInput, SuppliedBaseState, UserCommand};
@@ -117,7 +118,7 @@ impl PyController {
     #[pyo3(signature = (config=None))]
     fn new(config: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         Ok(Self {
-            inner: Controller::new(config_from_py(config)?).map_err(config_err)?,
+            inner: build_from_py(config, Controller::new)?,
         })
     }
 
@@ -251,9 +252,8 @@ impl PyProprioception {
     #[new]
     #[pyo3(signature = (config=None))]
     fn new(config: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let cfg = config_from_py(config)?;
         Ok(Self {
-            inner: Proprioception::new(cfg.estimator, cfg.dt).map_err(to_py_err)?,
+            inner: build_from_py(config, |c| Proprioception::new(c.estimator, c.dt))?,
         })
     }
 
@@ -274,20 +274,19 @@ impl PyProprioception {
     }
 
     /// One tick from LowState fields and the legs the controller swung (4 bools, default none);
-    /// returns the estimate as a dict.
+    /// returns the estimate.
     #[allow(clippy::too_many_arguments)]
     #[pyo3(signature = (quaternion, gyroscope, accelerometer, q, dq, foot_force, scheduled_swing=None))]
-    fn step<'py>(
+    fn step(
         &mut self,
-        py: Python<'py>,
-        quaternion: Array1<'py>,
-        gyroscope: Array1<'py>,
-        accelerometer: Array1<'py>,
-        q: Array1<'py>,
-        dq: Array1<'py>,
-        foot_force: Array1<'py>,
+        quaternion: Array1<'_>,
+        gyroscope: Array1<'_>,
+        accelerometer: Array1<'_>,
+        q: Array1<'_>,
+        dq: Array1<'_>,
+        foot_force: Array1<'_>,
         scheduled_swing: Option<[bool; NUM_LEGS]>,
-    ) -> PyResult<Bound<'py, PyDict>> {
+    ) -> PyResult<PyEstimate> {
         let sensors = sensors_from_arrays([
             &quaternion,
             &gyroscope,
@@ -303,23 +302,7 @@ impl PyProprioception {
             .inner
             .step(&sensors, &legs, &swing)
             .map_err(to_py_err)?;
-        let d = PyDict::new(py);
-        d.set_item("position", o.position.as_slice().to_vec())?;
-        d.set_item("velocity", o.velocity.as_slice().to_vec())?;
-        let feet: Vec<Vec<f64>> = o
-            .foot_pos_world
-            .iter()
-            .map(|f| f.as_slice().to_vec())
-            .collect();
-        d.set_item("foot_pos_world", feet)?;
-        d.set_item("contact_prob", o.contact_prob.to_vec())?;
-        d.set_item("contact", o.contact.to_vec())?;
-        d.set_item("plane_normal", o.plane.normal.as_slice().to_vec())?;
-        d.set_item("plane_d", o.plane.d)?;
-        d.set_item("plane_cells", o.plane_cells)?;
-        d.set_item("plane_from_map", o.plane_from_map)?;
-        d.set_item("sole_sink", o.sole_sink)?;
-        Ok(d)
+        Ok(PyEstimate { o })
     }
 
     /// The terrain map window as arrays (see `Estimator.map_arrays`).
@@ -332,6 +315,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(check_command, m)?)?;
     m.add_function(wrap_pyfunction!(command_defaults, m)?)?;
     m.add_class::<PyStatus>()?;
+    m.add_class::<PyEstimate>()?;
     m.add_class::<PyController>()?;
     m.add_class::<PyProprioception>()?;
     Ok(())

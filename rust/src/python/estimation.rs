@@ -1,5 +1,6 @@
 //! Bindings of terrain, contact and state estimation: `Estimator`, `TerrainMap`, `find_hazard`.
-//! Conversion only: arrays in, the core's structs, dicts of arrays out.
+//! Conversion only: the configuration as the controller's nested dict through the schema
+//! (`python::config`), arrays in, dicts of arrays out.
 
 use nalgebra::{Vector2, Vector3};
 use numpy::{PyArray1, PyArrayMethods};
@@ -7,105 +8,12 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use super::arrays::{bools4, feet4, fixed, Array1, Array2};
-use super::{config_err_msg, input_err, to_py_err};
-use crate::contact::ContactSource;
-use crate::estimator::{EstimatorConfig, EstimatorInput, EstimatorMode, StateEstimator};
-use crate::terrain::{
-    find_hazard as core_find_hazard, HazardConfig, MapMethod, TerrainConfig, TerrainEstimator,
-    TerrainMap,
-};
+use super::config::build_from_py;
+use super::estimate::PyEstimate;
+use super::{config_err, input_err, to_py_err};
+use crate::estimator::{EstimatorInput, StateEstimator};
+use crate::terrain::{find_hazard as core_find_hazard, HazardConfig, TerrainEstimator, TerrainMap};
 use crate::Plane;
-
-fn parse_method(s: &str) -> PyResult<MapMethod> {
-    match s {
-        "fusion" => Ok(MapMethod::Fusion),
-        "point" => Ok(MapMethod::PointUpdate),
-        "local-slope" => Ok(MapMethod::LocalSlope),
-        _ => Err(config_err_msg(format!(
-            "map_method: {s:?}, expected \"fusion\", \"point\" or \"local-slope\""
-        ))),
-    }
-}
-
-/// Writes the terrain keyword arguments into `cfg`; returns false for a name it does not know.
-fn set_terrain(cfg: &mut TerrainConfig, key: &str, v: f64) -> PyResult<bool> {
-    let field = match key {
-        "map_length" => {
-            cfg.map.length_x = v;
-            cfg.map.length_y = v;
-            return Ok(true);
-        }
-        "min_plane_cells" => {
-            if !(v.fract() == 0.0 && (0.0..=1e6).contains(&v)) {
-                return Err(config_err_msg(format!(
-                    "min_plane_cells: {v}, expected a whole number >= 3"
-                )));
-            }
-            cfg.plane.min_cells = v as usize;
-            return Ok(true);
-        }
-        "recentre_distance" => &mut cfg.map.recentre_distance,
-        "foot_radius" => &mut cfg.foot_radius,
-        "foothold_min_prob" => &mut cfg.foothold_min_prob,
-        "confidence_cap" => &mut cfg.fusion.confidence_cap,
-        "min_triangle_area" => &mut cfg.fusion.min_area,
-        "min_triangle_confidence" => &mut cfg.fusion.min_confidence,
-        "inpaint_radius" => &mut cfg.point_update.inpaint_radius,
-        "mean_radius" => &mut cfg.point_update.mean_radius,
-        "slope_alpha" => &mut cfg.local_slope.alpha,
-        "footprint_length" => &mut cfg.plane.footprint_length,
-        "footprint_width" => &mut cfg.plane.footprint_width,
-        _ => return Ok(false),
-    };
-    *field = v;
-    Ok(true)
-}
-
-/// Writes the contact / noise / outlier keyword arguments into `cfg`; false for an unknown name.
-fn set_estimator(cfg: &mut EstimatorConfig, key: &str, v: f64) -> bool {
-    let c = &mut cfg.contact;
-    let n = &mut cfg.noise;
-    let o = &mut cfg.outliers;
-    let field = match key {
-        "k_pos" => &mut c.k_pos,
-        "k_force" => &mut c.k_force,
-        "sigma_pos" => &mut c.sigma_pos,
-        "p_mid" => &mut c.p_mid,
-        "sigma_force" => &mut c.sigma_force,
-        "f_mid" => &mut c.f_mid,
-        "force_scale" => &mut c.force_scale,
-        "on_threshold" => &mut c.on_threshold,
-        "off_threshold" => &mut c.off_threshold,
-        "force_only_threshold" => &mut c.force_only_threshold,
-        "q_position" => &mut n.q_position,
-        "q_velocity" => &mut n.q_velocity,
-        "q_foot_stance" => &mut n.q_foot_stance,
-        "q_foot_swing" => &mut n.q_foot_swing,
-        "r_foot_position" => &mut n.r_foot_position,
-        "r_velocity" => &mut n.r_velocity,
-        "r_foot_height" => &mut n.r_foot_height,
-        "swing_inflation" => &mut n.swing_inflation,
-        "leg_velocity_gate" => &mut o.leg_velocity_gate,
-        "touchdown_ramp_s" => &mut cfg.stance.touchdown_ramp_s,
-        "max_accel" => &mut o.max_accel,
-        "max_gyro" => &mut o.max_gyro,
-        "max_foot_force" => &mut o.max_foot_force,
-        "dt_max" => &mut o.dt_max,
-        _ => return false,
-    };
-    *field = v;
-    true
-}
-
-fn unknown_key(key: &str) -> PyErr {
-    config_err_msg(format!(
-        "unknown keyword argument {key:?} (see the _core.pyi stub)"
-    ))
-}
-
-fn plane_tuple<'py>(py: Python<'py>, p: &Plane) -> (Bound<'py, PyArray1<f64>>, f64) {
-    (PyArray1::from_slice(py, p.normal.as_slice()), p.d)
-}
 
 pub(crate) fn map_dict<'py>(py: Python<'py>, map: &TerrainMap) -> PyResult<Bound<'py, PyDict>> {
     let (nx, ny) = map.shape();
@@ -166,7 +74,7 @@ fn hazard_config(
         theta_thr: theta_thr.unwrap_or(d.theta_thr),
         half_width: half_width.unwrap_or(d.half_width),
     };
-    cfg.validate().map_err(super::config_err)?;
+    cfg.validate().map_err(config_err)?;
     Ok(cfg)
 }
 
@@ -178,55 +86,13 @@ pub struct PyEstimator {
 
 #[pymethods]
 impl PyEstimator {
+    /// `config`: the controller's nested configuration dict; the estimator reads its `contact`
+    /// and `estimator` tables.
     #[new]
-    #[pyo3(signature = (mode = "coupled", map_method = "fusion", resolution = 0.05, contact_source = None, **kwargs))]
-    fn new(
-        mode: &str,
-        map_method: &str,
-        resolution: f64,
-        contact_source: Option<&str>,
-        kwargs: Option<&Bound<'_, PyDict>>,
-    ) -> PyResult<Self> {
-        let mode = match mode {
-            "coupled" => EstimatorMode::Coupled,
-            "decoupled" => EstimatorMode::Decoupled,
-            _ => {
-                return Err(config_err_msg(format!(
-                    "mode: {mode:?}, expected \"coupled\" or \"decoupled\""
-                )))
-            }
-        };
-        let mut cfg = EstimatorConfig::new(mode, parse_method(map_method)?);
-        cfg.map.resolution = resolution;
-        match contact_source {
-            None => {}
-            Some("fused") => cfg.contact.source = ContactSource::Fused,
-            Some("force-only") => cfg.contact.source = ContactSource::ForceOnly,
-            Some(s) => {
-                return Err(config_err_msg(format!(
-                    "contact_source: {s:?}, expected \"fused\" or \"force-only\""
-                )))
-            }
-        }
-        if let Some(kw) = kwargs {
-            let mut terrain = cfg.terrain();
-            for (k, v) in kw.iter() {
-                let key: String = k.extract()?;
-                let v: f64 = v.extract()?;
-                if !(set_terrain(&mut terrain, &key, v)? || set_estimator(&mut cfg, &key, v)) {
-                    return Err(unknown_key(&key));
-                }
-            }
-            cfg.map = terrain.map;
-            cfg.fusion = terrain.fusion;
-            cfg.point_update = terrain.point_update;
-            cfg.local_slope = terrain.local_slope;
-            cfg.plane = terrain.plane;
-            cfg.foot_radius = terrain.foot_radius;
-            cfg.foothold_min_prob = terrain.foothold_min_prob;
-        }
+    #[pyo3(signature = (config=None))]
+    fn new(config: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         Ok(Self {
-            inner: StateEstimator::new(cfg).map_err(to_py_err)?,
+            inner: build_from_py(config, |c| StateEstimator::new(c.estimator))?,
         })
     }
 
@@ -247,12 +113,11 @@ impl PyEstimator {
 
     /// One tick; `scheduled_swing` (4 bools, default none) are the legs the controller swings,
     /// `foot_roll_velocity` (4 x 3, world, m/s, default zeros) the feet's rolling velocities.
-    /// Returns the estimate as a dict.
+    /// Returns the estimate.
     #[allow(clippy::too_many_arguments)]
     #[pyo3(signature = (quaternion, gyro, accel, foot_pos_body, foot_vel_body, foot_force, dt, scheduled_swing=None, foot_roll_velocity=None))]
-    fn step<'py>(
+    fn step(
         &mut self,
-        py: Python<'py>,
         quaternion: Array1<'_>,
         gyro: Array1<'_>,
         accel: Array1<'_>,
@@ -262,7 +127,7 @@ impl PyEstimator {
         dt: f64,
         scheduled_swing: Option<[bool; 4]>,
         foot_roll_velocity: Option<Array2<'_>>,
-    ) -> PyResult<Bound<'py, PyDict>> {
+    ) -> PyResult<PyEstimate> {
         let foot_roll_velocity = match foot_roll_velocity {
             Some(a) => feet4("foot_roll_velocity", &a)?,
             None => [Vector3::zeros(); 4],
@@ -279,36 +144,14 @@ impl PyEstimator {
             dt,
         };
         self.inner.step(&input).map_err(to_py_err)?;
-        self.output(py)
+        Ok(self.output())
     }
 
-    /// The last estimate as a dict (same keys as `step`).
-    fn output<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let o = self.inner.output();
-        let d = PyDict::new(py);
-        d.set_item("position", PyArray1::from_slice(py, o.position.as_slice()))?;
-        d.set_item("velocity", PyArray1::from_slice(py, o.velocity.as_slice()))?;
-        let r: Vec<f64> = (0..9).map(|k| o.rotation[(k / 3, k % 3)]).collect();
-        d.set_item("rotation", PyArray1::from_vec(py, r).reshape([3, 3])?)?;
-        d.set_item(
-            "omega_world",
-            PyArray1::from_slice(py, o.omega_world.as_slice()),
-        )?;
-        let f: Vec<f64> = o
-            .foot_pos_world
-            .iter()
-            .flat_map(|v| v.iter().copied())
-            .collect();
-        d.set_item("foot_pos_world", PyArray1::from_vec(py, f).reshape([4, 3])?)?;
-        d.set_item("contact_prob", PyArray1::from_slice(py, &o.contact_prob))?;
-        d.set_item("contact", PyArray1::from_slice(py, &o.contact))?;
-        d.set_item("plane", plane_tuple(py, &o.plane))?;
-        d.set_item("plane_cells", o.plane_cells)?;
-        d.set_item("plane_from_map", o.plane_from_map)?;
-        d.set_item("rejected_inputs", o.rejected_inputs)?;
-        d.set_item("stale_imu_samples", o.stale_imu_samples)?;
-        d.set_item("sole_sink", o.sole_sink)?;
-        Ok(d)
+    /// The last estimate (the same object `step` returns).
+    fn output(&self) -> PyEstimate {
+        PyEstimate {
+            o: *self.inner.output(),
+        }
     }
 
     /// The map of the active method as arrays.
@@ -355,24 +198,13 @@ pub struct PyTerrainMap {
 
 #[pymethods]
 impl PyTerrainMap {
+    /// `config`: the controller's nested configuration dict; the map reads the terrain keys
+    /// of its `estimator` table (`map_method`, `resolution`, `map_size`, `foot_radius`).
     #[new]
-    #[pyo3(signature = (method = "fusion", resolution = 0.05, **kwargs))]
-    fn new(method: &str, resolution: f64, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let mut cfg = TerrainConfig {
-            method: parse_method(method)?,
-            ..TerrainConfig::default()
-        };
-        cfg.map.resolution = resolution;
-        if let Some(kw) = kwargs {
-            for (k, v) in kw.iter() {
-                let key: String = k.extract()?;
-                if !set_terrain(&mut cfg, &key, v.extract()?)? {
-                    return Err(unknown_key(&key));
-                }
-            }
-        }
+    #[pyo3(signature = (config=None))]
+    fn new(config: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         Ok(Self {
-            inner: TerrainEstimator::new(&cfg).map_err(to_py_err)?,
+            inner: build_from_py(config, |c| TerrainEstimator::new(&c.estimator.terrain()))?,
         })
     }
 

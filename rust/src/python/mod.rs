@@ -9,8 +9,10 @@ use crate::error::ErrorKind;
 use crate::Error;
 
 mod arrays;
+mod attributes;
 mod config;
 mod controller;
+mod estimate;
 mod estimation;
 mod kinematics;
 mod mpc;
@@ -95,11 +97,6 @@ pub(crate) fn config_err(e: Error) -> PyErr {
         ErrorKind::Solver => to_py_err(e),
         _ => raise(ErrorKind::Config, e.to_string()),
     }
-}
-
-/// A configuration error that the core's enum has no variant for (a binding's keyword).
-pub(crate) fn config_err_msg(message: String) -> PyErr {
-    raise(ErrorKind::Config, message)
 }
 
 /// An input error that the core's enum has no variant for (e.g. a wrong Python type).

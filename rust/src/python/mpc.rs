@@ -1,130 +1,48 @@
-//! Python binding of the MPC: conversions only.
+//! Python binding of the MPC: conversions only; the configuration crosses as the controller's
+//! nested dict through the schema (`python::config`).
 
-use nalgebra::{Matrix3, SVector, Vector2, Vector3};
-use numpy::{AllowTypeChange, PyArray1, PyArrayLike2, PyArrayLike3, PyArrayMethods};
+use nalgebra::{SVector, Vector2, Vector3};
+use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayLike2, PyArrayLike3, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use super::arrays::{shape_error, Array1, Array2};
+use super::config::{build_from_py, config_to_py};
 use super::to_py_err;
-use crate::mpc::{
-    CbfConfig, CscParts, GlobalCbfInput, LocalCbfInput, Mpc, MpcConfig, MpcFormulation,
-};
+use crate::controller::ControllerConfig;
+use crate::mpc::{CscParts, GlobalCbfInput, LocalCbfInput, Mpc};
 use crate::Plane;
 
 /// Convex single-rigid-body MPC with global and local CBF rows (see `_core.pyi`).
 #[pyclass(name = "Mpc", module = "proprio_safe._core")]
 pub struct PyMpc {
     inner: Mpc,
+    /// The configuration it was built from (`config()` gives it back in the schema's keys).
+    cfg: ControllerConfig,
 }
 
 #[pymethods]
 impl PyMpc {
+    /// `config`: the controller's nested configuration dict (`Controller`'s); the MPC reads
+    /// its `mpc` table, the CBF keys of `safety` and the top-level `mass`.
     #[new]
-    #[pyo3(signature = (
-        horizon=None, dt=None, q_weights=None, r_weight=None, mass=None, inertia=None, mu=None,
-        f_min=None, f_max=None, gamma=None, alpha_global=None, alpha_local=None,
-        delta_pitch=None, delta_roll=None, global_cbf=None, local_cbf=None, slack_linear=None,
-        slack_quadratic=None, tol=None, max_iter=None, formulation=None
-    ))]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        horizon: Option<usize>,
-        dt: Option<f64>,
-        q_weights: Option<[f64; 12]>,
-        r_weight: Option<f64>,
-        mass: Option<f64>,
-        inertia: Option<Array2<'_>>,
-        mu: Option<f64>,
-        f_min: Option<f64>,
-        f_max: Option<f64>,
-        gamma: Option<f64>,
-        alpha_global: Option<f64>,
-        alpha_local: Option<f64>,
-        delta_pitch: Option<f64>,
-        delta_roll: Option<f64>,
-        global_cbf: Option<bool>,
-        local_cbf: Option<bool>,
-        slack_linear: Option<f64>,
-        slack_quadratic: Option<f64>,
-        tol: Option<f64>,
-        max_iter: Option<u32>,
-        formulation: Option<&str>,
-    ) -> PyResult<Self> {
-        let formulation = match formulation {
-            None => MpcConfig::default().formulation,
-            Some(name) => MpcFormulation::from_name(name).map_err(to_py_err)?,
-        };
-        let d = MpcConfig::default();
-        let dc = CbfConfig::default();
-        let inertia = match inertia {
-            None => d.inertia,
-            Some(a) => {
-                let a = a.as_array();
-                if a.shape() != [3, 3] {
-                    return Err(shape_error("inertia", a.shape(), "(3, 3)"));
-                }
-                Matrix3::from_fn(|r, c| a[[r, c]])
-            }
-        };
-        let cfg = MpcConfig {
-            horizon: horizon.unwrap_or(d.horizon),
-            dt: dt.unwrap_or(d.dt),
-            q_weights: q_weights.unwrap_or(d.q_weights),
-            r_weight: r_weight.unwrap_or(d.r_weight),
-            mass: mass.unwrap_or(d.mass),
-            inertia,
-            mu: mu.unwrap_or(d.mu),
-            f_min: f_min.unwrap_or(d.f_min),
-            f_max: f_max.unwrap_or(d.f_max),
-            cbf: CbfConfig {
-                global_enabled: global_cbf.unwrap_or(dc.global_enabled),
-                local_enabled: local_cbf.unwrap_or(dc.local_enabled),
-                gamma: gamma.unwrap_or(dc.gamma),
-                alpha_global: alpha_global.unwrap_or(dc.alpha_global),
-                alpha_local: alpha_local.unwrap_or(dc.alpha_local),
-                delta_pitch: delta_pitch.unwrap_or(dc.delta_pitch),
-                delta_roll: delta_roll.unwrap_or(dc.delta_roll),
-            },
-            slack_linear: slack_linear.unwrap_or(d.slack_linear),
-            slack_quadratic: slack_quadratic.unwrap_or(d.slack_quadratic),
-            tol: tol.unwrap_or(d.tol),
-            max_iter: max_iter.unwrap_or(d.max_iter),
-            formulation,
-        };
-        Ok(Self {
-            inner: Mpc::new(cfg).map_err(to_py_err)?,
-        })
+    #[pyo3(signature = (config=None))]
+    fn new(config: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let (inner, cfg) = build_from_py(config, |c| Ok((Mpc::new(c.mpc.clone())?, c)))?;
+        Ok(Self { inner, cfg })
     }
 
-    /// The effective configuration as a dict (same keys as the constructor).
-    #[getter]
+    /// The configuration as the full nested dict (the keys the constructor takes).
     fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let c = self.inner.config();
-        let d = PyDict::new(py);
-        d.set_item("horizon", c.horizon)?;
-        d.set_item("dt", c.dt)?;
-        d.set_item("q_weights", PyArray1::from_slice(py, &c.q_weights))?;
-        d.set_item("r_weight", c.r_weight)?;
-        d.set_item("mass", c.mass)?;
-        let inertia = PyArray1::from_slice(py, c.inertia.transpose().as_slice()).reshape([3, 3])?;
-        d.set_item("inertia", inertia)?;
-        d.set_item("mu", c.mu)?;
-        d.set_item("f_min", c.f_min)?;
-        d.set_item("f_max", c.f_max)?;
-        d.set_item("gamma", c.cbf.gamma)?;
-        d.set_item("alpha_global", c.cbf.alpha_global)?;
-        d.set_item("alpha_local", c.cbf.alpha_local)?;
-        d.set_item("delta_pitch", c.cbf.delta_pitch)?;
-        d.set_item("delta_roll", c.cbf.delta_roll)?;
-        d.set_item("global_cbf", c.cbf.global_enabled)?;
-        d.set_item("local_cbf", c.cbf.local_enabled)?;
-        d.set_item("slack_linear", c.slack_linear)?;
-        d.set_item("slack_quadratic", c.slack_quadratic)?;
-        d.set_item("tol", c.tol)?;
-        d.set_item("max_iter", c.max_iter)?;
-        d.set_item("formulation", c.formulation.name())?;
-        Ok(d)
+        config_to_py(py, &self.cfg)
+    }
+
+    /// Body-frame inertia of the model about the centre of mass (3, 3), kg m^2 (the robot
+    /// model's composite at the home pose; not a configuration key).
+    #[getter]
+    fn inertia<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let i = self.inner.config().inertia;
+        PyArray1::from_slice(py, i.transpose().as_slice()).reshape([3, 3])
     }
 
     #[pyo3(signature = (x0, x_ref, foot_lever, contact, plane_normal, plane_d, hazard=None, slope=None))]

@@ -4,6 +4,7 @@
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use super::attributes::{attributes, unknown_attribute};
 use crate::controller::{ControllerStatus, MpcExecution};
 use crate::mpc::{Fallback, MpcStatus};
 
@@ -30,56 +31,6 @@ pub struct PyStatus {
     pub(crate) execution: MpcExecution,
     pub(crate) latency_ticks: Option<u32>,
 }
-
-/// The attribute names, in the order of `to_dict`.
-const NAMES: [&str; 46] = [
-    "state_source",
-    "tick",
-    "base_position",
-    "base_velocity",
-    "rpy",
-    "plane_normal",
-    "plane_d",
-    "contacts",
-    "scheduled_swing",
-    "forces",
-    "mpc_solves",
-    "qp_relaxed_count",
-    "mpc_failures",
-    "last_solve_time_s",
-    "last_iterations",
-    "last_mpc_status",
-    "torque_saturations",
-    "estimate_position",
-    "estimate_velocity",
-    "estimate_plane_normal",
-    "estimate_plane_d",
-    "contact_prob",
-    "contact_estimate",
-    "plane_cells",
-    "stale_imu_samples",
-    "hazard_solves",
-    "trunk_below_plane_ticks",
-    "foothold_fallbacks",
-    "ground_misses",
-    "footholds_off_drops",
-    "hazard",
-    "disturbance_linear",
-    "disturbance_angular",
-    "mpc_x0",
-    "mpc_x_ref0",
-    "mpc_x_pred0",
-    "mpc_execution",
-    "mpc_latency_ticks",
-    "mpc_problems",
-    "mpc_dropped_problems",
-    "mpc_stale_count",
-    "mpc_fallback_count",
-    "mpc_applied_step",
-    "mpc_fallback",
-    "mpc_solution_age_s",
-    "mpc_wait_time_s",
-];
 
 impl PyStatus {
     fn value<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
@@ -150,50 +101,23 @@ impl PyStatus {
                 .into_any(),
             "mpc_solution_age_s" => s.mpc_solution_age_s.into_pyobject(py)?.into_any(),
             "mpc_wait_time_s" => s.mpc_wait_time_s.into_pyobject(py)?.into_any(),
-            other => {
-                return Err(pyo3::exceptions::PyAttributeError::new_err(
-                    other.to_string(),
-                ))
-            }
+            other => return Err(unknown_attribute(other)),
         };
         Ok(obj)
     }
+
+    fn summary(&self) -> String {
+        format!(
+            "Status(tick={}, state_source={:?}, mpc_solves={})",
+            self.s.tick,
+            self.s.state_source.name(),
+            self.s.mpc_solves
+        )
+    }
 }
 
-/// One getter per attribute, each converting only its own field.
-macro_rules! getters {
-    ($($name:ident),* $(,)?) => {
-        #[pymethods]
-        impl PyStatus {
-            $(
-                #[getter]
-                fn $name<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-                    self.value(py, stringify!($name))
-                }
-            )*
-
-            /// Every attribute in one dict (for logs and JSON).
-            fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-                let d = PyDict::new(py);
-                for name in NAMES {
-                    d.set_item(name, self.value(py, name)?)?;
-                }
-                Ok(d)
-            }
-
-            fn __repr__(&self) -> String {
-                format!(
-                    "Status(tick={}, state_source={:?}, mpc_solves={})",
-                    self.s.tick,
-                    self.s.state_source.name(),
-                    self.s.mpc_solves
-                )
-            }
-        }
-    };
-}
-
-getters!(
+attributes!(
+    PyStatus;
     state_source,
     tick,
     base_position,

@@ -19,7 +19,6 @@ with one more table, ``[runner]``, whose keys are the fields of :class:`RunnerCo
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
 from dataclasses import dataclass, field
 from typing import Any, Mapping
@@ -27,21 +26,19 @@ from typing import Any, Mapping
 from ...config import (
     ConfigError,
     ControllerConfig,
+    bounded,
     build_dataclass,
+    check_fields,
     config_from_dict,
+    one_of,
     read_toml_file,
 )
 from ...controller import GAITS
 
 #: Values of :attr:`RunnerConfig.mpc_execution`.
 MPC_EXECUTIONS = ("async", "sync", "config")
-
-
-def _check(key: str, value: Any, lo: float, hi: float, *, lo_open: bool = False) -> None:
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-    ok = ok and (value > lo if lo_open else value >= lo) and value <= hi
-    if not ok:
-        raise ConfigError(f"{key}: value {value!r} is outside {'(' if lo_open else '['}{lo}, {hi}]")
+#: Values of :attr:`TeleopConfig.gait`: the controller's gaits but ``stand``.
+WALKING_GAITS = tuple(g for g in GAITS if g != "stand")
 
 
 @dataclass(frozen=True)
@@ -61,24 +58,17 @@ class TeleopConfig:
         body_height: commanded trunk height above the support plane, m.
     """
 
-    max_vx: float = 0.5
-    max_vy: float = 0.3
-    max_yaw_rate: float = 1.0
-    deadband: float = 0.05
-    gait: str = "trot"
-    body_height: float = 0.28
+    max_vx: float = bounded(0.5, 0.0, 2.0)
+    max_vy: float = bounded(0.3, 0.0, 1.0)
+    max_yaw_rate: float = bounded(1.0, 0.0, 3.0)
+    deadband: float = bounded(0.05, 0.0, 0.5)
+    gait: str = one_of("trot", WALKING_GAITS)
+    body_height: float = bounded(0.28, 0.15, 0.40)
 
     def validate(self, prefix: str = "runner.teleop") -> TeleopConfig:
-        _check(f"{prefix}.max_vx", self.max_vx, 0.0, 2.0)
-        _check(f"{prefix}.max_vy", self.max_vy, 0.0, 1.0)
-        _check(f"{prefix}.max_yaw_rate", self.max_yaw_rate, 0.0, 3.0)
-        _check(f"{prefix}.deadband", self.deadband, 0.0, 0.5)
-        _check(f"{prefix}.body_height", self.body_height, 0.15, 0.40)
-        if self.gait not in GAITS or self.gait == "stand":
-            raise ConfigError(
-                f"{prefix}.gait: {self.gait!r} is not a walking gait (expected one of "
-                f"{', '.join(g for g in GAITS if g != 'stand')})"
-            )
+        """Checks every value (kinds, intervals, names); returns self. Raises ConfigError
+        naming the key."""
+        check_fields(self, f"{prefix}.")
         return self
 
 
@@ -122,20 +112,20 @@ class RunnerConfig:
     """
 
     controller: ControllerConfig = field(default_factory=ControllerConfig)
-    watchdog_s: float = 0.020
-    damping_kd: float = 2.0
-    stand_kp: float = 60.0
-    stand_kd: float = 3.0
-    stand_duration_s: float = 1.5
-    stand_settle_s: float = 0.5
-    power_protect_factor: int = 4
-    position_protect_limit: float = 0.087
-    shutdown_s: float = 0.2
-    spin_s: float = 0.0002
-    mpc_execution: str = "async"
-    mpc_latency_ticks: int = -1
-    rt_priority: int = 0
-    cpu: int = -1
+    watchdog_s: float = bounded(0.020, 0.002, 1.0)
+    damping_kd: float = bounded(2.0, 0.0, 10.0)
+    stand_kp: float = bounded(60.0, 0.0, 200.0, lo_open=True)
+    stand_kd: float = bounded(3.0, 0.0, 20.0)
+    stand_duration_s: float = bounded(1.5, 0.1, 10.0)
+    stand_settle_s: float = bounded(0.5, 0.0, 10.0)
+    power_protect_factor: int = bounded(4, 1, 10)
+    position_protect_limit: float = bounded(0.087, 0.0, 0.5)
+    shutdown_s: float = bounded(0.2, 0.0, 5.0)
+    spin_s: float = bounded(0.0002, 0.0, 0.0015)
+    mpc_execution: str = one_of("async", MPC_EXECUTIONS)
+    mpc_latency_ticks: int = bounded(-1, -1, 1000)
+    rt_priority: int = bounded(0, 0, 99)
+    cpu: int = bounded(-1, -1, 4095)
     gc_freeze: bool = True
     teleop: TeleopConfig = field(default_factory=TeleopConfig)
 
@@ -158,34 +148,7 @@ class RunnerConfig:
                 f"state_source: {self.controller.state_source!r} (the onboard runner has no "
                 "ground truth; expected 'estimate')"
             )
-        _check("runner.watchdog_s", self.watchdog_s, 0.002, 1.0)
-        _check("runner.damping_kd", self.damping_kd, 0.0, 10.0)
-        _check("runner.stand_kp", self.stand_kp, 0.0, 200.0, lo_open=True)
-        _check("runner.stand_kd", self.stand_kd, 0.0, 20.0)
-        _check("runner.stand_duration_s", self.stand_duration_s, 0.1, 10.0)
-        _check("runner.stand_settle_s", self.stand_settle_s, 0.0, 10.0)
-        if isinstance(self.power_protect_factor, bool) or not isinstance(
-            self.power_protect_factor, int
-        ) or not 1 <= self.power_protect_factor <= 10:
-            raise ConfigError(
-                f"runner.power_protect_factor: {self.power_protect_factor!r} is not an integer "
-                "in [1, 10]"
-            )
-        _check("runner.position_protect_limit", self.position_protect_limit, 0.0, 0.5)
-        _check("runner.shutdown_s", self.shutdown_s, 0.0, 5.0)
-        _check("runner.spin_s", self.spin_s, 0.0, 0.0015)
-        if self.mpc_execution not in MPC_EXECUTIONS:
-            raise ConfigError(
-                f"runner.mpc_execution: {self.mpc_execution!r} (expected one of "
-                f"{', '.join(MPC_EXECUTIONS)})"
-            )
-        for key, lo, hi in (("mpc_latency_ticks", -1, 1000), ("rt_priority", 0, 99),
-                            ("cpu", -1, 4095)):
-            value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
-                raise ConfigError(f"runner.{key}: {value!r} is not an integer in [{lo}, {hi}]")
-        if not isinstance(self.gc_freeze, bool):
-            raise ConfigError(f"runner.gc_freeze: {self.gc_freeze!r} (expected true or false)")
+        check_fields(self, "runner.")
         self.teleop.validate()
         return self
 
