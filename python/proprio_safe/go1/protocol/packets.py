@@ -158,10 +158,24 @@ class BmsState:
 _P = typing.TypeVar("_P", bound="_Packet")
 
 
+@dataclass
 class _Packet:
-    """Shared conversion between a packet dataclass and its value record."""
+    """The header both packets start with, and the conversion between a packet dataclass and
+    its value record.
+
+    Attributes:
+        head: 2 bytes, FE EF. level_flag: 0xFF (low level). frame_reserve: reserved byte.
+        sn, version: 2 uint32 each. band_width: uint16.
+    """
 
     _kind: typing.ClassVar[PacketKind]
+
+    head: bytes = HEAD
+    level_flag: int = LEVEL_LOWLEVEL
+    frame_reserve: int = 0
+    sn: np.ndarray = field(default_factory=_zeros(2, np.uint32))
+    version: np.ndarray = field(default_factory=_zeros(2, np.uint32))
+    band_width: int = 0
 
     def to_values(self) -> np.ndarray:
         """This packet as a 0-D value record of ``kind.values_dtype``."""
@@ -191,20 +205,13 @@ class LowCmdPacket(_Packet):
     """A complete LowCmd. The default is what ``InitCmdData`` leaves in a zeroed LowCmd.
 
     Attributes:
-        head: 2 bytes, FE EF. level_flag: 0xFF (low level). frame_reserve: reserved byte.
-        sn, version: 2 uint32 each. band_width: uint16.
+        head, level_flag, frame_reserve, sn, version, band_width: the header (:class:`_Packet`).
         motor_cmd: the 20 motor slots. bms: battery command.
         wireless_remote: 40 bytes. reserve: uint32. crc: as received (ignored when encoding).
     """
 
     _kind: typing.ClassVar[PacketKind] = LOW_CMD
 
-    head: bytes = HEAD
-    level_flag: int = LEVEL_LOWLEVEL
-    frame_reserve: int = 0
-    sn: np.ndarray = field(default_factory=_zeros(2, np.uint32))
-    version: np.ndarray = field(default_factory=_zeros(2, np.uint32))
-    band_width: int = 0
     motor_cmd: MotorCmds = field(default_factory=MotorCmds)
     bms: BmsCmd = field(default_factory=BmsCmd)
     wireless_remote: bytes = bytes(WIRELESS_REMOTE_LENGTH)
@@ -235,7 +242,7 @@ class LowStatePacket(_Packet):
     """A complete LowState.
 
     Attributes:
-        head, level_flag, frame_reserve, sn, version, band_width: as in :class:`LowCmdPacket`.
+        head, level_flag, frame_reserve, sn, version, band_width: the header (:class:`_Packet`).
         imu: the IMU block. motor_state: the 20 motor slots. bms: battery state.
         foot_force: 4 int16 foot sensor readings (FR, FL, RR, RL). foot_force_est: 4 int16
         (reserved, usually 0). tick: robot time, ms (uint32). wireless_remote: 40 bytes
@@ -244,12 +251,6 @@ class LowStatePacket(_Packet):
 
     _kind: typing.ClassVar[PacketKind] = LOW_STATE
 
-    head: bytes = HEAD
-    level_flag: int = LEVEL_LOWLEVEL
-    frame_reserve: int = 0
-    sn: np.ndarray = field(default_factory=_zeros(2, np.uint32))
-    version: np.ndarray = field(default_factory=_zeros(2, np.uint32))
-    band_width: int = 0
     imu: Imu = field(default_factory=Imu)
     motor_state: MotorStates = field(default_factory=MotorStates)
     bms: BmsState = field(default_factory=BmsState)
