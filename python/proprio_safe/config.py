@@ -299,12 +299,12 @@ def bounded(default: _V, lo: float, hi: float, *, lo_open: bool = False) -> _V:
     """A field of a package dataclass other than the controller's (e.g. the runner's) with the
     interval its value must lie in, ``[lo, hi]`` (``(lo, hi]`` with ``lo_open``), checked by
     :func:`check_fields`; its kind is that of ``default``."""
-    return cast(_V, field(default=default, metadata={"bounds": (lo, hi, lo_open)}))
+    return field(default=default, metadata={"bounds": (lo, hi, lo_open)})
 
 
 def one_of(default: str, choices: Sequence[str]) -> str:
     """A string field whose value must be one of ``choices`` (checked by :func:`check_fields`)."""
-    return cast(str, field(default=default, metadata={"choices": tuple(choices)}))
+    return field(default=default, metadata={"choices": tuple(choices)})
 
 
 def _checked_kind(path: str, default: Any, value: Any) -> Any:
