@@ -15,7 +15,7 @@ use std::fmt;
 use crate::error::{Error, Result};
 use crate::estimator::{EstimatorConfig, EstimatorMode};
 use crate::gait::{DUTY_RANGE, PERIOD_RANGE_S};
-use crate::mpc::config::{MAX_HORIZON, MAX_MU};
+use crate::mpc::config::{MAX_HORIZON, MAX_ITER, MAX_MU, MAX_Q_WEIGHT, MAX_SLACK_PENALTY, MAX_TOL};
 use crate::mpc::MpcFormulation;
 use crate::terrain::MapMethod;
 
@@ -453,7 +453,7 @@ pub static FIELDS: &[FieldSpec] = &[
     field!("mpc.dt", Kind::Float, closed(0.002, 0.2), "s",
         "MPC step; horizon * dt should be about one gait period",
         |c| c.mpc.dt),
-    field!("mpc.q_weights", Kind::Floats(12), closed(0.0, 1e8), "SI^-2",
+    field!("mpc.q_weights", Kind::Floats(12), closed(0.0, MAX_Q_WEIGHT), "SI^-2",
         "state weights (roll, pitch, yaw, x, y, z, wx, wy, wz, vx, vy, vz)",
         |c| c.mpc.q_weights),
     field!("mpc.r_weight", Kind::Float, above(0.0, 1e3), "1/N^2",
@@ -468,16 +468,16 @@ pub static FIELDS: &[FieldSpec] = &[
     field!("mpc.f_max", Kind::Float, above(0.0, 1e4), "N",
         "maximum normal force of a stance foot (above f_min; about 1.2 m g)",
         |c| c.mpc.f_max),
-    field!("mpc.slack_linear", Kind::Float, closed(0.0, 1e12), "-",
+    field!("mpc.slack_linear", Kind::Float, closed(0.0, MAX_SLACK_PENALTY), "-",
         "linear penalty of CBF slack (relaxation), per unit slack",
         |c| c.mpc.slack_linear),
-    field!("mpc.slack_quadratic", Kind::Float, above(0.0, 1e12), "-",
+    field!("mpc.slack_quadratic", Kind::Float, above(0.0, MAX_SLACK_PENALTY), "-",
         "quadratic penalty of CBF slack",
         |c| c.mpc.slack_quadratic),
-    field!("mpc.tol", Kind::Float, closed(1e-12, 1e-2), "-",
+    field!("mpc.tol", Kind::Float, closed(1e-12, MAX_TOL), "-",
         "solver tolerance (gap and feasibility)",
         |c| c.mpc.tol),
-    field!("mpc.max_iter", Kind::Int, closed(1.0, 10_000.0), "-",
+    field!("mpc.max_iter", Kind::Int, closed(1.0, MAX_ITER as f64), "-",
         "solver iteration limit",
         |c| c.mpc.max_iter),
     field!("mpc.solve_every_ticks", Kind::Int, closed(1.0, f64::INFINITY), "-",

@@ -16,6 +16,18 @@ pub const MAX_HORIZON: usize = 200;
 /// 150 N foot can push, and no surface the robot walks on comes near it.
 pub const MAX_MU: f64 = 3.0;
 
+/// Largest state weight (each element of `q_weights`); the schema's bound too.
+pub const MAX_Q_WEIGHT: f64 = 1e8;
+
+/// Largest linear or quadratic CBF slack penalty; the schema's bound too.
+pub const MAX_SLACK_PENALTY: f64 = 1e12;
+
+/// Largest solver tolerance; the schema's upper bound too.
+pub const MAX_TOL: f64 = 1e-2;
+
+/// Largest solver iteration limit; the schema's bound too.
+pub const MAX_ITER: u32 = 10_000;
+
 /// Control-barrier-function rows of the QP (paper Sec. IV-A and IV-B, Table I).
 #[derive(Debug, Clone, PartialEq)]
 pub struct CbfConfig {
@@ -213,7 +225,7 @@ impl MpcConfig {
         }
         positive("mpc.dt", self.dt, 1.0)?;
         for &w in &self.q_weights {
-            non_negative("mpc.q_weights", w, 1e8)?;
+            non_negative("mpc.q_weights", w, MAX_Q_WEIGHT)?;
         }
         // R > 0 makes the QP strictly convex in the forces, so its solution is unique.
         positive("mpc.r_weight", self.r_weight, 1e8)?;
@@ -233,15 +245,19 @@ impl MpcConfig {
         positive("mpc.cbf.alpha_local", self.cbf.alpha_local, 1e3)?;
         positive("mpc.cbf.delta_pitch", self.cbf.delta_pitch, 1.5)?;
         positive("mpc.cbf.delta_roll", self.cbf.delta_roll, 1.5)?;
-        non_negative("mpc.slack_linear", self.slack_linear, 1e12)?;
-        positive("mpc.slack_quadratic", self.slack_quadratic, 1e12)?;
-        positive("mpc.tol", self.tol, 1e-2)?;
-        if !(1..=10_000).contains(&self.max_iter) {
+        non_negative("mpc.slack_linear", self.slack_linear, MAX_SLACK_PENALTY)?;
+        positive(
+            "mpc.slack_quadratic",
+            self.slack_quadratic,
+            MAX_SLACK_PENALTY,
+        )?;
+        positive("mpc.tol", self.tol, MAX_TOL)?;
+        if !(1..=MAX_ITER).contains(&self.max_iter) {
             return Err(Error::OutOfRange {
                 field: "mpc.max_iter",
                 value: f64::from(self.max_iter),
                 min: 1.0,
-                max: 10_000.0,
+                max: f64::from(MAX_ITER),
             });
         }
         Ok(())
