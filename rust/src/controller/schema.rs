@@ -15,7 +15,8 @@ use std::fmt;
 use crate::error::{Error, Result};
 use crate::estimator::{EstimatorConfig, EstimatorMode};
 use crate::gait::{DUTY_RANGE, PERIOD_RANGE_S};
-use crate::mpc::config::{MAX_HORIZON, MAX_MU};
+use crate::mpc::config::{MAX_HORIZON, MAX_ITER, MAX_MU, MAX_Q_WEIGHT, MAX_SLACK_PENALTY, MAX_TOL};
+use crate::mpc::MpcFormulation;
 use crate::terrain::MapMethod;
 
 use super::config::{ControllerConfig, MpcExecution, SafetyPreset, StateSource};
@@ -336,6 +337,7 @@ const EXECUTIONS: [&str; 2] = ["sync", "async"];
 const SAFETY_PRESETS: [&str; 2] = ["paper", "measured"];
 const MODES: [&str; 2] = ["coupled", "decoupled"];
 const MAP_METHODS: [&str; 3] = ["fusion", "point", "local-slope"];
+const FORMULATIONS: [&str; 3] = ["full", "sparse", "condensed"];
 const DUTY: Option<Bounds> = closed(DUTY_RANGE.0, DUTY_RANGE.1);
 const PERIOD: Option<Bounds> = closed(PERIOD_RANGE_S.0, PERIOD_RANGE_S.1);
 const HALF_PI: f64 = std::f64::consts::FRAC_PI_2;
@@ -451,7 +453,7 @@ pub static FIELDS: &[FieldSpec] = &[
     field!("mpc.dt", Kind::Float, closed(0.002, 0.2), "s",
         "MPC step; horizon * dt should be about one gait period",
         |c| c.mpc.dt),
-    field!("mpc.q_weights", Kind::Floats(12), closed(0.0, 1e8), "SI^-2",
+    field!("mpc.q_weights", Kind::Floats(12), closed(0.0, MAX_Q_WEIGHT), "SI^-2",
         "state weights (roll, pitch, yaw, x, y, z, wx, wy, wz, vx, vy, vz)",
         |c| c.mpc.q_weights),
     field!("mpc.r_weight", Kind::Float, above(0.0, 1e3), "1/N^2",
@@ -466,16 +468,16 @@ pub static FIELDS: &[FieldSpec] = &[
     field!("mpc.f_max", Kind::Float, above(0.0, 1e4), "N",
         "maximum normal force of a stance foot (above f_min; about 1.2 m g)",
         |c| c.mpc.f_max),
-    field!("mpc.slack_linear", Kind::Float, closed(0.0, 1e12), "-",
+    field!("mpc.slack_linear", Kind::Float, closed(0.0, MAX_SLACK_PENALTY), "-",
         "linear penalty of CBF slack (relaxation), per unit slack",
         |c| c.mpc.slack_linear),
-    field!("mpc.slack_quadratic", Kind::Float, above(0.0, 1e12), "-",
+    field!("mpc.slack_quadratic", Kind::Float, above(0.0, MAX_SLACK_PENALTY), "-",
         "quadratic penalty of CBF slack",
         |c| c.mpc.slack_quadratic),
-    field!("mpc.tol", Kind::Float, closed(1e-12, 1e-2), "-",
+    field!("mpc.tol", Kind::Float, closed(1e-12, MAX_TOL), "-",
         "solver tolerance (gap and feasibility)",
         |c| c.mpc.tol),
-    field!("mpc.max_iter", Kind::Int, closed(1.0, 10_000.0), "-",
+    field!("mpc.max_iter", Kind::Int, closed(1.0, MAX_ITER as f64), "-",
         "solver iteration limit",
         |c| c.mpc.max_iter),
     field!("mpc.solve_every_ticks", Kind::Int, closed(1.0, f64::INFINITY), "-",
@@ -487,6 +489,10 @@ pub static FIELDS: &[FieldSpec] = &[
     field!("mpc.latency_ticks", Kind::OptionalInt, closed(0.0, f64::INFINITY), "-",
         "control ticks d from the tick a problem is built at to the first tick applying its solution, or None; sync: the inline solution is held back d ticks (None = 0); async: tick k + d waits for the solution of tick k (bit-reproducible), None = real time; at most round(dt / 0.002) * horizon",
         |c| c.mpc_latency_ticks),
+    choice!("mpc.formulation", FORMULATIONS,
+        [MpcFormulation::Full, MpcFormulation::Sparse, MpcFormulation::Condensed],
+        "QP the MPC solves, the same forces up to the tolerance: \"full\" (all states and forces, one fixed pattern), \"sparse\" (without swing forces and inactive CBF rows) or \"condensed\" (states eliminated, horizon at most 50)",
+        |c| c.mpc.formulation),
     // gait timing
     field!("gait.trot_period", Kind::Float, PERIOD, "s", "trot cycle", |c| c.gaits.trot.period_s),
     field!("gait.trot_duty", Kind::Float, DUTY, "-", "stance fraction of the trot", |c| c.gaits.trot.duty),
