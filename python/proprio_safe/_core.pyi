@@ -12,14 +12,17 @@ from typing_extensions import Self
 
 __all__ = [
     "ConfigError",
+    "ContactClassifier",
     "Controller",
     "Estimate",
     "Estimator",
     "InputError",
+    "MotorLaw",
     "Mpc",
     "GRAVITY",
     "ProprioSafeError",
     "Proprioception",
+    "SensorReadings",
     "SolverError",
     "Status",
     "TerrainMap",
