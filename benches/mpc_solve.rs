@@ -86,6 +86,8 @@ struct Case {
     rows: Vec<usize>,
     failed: usize,
     relaxed: usize,
+    /// Measured solves of a reduced formulation handed to the full one (`CacheStats::rescues`).
+    rescued: u64,
     /// Wall time of solves that built a pattern's solver (condensed only), ms.
     setup: Vec<f64>,
     /// Largest force difference to the first case, normalised by max(|f|, 1 N).
@@ -105,6 +107,7 @@ impl Case {
             rows: Vec::new(),
             failed: 0,
             relaxed: 0,
+            rescued: 0,
             setup: Vec::new(),
             max_force_diff: 0.0,
         }
@@ -112,6 +115,10 @@ impl Case {
 
     fn builds(&self) -> u64 {
         self.mpc.cache_stats().map_or(0, |s| s.builds)
+    }
+
+    fn rescues(&self) -> u64 {
+        self.mpc.cache_stats().map_or(0, |s| s.rescues)
     }
 
     /// Solves the instance in `input`; the first solve of a new pattern is timed as setup.
@@ -124,7 +131,7 @@ impl Case {
         if rows == CbfRows::None {
             self.mpc.input_mut().slope = None;
         }
-        let builds = self.builds();
+        let (builds, rescues) = (self.builds(), self.rescues());
         let (t0, c0) = (Instant::now(), thread_cpu_time());
         let out = self.mpc.solve().expect("valid instance");
         let (cpu, wall) = (
@@ -138,6 +145,7 @@ impl Case {
             return;
         }
         if record {
+            self.rescued += self.rescues() - rescues;
             self.wall.push(wall);
             self.cpu.push(cpu);
             self.iterations.push(iterations);
@@ -238,7 +246,7 @@ fn callgrind(formulation: MpcFormulation, rows: CbfRows, instances: usize) {
 fn print_table(title: &str, cases: &[Case]) {
     println!("{title}");
     println!(
-        "{:<22} {:>10} {:>8} {:>8} {:>8} {:>8} {:>8} {:>6} {:>6} {:>7} {:>7} {:>9} {:>6} {:>6}",
+        "{:<22} {:>10} {:>8} {:>8} {:>8} {:>8} {:>8} {:>6} {:>6} {:>7} {:>7} {:>7} {:>9} {:>6} {:>6}",
         "case",
         "vars x rows",
         "cpu med",
@@ -250,6 +258,7 @@ fn print_table(title: &str, cases: &[Case]) {
         "max it",
         "speedup",
         "failed",
+        "rescued",
         "max |df|",
         "builds",
         "setup"
@@ -264,7 +273,7 @@ fn print_table(title: &str, cases: &[Case]) {
             format!("{:.2}", Timing::of(c.setup.clone()).median)
         };
         println!(
-            "{:<22} {:>4.0} x {:<4.0} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>6.2} {:>6} {:>7.2} {:>7} {:>9.1e} {:>6} {:>6}",
+            "{:<22} {:>4.0} x {:<4.0} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>6.2} {:>6} {:>7.2} {:>7} {:>7} {:>9.1e} {:>6} {:>6}",
             c.label,
             mean(&c.vars),
             mean(&c.rows),
@@ -277,6 +286,7 @@ fn print_table(title: &str, cases: &[Case]) {
             it.iter().max().unwrap_or(&0),
             base / cpu.median,
             c.failed,
+            c.rescued,
             c.max_force_diff,
             c.builds(),
             setup
@@ -301,7 +311,7 @@ fn json_rows(set: &str, cases: &[Case]) -> Vec<String> {
                  \"tol\": {:e}, \"max_iter\": {}, \"solves\": {}, \"mean_vars\": {:.1}, \
                  \"mean_rows\": {:.1}, \"wall\": {}, \"cpu\": {}, \"mean_iterations\": {:.3}, \
                  \"max_iterations\": {}, \"speedup_cpu_median\": {:.3}, \"failed\": {}, \
-                 \"relaxed\": {}, \"max_force_diff_to_first\": {:e}, \"pattern_builds\": {}, \
+                 \"rescued\": {}, \"relaxed\": {}, \"max_force_diff_to_first\": {:e}, \"pattern_builds\": {}, \
                  \"setup_solve\": {}}}",
                 c.label,
                 c.cfg.formulation.name(),
@@ -316,6 +326,7 @@ fn json_rows(set: &str, cases: &[Case]) -> Vec<String> {
                 it.iter().max().unwrap_or(&0),
                 base / cpu.median,
                 c.failed,
+                c.rescued,
                 c.relaxed,
                 c.max_force_diff,
                 c.builds(),

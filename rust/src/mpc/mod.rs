@@ -11,7 +11,10 @@
 //!   CBF rows ([`condensed`]).
 //!
 //! The patterns of the last two follow the horizon's contact pattern, so one solver per pattern
-//! is built on first use and kept in a bounded cache ([`pattern`]).
+//! is built on first use and kept in a bounded cache ([`pattern`]). A reduced solve that fails
+//! (clarabel ends short of the tolerance or without a solution, rare: its equilibration comes
+//! from the first instance of the pattern) is solved again by the full formulation ([`full`]), which the
+//! reduced backends keep for that purpose; the retries are counted in [`CacheStats::rescues`].
 //!
 //! Modules: [`config`] parameters, [`input`] per-solve inputs, [`srb`] model and discretisation,
 //! [`cbf`] barrier rows, [`friction`] pyramid rows, [`qp`] clarabel, [`output`] results.
@@ -21,6 +24,7 @@ pub mod cbf;
 pub mod condensed;
 pub mod config;
 pub mod friction;
+pub mod full;
 pub mod input;
 pub mod layout;
 pub mod output;
@@ -42,7 +46,8 @@ pub use pattern::CacheStats;
 
 use crate::error::{Error, Result};
 use condensed::CondensedQp;
-use layout::{Layout, LEGS, NX};
+use full::FullQp;
+use layout::NX;
 use pattern::PatternCache;
 use prediction::Prediction;
 use qp::Qp;
@@ -68,10 +73,7 @@ pub struct Mpc {
 }
 
 enum Backend {
-    Full {
-        layout: Layout,
-        qp: Box<Qp>,
-    },
+    Full(FullQp),
     /// Sparse or condensed: one solver per pattern.
     Pattern(PatternBackend),
 }
@@ -124,6 +126,12 @@ struct PatternBackend {
     current: usize,
     /// Scratch: the 12 force components of every step of the last solution.
     u: Vec<Vec12>,
+    /// The full formulation, solved when the pattern's solve fails.
+    rescue: FullQp,
+    /// The last solution is the rescue's.
+    rescued: bool,
+    /// Solves handed to the rescue.
+    rescues: u64,
 }
 
 impl PatternBackend {
@@ -140,6 +148,7 @@ impl PatternBackend {
         }
         let global = input.hazard.is_some() && cfg.cbf.global_enabled;
         let local = input.slope.is_some() && cfg.cbf.local_enabled;
+        self.rescued = false;
         let (pred, condense) = (&self.pred, self.condense);
         self.current = self
             .cache
@@ -166,28 +175,9 @@ impl Mpc {
         let n = cfg.horizon;
         let input = MpcInput::new(n);
         let mut nominal = nominal_input(n);
+        let full = FullQp::new(&cfg, &inv_inertia_body, &nominal)?;
         let backend = match cfg.formulation {
-            MpcFormulation::Full => {
-                let layout = Layout::new(n);
-                let p = layout.cost_matrix(&cfg.q_weights, cfg.r_weight, cfg.slack_quadratic);
-                let mut a = layout.a_pattern.clone();
-                let mut q = vec![0.0; layout.n_var()];
-                let mut b = vec![0.0; layout.n_rows()];
-                assemble::write(
-                    &layout,
-                    &cfg,
-                    &inv_inertia_body,
-                    &nominal,
-                    &mut q,
-                    &mut a.nzval,
-                    &mut b,
-                );
-                let qp = Qp::new(&cfg, p, a, q, b, layout.n_eq(), layout.n_ineq())?;
-                Backend::Full {
-                    layout,
-                    qp: Box::new(qp),
-                }
-            }
+            MpcFormulation::Full => Backend::Full(full),
             MpcFormulation::Sparse | MpcFormulation::Condensed => {
                 let mut c = PatternBackend {
                     condense: cfg.formulation == MpcFormulation::Condensed,
@@ -195,6 +185,9 @@ impl Mpc {
                     cache: PatternCache::new(PATTERN_CACHE_CAPACITY),
                     current: 0,
                     u: vec![Vec12::zeros(); n],
+                    rescue: full,
+                    rescued: false,
+                    rescues: 0,
                 };
                 nominal.contact.fill([true; 4]);
                 c.update(&cfg, &inv_inertia_body, &nominal)?;
@@ -232,11 +225,15 @@ impl Mpc {
         &self.output
     }
 
-    /// Counters of the condensed formulation's solver cache (`None` for the full formulation).
+    /// Counters of a reduced formulation's solver cache and rescues (`None` for the full
+    /// formulation).
     pub fn cache_stats(&self) -> Option<CacheStats> {
         match &self.backend {
-            Backend::Full { .. } => None,
-            Backend::Pattern(c) => Some(c.cache.stats()),
+            Backend::Full(_) => None,
+            Backend::Pattern(c) => Some(CacheStats {
+                rescues: c.rescues,
+                ..c.cache.stats()
+            }),
         }
     }
 
@@ -245,18 +242,7 @@ impl Mpc {
     pub fn update(&mut self) -> Result<()> {
         self.input.validate(self.cfg.horizon)?;
         match &mut self.backend {
-            Backend::Full { layout, qp } => {
-                assemble::write(
-                    layout,
-                    &self.cfg,
-                    &self.inv_inertia_body,
-                    &self.input,
-                    &mut qp.q,
-                    &mut qp.a.nzval,
-                    &mut qp.b,
-                );
-                qp.push_update(false)
-            }
+            Backend::Full(f) => f.update(&self.cfg, &self.inv_inertia_body, &self.input),
             Backend::Pattern(c) => c.update(&self.cfg, &self.inv_inertia_body, &self.input),
         }
     }
@@ -266,11 +252,22 @@ impl Mpc {
     pub fn solve(&mut self) -> Result<&MpcOutput> {
         let start = Instant::now();
         self.update()?;
-        let (status, iterations) = match &mut self.backend {
-            Backend::Full { qp, .. } => qp.solve(),
+        let usable = |s| matches!(s, SolverStatus::Solved | SolverStatus::AlmostSolved);
+        let (mut status, mut iterations) = match &mut self.backend {
+            Backend::Full(f) => f.solve(),
             Backend::Pattern(c) => c.cache.get_mut(c.current).solve(),
         };
-        let usable = matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved);
+        // A reduced solve that stopped short of the tolerance (AlmostSolved) or failed is solved
+        // again by the full formulation, so that the answer stays the full formulation's.
+        if let (true, Backend::Pattern(c)) = (status != SolverStatus::Solved, &mut self.backend) {
+            c.rescue
+                .update(&self.cfg, &self.inv_inertia_body, &self.input)?;
+            let (s, it) = c.rescue.solve();
+            (status, iterations) = (s, iterations + it);
+            c.rescued = true;
+            c.rescues += 1;
+        }
+        let usable = usable(status);
         let read = if usable { self.read_solution() } else { None };
         let out = &mut self.output;
         out.iterations = iterations;
@@ -304,35 +301,12 @@ impl Mpc {
     /// `None` (output untouched) if the solution is not finite.
     fn read_solution(&mut self) -> Option<f64> {
         let out = &mut self.output;
-        let contact = &self.input.contact;
+        let input = &self.input;
         match &mut self.backend {
-            Backend::Full { layout, qp } => {
-                let x = qp.x();
-                if !x.iter().all(|v| v.is_finite()) {
-                    return None;
-                }
-                for (k, plan) in out.force_plan.iter_mut().enumerate() {
-                    for leg in 0..LEGS {
-                        let i = layout.var_u(k, leg, 0);
-                        // Swing forces are pinned to zero by equality rows; report exact zeros.
-                        plan[leg] = if contact[k][leg] {
-                            Vector3::new(x[i], x[i + 1], x[i + 2])
-                        } else {
-                            Vector3::zeros()
-                        };
-                    }
-                }
-                let shift = assemble::origin_shift(&self.input);
-                for (k, pred) in out.predicted.iter_mut().enumerate() {
-                    let i = layout.var_x(k + 1, 0);
-                    *pred = SVector::<f64, NX>::from_column_slice(&x[i..i + NX]) + shift;
-                }
-                Some(
-                    x[layout.first_slack()..]
-                        .iter()
-                        .copied()
-                        .fold(0.0, f64::max),
-                )
+            Backend::Full(f) => f.read_solution(input, &mut out.force_plan, &mut out.predicted),
+            Backend::Pattern(c) if c.rescued => {
+                c.rescue
+                    .read_solution(input, &mut out.force_plan, &mut out.predicted)
             }
             Backend::Pattern(c) => match c.cache.get(c.current) {
                 PatternQp::Condensed(qp) => {
@@ -354,10 +328,8 @@ impl Mpc {
     /// Largest slack of the solver's last iterate (for diagnosis after a failure).
     fn last_iterate_max_slack(&self) -> f64 {
         match &self.backend {
-            Backend::Full { layout, qp } => qp.x()[layout.first_slack()..]
-                .iter()
-                .copied()
-                .fold(0.0, f64::max),
+            Backend::Full(f) => f.last_max_slack(),
+            Backend::Pattern(c) if c.rescued => c.rescue.last_max_slack(),
             Backend::Pattern(c) => c.cache.get(c.current).last_max_slack(),
         }
     }
@@ -400,7 +372,7 @@ impl Mpc {
             nzval: m.nzval.clone(),
         };
         match &self.backend {
-            Backend::Full { layout, qp } => QpData {
+            Backend::Full(FullQp { layout, qp }) => QpData {
                 p: parts(&qp.p),
                 q: qp.q.clone(),
                 a: parts(&qp.a),
@@ -445,8 +417,9 @@ impl Mpc {
     fn set_max_iter_for_test(&mut self, max_iter: u32) {
         self.cfg.max_iter = max_iter;
         match &mut self.backend {
-            Backend::Full { qp, .. } => qp.set_settings_for_test(&self.cfg),
+            Backend::Full(f) => f.qp.set_settings_for_test(&self.cfg),
             Backend::Pattern(c) => {
+                c.rescue.qp.set_settings_for_test(&self.cfg);
                 for q in c.cache.values_mut() {
                     if let Some(qp) = q.qp_mut() {
                         qp.set_settings_for_test(&self.cfg);

@@ -56,6 +56,9 @@ pub struct CacheStats {
     pub hits: u64,
     /// Solvers dropped to make room.
     pub evictions: u64,
+    /// Failed reduced solves solved again by the full formulation (counted by `Mpc`, not by
+    /// the cache).
+    pub rescues: u64,
 }
 
 /// Least-recently-used cache of at most `capacity` values keyed by [`PatternKey`].
@@ -178,7 +181,8 @@ mod tests {
             CacheStats {
                 builds: 2,
                 hits: 1,
-                evictions: 0
+                evictions: 0,
+                rescues: 0
             }
         );
     }

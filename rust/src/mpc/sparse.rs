@@ -3,15 +3,23 @@
 //! inactive CBF rows and their slacks.
 //!
 //! Variables (12 N + n_u + n_s): `[x_1 .. x_N (12 each, shifted as in `assemble::origin_shift`),
-//! u (3 per stance leg per step, in step order, legs FR, FL, RR, RL, each x y z), slacks (one
-//! per CBF row, in row order)]`.
+//! u (3 per stance leg per step, in step order, legs FR, FL, RR, RL, each x y z), slacks (see
+//! [`slack_of_rows`])]`.
 //!
-//! Rows: zero cone (12 N): the dynamics x_{k+1} - A_k x_k - B_k u_k = C_k (k = 0..N-1, the x_0
-//! term moved to the right-hand side); non-negative cone: the friction rows of the stance legs,
-//! the active CBF rows and `-s <= 0`, in the order and with the selection of
-//! [`super::condensed`] (the CBF rows act on x_k directly). The cost is diagonal: 2 Q on the
-//! states, 2 R on the forces, 2 slack_quadratic on the slacks; q = -2 Q (x_ref - shift) on the
-//! states, 0 on the forces, slack_linear on the slacks.
+//! Rows: zero cone (12 N): the dynamics of every transition k -> k+1 (k = 0..N-1, the x_0 term
+//! moved to the right-hand side) in the trapezoidal form of [`Maps::write_values`], where the
+//! forces enter only the rate and velocity rows; non-negative cone: the friction rows of the stance legs
+//! (see [`friction_rows`]), the active CBF rows and `-s <= 0` (one per slack), in the order and
+//! with the selection of [`super::condensed`] (the CBF rows act on x_k directly). The cost is
+//! diagonal: 2 Q on the states, 2 R on the forces, 2 slack_quadratic on the slacks;
+//! q = -2 Q (x_ref - shift) on the states, 0 on the forces, slack_linear on the slacks.
+//!
+//! Three reductions against the full formulation keep the same solution (docs/mpc_qp.md, "Steps
+//! tried"): the dynamics rows are combined so that the attitude and position rows carry no
+//! force (half the force coefficients); the normal-force lower bound is left out when f_min = 0, where the pyramid rows
+//! imply it; and the lower and upper local row of one axis share one slack. Both lowered the
+//! iteration count as well as the size: the redundant bound made the pyramid apex (a foot
+//! whose planned force reaches zero) a degenerate vertex of five active rows.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::SolverStatus;
@@ -24,7 +32,7 @@ use super::layout::{Triplets, FRICTION_ROWS, LEGS, NX};
 use super::pattern::PatternKey;
 use super::prediction::Prediction;
 use super::qp::Qp;
-use super::srb::{a_d_structural, b_d_structural, Vec12, POS};
+use super::srb::{a_d_structural, b_d_structural, Mat12, Vec12, OMEGA, POS};
 use super::{cbf, friction};
 use crate::error::Result;
 
@@ -33,9 +41,16 @@ struct Maps {
     n: usize,
     blocks: Vec<(usize, usize)>,
     rows: Vec<CbfRow>,
-    a_entries: Vec<(usize, usize)>,
-    /// nzval of -A_k[a_entries[e]] for k = 1..N-1: `dyn_a[(k - 1) * len + e]`.
-    dyn_a: Vec<usize>,
+    /// Friction rows per stance block ([`friction_rows`]).
+    n_fr: usize,
+    /// The off-diagonal structural entries of A_k (rpy <- omega, p <- v).
+    e_entries: Vec<(usize, usize)>,
+    /// nzval of the x_{k+1} coefficient -E_k[e_entries[e]] / 2 in row block k (k = 0..N-1):
+    /// `dyn_next[k * len + e]`.
+    dyn_next: Vec<usize>,
+    /// nzval of the x_k coefficient -E_k[e_entries[e]] / 2 in row block k (k = 1..N-1):
+    /// `dyn_prev[(k - 1) * len + e]`.
+    dyn_prev: Vec<usize>,
     /// (nzval, B_k row, B_k column) of every force coefficient of the dynamics, block by block.
     dyn_b: Vec<(usize, usize, usize)>,
     friction_nz: Vec<usize>,
@@ -43,12 +58,55 @@ struct Maps {
     cbf_nz: Vec<usize>,
 }
 
-/// Structural B_k entries of one leg's three columns (rpy and omega rows dense, p and v rows
-/// the same component): 9 + 9 + 3 + 3.
-const B_PER_BLOCK: usize = 24;
+/// Force coefficients of one leg's three columns in the trapezoidal dynamics: the omega rows
+/// dense, the v rows the same component (9 + 3); the rpy and p rows have none.
+const B_PER_BLOCK: usize = 12;
+
+/// The rows of the trapezoidal dynamics that carry force coefficients (omega and v).
+fn force_row(r: usize) -> bool {
+    r >= OMEGA
+}
 
 fn var_x(k: usize, j: usize) -> usize {
     NX * (k - 1) + j
+}
+
+/// Friction rows of a stance block: the first `n` of [`friction::rows`]. The last one,
+/// -n_plane . f <= -f_min, is dropped when f_min = 0: the rows t1 - mu n <= 0 and -t1 - mu n <= 0
+/// add up to -2 mu n <= 0 (mu > 0 is validated), so it only duplicated the pyramid's apex and
+/// made a foot with zero planned force a degenerate point of five active rows.
+pub(crate) fn friction_rows(cfg: &MpcConfig) -> usize {
+    if cfg.f_min == 0.0 {
+        FRICTION_ROWS - 1
+    } else {
+        FRICTION_ROWS
+    }
+}
+
+/// Slack index of every CBF row and the number of slacks: one per global row, one per attitude
+/// axis for the local rows. The lower and upper row of one axis bound the same expression e
+/// (pitch or roll rate plus alpha times the angle) from either side of a band of width
+/// 2 alpha delta > 0, so at most one of them is violated: with a shared slack s >= 0,
+/// s = max(violation_lower, violation_upper) is the one violation, and the penalty
+/// lin s + quad s^2 equals that of two slacks. Same optimum, one variable and one row fewer.
+pub(crate) fn slack_of_rows(rows: &[CbfRow]) -> (Vec<usize>, usize) {
+    let mut slack_of = Vec::with_capacity(rows.len());
+    let mut n_s = 0;
+    for (i, row) in rows.iter().enumerate() {
+        let pairs_previous = matches!(row, CbfRow::Local { r, .. } if r % 2 == 1)
+            && i > 0
+            && matches!(
+                (rows[i - 1], *row),
+                (CbfRow::Local { k: ka, r: ra }, CbfRow::Local { k, r }) if ka == k && ra + 1 == r
+            );
+        if pairs_previous {
+            slack_of.push(n_s - 1);
+        } else {
+            slack_of.push(n_s);
+            n_s += 1;
+        }
+    }
+    (slack_of, n_s)
 }
 
 /// The sparse reduced QP of one pattern with its solver.
@@ -67,25 +125,34 @@ impl SparseQp {
     ) -> Result<Self> {
         let n = key.contact.len();
         let (blocks, rows) = cbf_rows_of(key);
-        let (n_u, n_s) = (3 * blocks.len(), rows.len());
+        let (slack_of, n_s) = slack_of_rows(&rows);
+        let n_fr = friction_rows(cfg);
+        let (n_u, n_cbf) = (3 * blocks.len(), rows.len());
         let n_x = NX * n;
         let n_eq = NX * n;
-        let n_fric = FRICTION_ROWS * blocks.len();
-        let n_ineq = n_fric + 2 * n_s;
-        let a_entries: Vec<(usize, usize)> = (0..NX)
+        let n_fric = n_fr * blocks.len();
+        let n_ineq = n_fric + n_cbf + n_s;
+        let e_entries: Vec<(usize, usize)> = (0..NX)
             .flat_map(|r| (0..NX).map(move |c| (r, c)))
-            .filter(|&(r, c)| a_d_structural(r, c))
+            .filter(|&(r, c)| r != c && a_d_structural(r, c))
             .collect();
         let mut t = Triplets::default();
-        let mut dyn_a = Vec::new();
+        let mut dyn_next = Vec::new();
+        let mut dyn_prev = Vec::new();
         let mut dyn_b = Vec::new();
         for k in 0..n {
             for j in 0..NX {
                 t.fixed(NX * k + j, var_x(k + 1, j), 1.0);
             }
+            for &(r, c) in &e_entries {
+                dyn_next.push(t.slot(NX * k + r, var_x(k + 1, c)));
+            }
             if k >= 1 {
-                for &(r, c) in &a_entries {
-                    dyn_a.push(t.slot(NX * k + r, var_x(k, c)));
+                for j in 0..NX {
+                    t.fixed(NX * k + j, var_x(k, j), -1.0);
+                }
+                for &(r, c) in &e_entries {
+                    dyn_prev.push(t.slot(NX * k + r, var_x(k, c)));
                 }
             }
         }
@@ -93,7 +160,7 @@ impl SparseQp {
             for r in 0..NX {
                 for j in 0..3 {
                     let c = 3 * leg + j;
-                    if b_d_structural(r, c) {
+                    if force_row(r) && b_d_structural(r, c) {
                         dyn_b.push((t.slot(NX * k + r, n_x + 3 * i + j), r, c));
                     }
                 }
@@ -101,9 +168,9 @@ impl SparseQp {
         }
         let mut friction_nz = Vec::new();
         for i in 0..blocks.len() {
-            for r in 0..FRICTION_ROWS {
+            for r in 0..n_fr {
                 for j in 0..3 {
-                    friction_nz.push(t.slot(n_eq + FRICTION_ROWS * i + r, n_x + 3 * i + j));
+                    friction_nz.push(t.slot(n_eq + n_fr * i + r, n_x + 3 * i + j));
                 }
             }
         }
@@ -113,13 +180,16 @@ impl SparseQp {
             for s in 0..states.len() {
                 cbf_nz.push(t.slot(n_eq + n_fric + ri, var_x(row.step(), states[s])));
             }
-            t.fixed(n_eq + n_fric + ri, n_x + n_u + ri, -1.0);
-            t.fixed(n_eq + n_fric + n_s + ri, n_x + n_u + ri, -1.0);
+            t.fixed(n_eq + n_fric + ri, n_x + n_u + slack_of[ri], -1.0);
+        }
+        for si in 0..n_s {
+            t.fixed(n_eq + n_fric + n_cbf + si, n_x + n_u + si, -1.0);
         }
         let n_var = n_x + n_u + n_s;
         let (a, nz_of_slot) = t.into_csc(n_eq + n_ineq, n_var);
-        for v in dyn_a
+        for v in dyn_next
             .iter_mut()
+            .chain(dyn_prev.iter_mut())
             .chain(friction_nz.iter_mut())
             .chain(cbf_nz.iter_mut())
         {
@@ -151,8 +221,10 @@ impl SparseQp {
             n,
             blocks,
             rows,
-            a_entries,
-            dyn_a,
+            n_fr,
+            e_entries,
+            dyn_next,
+            dyn_prev,
             dyn_b,
             friction_nz,
             cbf_nz,
@@ -231,7 +303,7 @@ impl Maps {
         b: &mut [f64],
     ) {
         let n = self.n;
-        let (n_x, n_u, n_s) = (NX * n, self.n_u(), self.rows.len());
+        let (n_x, n_u, n_cbf) = (NX * n, self.n_u(), self.rows.len());
         let shift = &pred.shift;
         for k in 1..=n {
             for j in 0..NX {
@@ -240,12 +312,20 @@ impl Maps {
         }
         q[n_x..n_x + n_u].fill(0.0);
         q[n_x + n_u..].fill(cfg.slack_linear);
-        let len = self.a_entries.len();
+        // x_{k+1} = A_k x_k + B_k u_k + C_k with A_k = I + E_k, E_k = A_c dt nilpotent
+        // (`srb::discretise`), times the invertible T_k = I - E_k / 2:
+        //   (I - E_k / 2) x_{k+1} - (I + E_k / 2) x_k - T_k B_k u_k = T_k C_k,
+        // the trapezoidal rule, exact for this model. T_k B_k = dt B_c is zero on the rpy and p
+        // rows and equals B_k on the omega and v rows (T_k's rows there are those of I), so the
+        // forces enter only the omega and v rows. Same solution, half the force coefficients.
+        let len = self.e_entries.len();
         for k in 0..n {
             let model = &pred.model[k];
-            if k >= 1 {
-                for (e, &(r, c)) in self.a_entries.iter().enumerate() {
-                    a_nz[self.dyn_a[(k - 1) * len + e]] = -model.a[(r, c)];
+            for (e, &(r, c)) in self.e_entries.iter().enumerate() {
+                let half = -0.5 * model.a[(r, c)];
+                a_nz[self.dyn_next[k * len + e]] = half;
+                if k >= 1 {
+                    a_nz[self.dyn_prev[(k - 1) * len + e]] = half;
                 }
             }
             let rhs = if k == 0 {
@@ -253,7 +333,9 @@ impl Maps {
             } else {
                 model.c
             };
-            b[NX * k..NX * (k + 1)].copy_from_slice(rhs.as_slice());
+            let e_rhs = (model.a - Mat12::identity()) * rhs;
+            let t_rhs = rhs - e_rhs * 0.5;
+            b[NX * k..NX * (k + 1)].copy_from_slice(t_rhs.as_slice());
         }
         for (&(k, _), entries) in self.blocks.iter().zip(self.dyn_b.chunks(B_PER_BLOCK)) {
             let model = &pred.model[k];
@@ -264,15 +346,16 @@ impl Maps {
         let n_eq = NX * n;
         let plane_rows = friction::rows(&input.plane.rotation(), cfg.mu);
         let bounds = friction::bounds(true, cfg.f_min, cfg.f_max);
+        let n_fr = self.n_fr;
         for i in 0..self.blocks.len() {
-            for (r, row) in plane_rows.iter().enumerate() {
+            for (r, row) in plane_rows.iter().enumerate().take(n_fr) {
                 for j in 0..3 {
-                    a_nz[self.friction_nz[(i * FRICTION_ROWS + r) * 3 + j]] = row[j];
+                    a_nz[self.friction_nz[(i * n_fr + r) * 3 + j]] = row[j];
                 }
-                b[n_eq + FRICTION_ROWS * i + r] = bounds[r];
+                b[n_eq + n_fr * i + r] = bounds[r];
             }
         }
-        let n_fric = FRICTION_ROWS * self.blocks.len();
+        let n_fric = n_fr * self.blocks.len();
         let global = cbf::global_row(
             input.hazard.as_ref(),
             &shift.fixed_rows::<2>(POS).into(),
@@ -286,7 +369,7 @@ impl Maps {
                 e += 1;
             }
             b[n_eq + n_fric + ri] = d.b;
-            b[n_eq + n_fric + n_s + ri] = 0.0;
         }
+        b[n_eq + n_fric + n_cbf..].fill(0.0);
     }
 }
