@@ -3,10 +3,13 @@
 For every seeded instance (trot, walk and pace supports, each with the global and local CBF rows
 given and without them) the Rust MPC (``_core.Mpc.solve``, clarabel, tol 1e-7) solves it and
 reports its solve clock (``solve_time_s``: in-place QP update + solve; the solver's one-time
-setup is not in it). The QP it solved (``qp_data()``) is converted once (:func:`convert_qp`) to
-``1/2 z'Pz + q'z`` s.t. ``A_eq z = b_eq``, ``G z <= h``, ``lb <= z <= ub`` (inequality rows with
-a single coefficient become variable bounds, empty rows are dropped: the same problem) and every
-peer solves it cold (new problem, no warm start). Peers and the clock each reports:
+setup is not in it); ``rust sparse`` is the same on the reduced formulation
+(``formulation="sparse"``, every pattern's solver built in an untimed first pass), its u_0
+checked against the same reference. The full QP (``qp_data()``) is converted once
+(:func:`convert_qp`) to ``1/2 z'Pz + q'z`` s.t. ``A_eq z = b_eq``, ``G z <= h``,
+``lb <= z <= ub`` (inequality rows with a single coefficient become variable bounds, empty rows
+are dropped: the same problem) and every peer solves it cold (new problem, no warm start).
+Peers and the clock each reports:
 
 - ``daqp`` (direct call; dense): DAQP's ``info["solve_time"]`` (its own setup is separate);
 - ``piqp`` (qpsolvers, sparse) / ``piqp-dense``: PIQP's ``info.solve_time`` (``compute_timings``);
@@ -446,6 +449,9 @@ def run(instances: list[Instance], peers: list[Peer], warmup: int = 3) -> dict:
     horizon = int(mpc.config["horizon"])
     for inst in instances[:warmup]:
         mpc.solve(**inst.problem.solve_kwargs())
+    reduced = _core.Mpc(formulation="sparse")
+    for inst in instances:  # builds every pattern's solver outside the timed pass
+        reduced.solve(**inst.problem.solve_kwargs())
     unavailable = {p.name: availability(p) for p in peers}
     active = [p for p in peers if unavailable[p.name] is None]
     for p in active:  # warm-up: imports, first-call costs
@@ -472,6 +478,18 @@ def run(instances: list[Instance], peers: list[Peer], warmup: int = 3) -> dict:
             rec["reference"] = check(qp, z_ref, obj_ref, out["forces"])
             rust_ok = rec["reference"]["agrees"]
         rec["rust"]["agrees"] = bool(rust_ok)
+        out_r = reduced.solve(**inst.problem.solve_kwargs())
+        f_ref = None if z_ref is None else qp.forces(z_ref)
+        f_err = None if f_ref is None else float(np.max(np.abs(out_r["forces"] - f_ref)))
+        rec["rust sparse"] = {
+            "solve_s": out_r["solve_time_s"],
+            "status": out_r["status"],
+            "iterations": out_r["iterations"],
+            "force_err": f_err,
+            "agrees": out_r["status"] in ("Solved", "AlmostSolved")
+            and f_err is not None
+            and f_err <= FORCE_ATOL,
+        }
         for p in active:
             try:
                 res = p.solve(qp)
@@ -500,6 +518,19 @@ def run(instances: list[Instance], peers: list[Peer], warmup: int = 3) -> dict:
             "failed": sum(r["rust"]["status"] not in ("Solved", "AlmostSolved") for r in records),
         }
     }
+    red = [r["rust sparse"] for r in records]
+    red_errs = [e["force_err"] for e in red if e["force_err"] is not None]
+    rows["rust sparse"] = {
+        "clock": "MpcOutput.solve_time_s (update + solve), formulation sparse",
+        **stats_ms([e["solve_s"] for e in red]),
+        "ratio_to_rust": float(np.median([e["solve_s"] / rt for e, rt in zip(red, rust_t)])),
+        "agree": sum(e["agrees"] for e in red),
+        "disagree": sum(not e["agrees"] for e in red),
+        "failed": sum(e["status"] not in ("Solved", "AlmostSolved") for e in red),
+        "max_force_err_N": max(red_errs) if red_errs else None,
+        "mean_iterations": float(np.mean([e["iterations"] for e in red])),
+    }
+    rows["rust"]["mean_iterations"] = float(np.mean([r["rust"]["iterations"] for r in records]))
     for p in peers:
         if unavailable[p.name] is not None:
             rows[p.name] = {"clock": p.clock, "not_available": unavailable[p.name]}
@@ -526,7 +557,7 @@ def run(instances: list[Instance], peers: list[Peer], warmup: int = 3) -> dict:
     eligible = {
         name: r["median_ms"]
         for name, r in rows.items()
-        if name != "rust"
+        if not name.startswith("rust")
         and r.get("median_ms") is not None
         and r["agree"] == len(records)
         and r["failed"] == 0
@@ -535,11 +566,21 @@ def run(instances: list[Instance], peers: list[Peer], warmup: int = 3) -> dict:
     verdict = None
     if fastest is not None:
         ratio = rows["rust"]["median_ms"] / eligible[fastest]
-        verdict = {"fastest_peer": fastest, "rust_over_fastest": ratio, "within_1_5x": ratio <= 1.5}
+        ratio_r = rows["rust sparse"]["median_ms"] / eligible[fastest]
+        verdict = {
+            "fastest_peer": fastest,
+            "rust_over_fastest": ratio,
+            "within_1_5x": ratio <= 1.5,
+            "rust_sparse_over_fastest": ratio_r,
+            "rust_sparse_within_1_5x": ratio_r <= 1.5,
+        }
     by_label: dict[str, dict[str, Optional[float]]] = {}
     for label in dict.fromkeys(r["label"] for r in records):
         recs = [r for r in records if r["label"] == label]
-        cell = {"rust": stats_ms([r["rust"]["solve_s"] for r in recs])["median_ms"]}
+        cell = {
+            name: stats_ms([r[name]["solve_s"] for r in recs])["median_ms"]
+            for name in ("rust", "rust sparse")
+        }
         for p in active:
             times = [r["peers"][p.name]["solve_s"] for r in recs]
             ok = [t for r, t in zip(recs, times) if r["peers"][p.name]["status"] != "failed"]
@@ -613,7 +654,9 @@ def print_table(result: dict, n_instances: int, seed: int) -> None:
         console.print(
             f"fastest agreeing peer: {v['fastest_peer']}; Rust median / its median = "
             f"{v['rust_over_fastest']:.2f} -> "
-            f"{'within' if v['within_1_5x'] else 'NOT within'} 1.5x"
+            f"{'within' if v['within_1_5x'] else 'NOT within'} 1.5x; rust sparse / it = "
+            f"{v['rust_sparse_over_fastest']:.2f} -> "
+            f"{'within' if v['rust_sparse_within_1_5x'] else 'NOT within'} 1.5x"
         )
     console.print(
         f"agreement: objective within {OBJ_RTOL:g} x max(1, |obj|) of a clarabel tol-1e-9 "

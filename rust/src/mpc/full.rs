@@ -86,10 +86,10 @@ impl FullQp {
             return None;
         }
         for (k, p) in plan.iter_mut().enumerate() {
-            for leg in 0..LEGS {
+            for (leg, f) in p.iter_mut().enumerate().take(LEGS) {
                 let i = layout.var_u(k, leg, 0);
                 // Swing forces are pinned to zero by equality rows; report exact zeros.
-                p[leg] = if input.contact[k][leg] {
+                *f = if input.contact[k][leg] {
                     Vector3::new(x[i], x[i + 1], x[i + 2])
                 } else {
                     Vector3::zeros()

@@ -73,9 +73,9 @@ pub struct Mpc {
 }
 
 enum Backend {
-    Full(FullQp),
+    Full(Box<FullQp>),
     /// Sparse or condensed: one solver per pattern.
-    Pattern(PatternBackend),
+    Pattern(Box<PatternBackend>),
 }
 
 /// The solver of one pattern, in the sparse or the condensed formulation.
@@ -177,7 +177,7 @@ impl Mpc {
         let mut nominal = nominal_input(n);
         let full = FullQp::new(&cfg, &inv_inertia_body, &nominal)?;
         let backend = match cfg.formulation {
-            MpcFormulation::Full => Backend::Full(full),
+            MpcFormulation::Full => Backend::Full(Box::new(full)),
             MpcFormulation::Sparse | MpcFormulation::Condensed => {
                 let mut c = PatternBackend {
                     condense: cfg.formulation == MpcFormulation::Condensed,
@@ -191,7 +191,7 @@ impl Mpc {
                 };
                 nominal.contact.fill([true; 4]);
                 c.update(&cfg, &inv_inertia_body, &nominal)?;
-                Backend::Pattern(c)
+                Backend::Pattern(Box::new(c))
             }
         };
         let mut output = MpcOutput::new(n);
@@ -372,13 +372,13 @@ impl Mpc {
             nzval: m.nzval.clone(),
         };
         match &self.backend {
-            Backend::Full(FullQp { layout, qp }) => QpData {
-                p: parts(&qp.p),
-                q: qp.q.clone(),
-                a: parts(&qp.a),
-                b: qp.b.clone(),
-                zero_cone: layout.n_eq(),
-                nonneg_cone: layout.n_ineq(),
+            Backend::Full(f) => QpData {
+                p: parts(&f.qp.p),
+                q: f.qp.q.clone(),
+                a: parts(&f.qp.a),
+                b: f.qp.b.clone(),
+                zero_cone: f.layout.n_eq(),
+                nonneg_cone: f.layout.n_ineq(),
             },
             Backend::Pattern(c) => match c.cache.get(c.current).qp() {
                 Some(qp) => {

@@ -580,3 +580,64 @@ fn mpc_is_send() {
     fn assert_send<T: Send>() {}
     assert_send::<Mpc>();
 }
+
+#[test]
+fn sparse_qp_has_no_force_in_attitude_or_position_rows_one_slack_per_axis_and_no_fmin_row() {
+    let mut mpc = Mpc::new(MpcConfig {
+        formulation: MpcFormulation::Sparse,
+        ..MpcConfig::default()
+    })
+    .unwrap();
+    random_instance(3, Gait::Pace, Some(1.0), true, mpc.input_mut());
+    assert!(mpc.solve().unwrap().status.is_solution());
+    let qp = mpc.qp_data();
+    let n = mpc.config().horizon;
+    let stance: usize = mpc.input().contact.iter().flatten().filter(|&&s| s).count();
+    // Pace: only the pitch axis is held, so one slack per step for its two local rows, plus the
+    // global row's; f_min = 0, so five friction rows per stance foot.
+    let (slacks, cbf_rows) = (2 * n, 3 * n);
+    assert_eq!(qp.zero_cone, NX * n);
+    assert_eq!(qp.p.ncols, NX * n + 3 * stance + slacks);
+    assert_eq!(qp.nonneg_cone, 5 * stance + cbf_rows + slacks);
+    // Force columns touch only the omega and v rows of the dynamics (trapezoidal form).
+    for col in NX * n..NX * n + 3 * stance {
+        for &row in &qp.a.rowval[qp.a.colptr[col]..qp.a.colptr[col + 1]] {
+            assert!(
+                row >= NX * n || row % NX >= 6,
+                "force column {col} in row {row}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_failed_reduced_solve_is_solved_again_by_the_full_formulation() {
+    let mut full = Mpc::new(MpcConfig::default()).unwrap();
+    let mut sparse = Mpc::new(MpcConfig {
+        formulation: MpcFormulation::Sparse,
+        ..MpcConfig::default()
+    })
+    .unwrap();
+    random_instance(11, Gait::Trot, Some(0.6), true, full.input_mut());
+    *sparse.input_mut() = full.input().clone();
+    let expected = full.solve().unwrap().clone();
+    assert_eq!(expected.status, MpcStatus::Solved);
+    sparse.solve().unwrap();
+    // Starve only the pattern solvers (not the rescue) so that the next solve fails.
+    let Backend::Pattern(c) = &mut sparse.backend else {
+        panic!("sparse has a pattern backend");
+    };
+    let starved = MpcConfig {
+        max_iter: 2,
+        ..MpcConfig::default()
+    };
+    for q in c.cache.values_mut() {
+        q.qp_mut().unwrap().set_settings_for_test(&starved);
+    }
+    let rescues = sparse.cache_stats().unwrap().rescues;
+    let out = sparse.solve().unwrap();
+    assert_eq!(out.status, MpcStatus::Solved);
+    assert_eq!(out.forces, expected.forces);
+    assert_eq!(out.force_plan, expected.force_plan);
+    assert_eq!(sparse.cache_stats().unwrap().rescues, rescues + 1);
+}
