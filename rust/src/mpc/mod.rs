@@ -156,7 +156,20 @@ impl PatternBackend {
                 Ok::<_, Error>(if condense {
                     PatternQp::Condensed(CondensedQp::build(key, cfg, pred, input)?)
                 } else {
-                    PatternQp::Sparse(SparseQp::build(key, cfg, pred, input)?)
+                    // Equilibrated on the nominal instance with this pattern's contact flags
+                    // and CBF rows, as the full formulation's solver is.
+                    let n = key.contact.len();
+                    let mut nominal = nominal_input(n);
+                    nominal.contact.clone_from(&key.contact);
+                    if !key.global {
+                        nominal.hazard = None;
+                    }
+                    if !key.local {
+                        nominal.slope = None;
+                    }
+                    let mut nominal_pred = Prediction::new(n);
+                    nominal_pred.compute_models(cfg, inv_inertia, &nominal);
+                    PatternQp::Sparse(SparseQp::build(key, cfg, &nominal_pred, &nominal)?)
                 })
             })?;
         self.cache.get_mut(self.current).update(cfg, pred, input)

@@ -116,7 +116,8 @@ pub struct SparseQp {
 }
 
 impl SparseQp {
-    /// Builds the pattern of `key` and sets the solver up on this instance. Allocates.
+    /// Builds the pattern of `key` and sets the solver up on the given instance (its values
+    /// fix the equilibration). Allocates.
     pub fn build(
         key: &PatternKey,
         cfg: &MpcConfig,
