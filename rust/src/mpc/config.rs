@@ -130,8 +130,9 @@ pub struct MpcConfig {
     pub tol: f64,
     /// Clarabel iteration limit. Default 100 (the value every controller run so far used).
     pub max_iter: u32,
-    /// QP formulation. Default [`MpcFormulation::Full`] (the reduced ones did not measure faster
-    /// with the CBF rows active, see docs/mpc_qp.md); `Condensed` needs horizon <=
+    /// QP formulation. Default [`MpcFormulation::Full`], the d103821 formulation; `Sparse` gives
+    /// the same forces with 20-28 % fewer instructions per solve (docs/mpc_qp.md) but has not
+    /// yet been run through the closed-loop walks; `Condensed` needs horizon <=
     /// [`CONDENSED_MAX_HORIZON`].
     pub formulation: MpcFormulation,
 }
