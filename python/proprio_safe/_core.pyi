@@ -438,6 +438,15 @@ class Status:
     def footholds_off_drops(self) -> int:
         """Footholds moved off cells marked as drops."""
     @property
+    def swing_raises(self) -> int:
+        """Swings whose apex was raised to clear the mapped terrain."""
+    @property
+    def swing_clearance_fallbacks(self) -> int:
+        """Swings that took the clearance's safe action (the highest apex)."""
+    @property
+    def step_touchdowns(self) -> int:
+        """Swing feet that touched a step early and wrote it into the map."""
+    @property
     def hazard(self) -> Optional[dict[str, Any]]:
         """The hazard found: ``s`` and ``s_prime`` (3,) m, ``distance`` m; or None."""
     @property

@@ -193,6 +193,7 @@ class SwingConfig:
     """Footsteps and swing-leg control."""
 
     apex_height: float = _d("swing", "apex_height")
+    clearance: float = _d("swing", "clearance")
     raibert_gain: float = _d("swing", "raibert_gain")
     foothold_clamp: float = _d("swing", "foothold_clamp")
     kp: float = _d("swing", "kp")

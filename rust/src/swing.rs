@@ -4,6 +4,13 @@
 //! in docs/mpc_parameters.md, "Footholds" (trot, 0-1 m/s, yaw 1 rad/s, ramps up to 20 deg). Converting a swing sample
 //! to joint targets is the controller's job: use [`crate::robot::inverse_kinematics_clamped`] on
 //! the sample expressed in the trunk frame so that a command never becomes NaN.
+//!
+//! Over mapped terrain the apex is raised where the swing would hit the map ([`clearance`]),
+//! and a foot that touches a step early writes it into the map ([`touchdown`]).
+
+pub mod clearance;
+pub mod cleared;
+pub mod touchdown;
 
 use nalgebra::{Matrix3, Rotation3, Vector2, Vector3};
 
@@ -331,6 +338,27 @@ impl SwingTrajectory {
     /// Current touchdown target, m.
     pub fn target(&self) -> Vector3<f64> {
         self.target
+    }
+
+    /// Apex above the higher of lift-off and touchdown, m.
+    pub fn apex_height(&self) -> f64 {
+        self.apex_height
+    }
+
+    /// Replaces the apex height (m, >= 0; e.g. raised by [`clearance::clear_swing`]). The
+    /// sample moves by at most the change of the apex.
+    pub fn set_apex_height(&mut self, apex_height: f64) -> Result<()> {
+        check_finite("swing.apex_height", apex_height)?;
+        if apex_height < 0.0 {
+            return Err(Error::OutOfRange {
+                field: "swing.apex_height",
+                value: apex_height,
+                min: 0.0,
+                max: f64::INFINITY,
+            });
+        }
+        self.apex_height = apex_height;
+        Ok(())
     }
 
     /// Height of the apex, world z, m.

@@ -8,6 +8,7 @@ use crate::estimator::EstimatorConfig;
 use crate::gait::{GaitKind, GaitParams};
 use crate::mpc::MpcConfig;
 use crate::robot::home_composite;
+use crate::swing::clearance::ClearanceParams;
 use crate::swing::{RaibertParams, DEFAULT_APEX_HEIGHT_M};
 use crate::terrain::HazardConfig;
 
@@ -133,6 +134,8 @@ pub struct ControllerConfig {
     pub swing: SwingGains,
     /// Swing apex above max(lift-off, touchdown), m.
     pub apex_height: f64,
+    /// Swing clearance over the mapped terrain (rust/src/swing/clearance.rs).
+    pub clearance: ClearanceParams,
     /// Largest |desired - actual| xy of the integrated reference, per axis, m.
     pub xy_clamp: f64,
     /// Largest |desired - actual| yaw of the integrated reference, rad.
@@ -168,6 +171,7 @@ impl Default for ControllerConfig {
             raibert: RaibertParams::default(),
             swing: SwingGains::default(),
             apex_height: DEFAULT_APEX_HEIGHT_M,
+            clearance: ClearanceParams::default(),
             xy_clamp: 0.10,
             yaw_clamp: 0.20,
             max_accel: 1.0,
@@ -253,6 +257,7 @@ impl ControllerConfig {
         positive("swing.kd", self.swing.kd, 1e4)?;
         check_finite("swing.joint_kd", self.swing.joint_kd)?;
         positive("swing.apex_height", self.apex_height, 0.25)?;
+        self.clearance.validate()?;
         positive("controller.xy_clamp", self.xy_clamp, 2.0)?;
         positive("controller.yaw_clamp", self.yaw_clamp, 3.2)?;
         if self.solve_every_ticks == 0 || self.solve_every_ticks > self.ticks_per_mpc_step() {

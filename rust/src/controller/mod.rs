@@ -26,6 +26,8 @@ use crate::gait::{GaitKind, GaitScheduler};
 use crate::mpc::{GlobalCbfInput, LocalCbfInput, Mpc, MpcInput};
 use crate::plane::Plane;
 use crate::robot::{leg_gravity_compensation, Leg, NUM_LEGS, TORQUE_LIMITS};
+use crate::swing::cleared::ClearedSwings;
+use crate::swing::touchdown::{early_step, mark_step, TouchEvidence};
 use crate::swing::{BaseMotion, FootholdPlanner, SwingTrajectory};
 use crate::terrain::drops::{missed_ground, FootEvidence};
 use crate::terrain::{find_hazard_with_drops, DropLayer};
@@ -70,6 +72,10 @@ pub struct Controller {
     reference: ReferenceTracker,
     ramp: CommandRamp,
     swing: [Option<SwingTrajectory>; NUM_LEGS],
+    /// Swing clearance over the map ([`crate::swing::clearance`]).
+    cleared: ClearedSwings,
+    /// Whether the leg's current swing already wrote a step it touched early.
+    stepped: [bool; NUM_LEGS],
     legs: [LegKinematics; NUM_LEGS],
     forces: [Vector3<f64>; NUM_LEGS],
     /// Ground forces the last motor command realises on stance feet (after torque saturation).
@@ -125,6 +131,7 @@ impl Controller {
         })?;
         let rules = PlanRules::new(cfg.dt, &cfg.mpc);
         let drops = DropLayer::new(proprio.estimator().map());
+        let cleared = ClearedSwings::new(cfg.clearance, cfg.apex_height, cfg.raibert.foot_radius_m);
         Ok(Self {
             ticks_per_mpc: cfg.solve_every_ticks,
             reference: ReferenceTracker::new(Vector2::zeros(), 0.0, cfg.xy_clamp, cfg.yaw_clamp),
@@ -140,6 +147,8 @@ impl Controller {
             observer,
             inv_inertia_body,
             swing: [None; NUM_LEGS],
+            cleared,
+            stepped: [false; NUM_LEGS],
             legs: [leg0; NUM_LEGS],
             forces: [Vector3::zeros(); NUM_LEGS],
             applied_forces: [Vector3::zeros(); NUM_LEGS],
@@ -194,6 +203,12 @@ impl Controller {
         self.reference =
             ReferenceTracker::new(position.xy(), yaw, self.cfg.xy_clamp, self.cfg.yaw_clamp);
         self.swing = [None; NUM_LEGS];
+        self.cleared = ClearedSwings::new(
+            self.cfg.clearance,
+            self.cfg.apex_height,
+            self.cfg.raibert.foot_radius_m,
+        );
+        self.stepped = [false; NUM_LEGS];
         self.forces = [Vector3::zeros(); NUM_LEGS];
         self.applied_forces = [Vector3::zeros(); NUM_LEGS];
         self.observer.reset();
@@ -302,12 +317,15 @@ impl Controller {
                 )?);
                 self.liftoff[i] = foot_world;
                 self.recovery[i] = None;
+                self.cleared.start(i);
+                self.stepped[i] = false;
             } else if phase.stance && self.recovery[i].is_none() {
                 self.swing[i] = None;
             }
         }
 
         self.observe_disturbance(&base);
+        self.find_steps(sensors, &base);
 
         let due = match self.last_solve_tick {
             None => true,
@@ -409,6 +427,48 @@ impl Controller {
         if put_down {
             for (forced, &down) in self.forced_down.iter_mut().zip(&contacts) {
                 *forced |= !down;
+            }
+        }
+    }
+
+    /// A swing foot that touched firm ground early, clearly above its planned touchdown, found a
+    /// step: it is written into the map and every swing is swept again
+    /// ([`crate::swing::touchdown`]). Only with the clearance on and a fusion map.
+    fn find_steps(&mut self, sensors: &SensorInput, base: &BaseState) {
+        if !self.cleared.enabled() {
+            return;
+        }
+        let contacts = self.gait.contacts();
+        let r = self.cfg.raibert.foot_radius_m;
+        let cap = self.cfg.estimator.fusion.confidence_cap;
+        for leg in Leg::ALL {
+            let i = leg.index();
+            let Some(traj) = self.swing[i].as_ref() else {
+                continue;
+            };
+            if contacts[i] || self.recovery[i].is_some() || self.stepped[i] {
+                continue;
+            }
+            let p_force = self
+                .cfg
+                .estimator
+                .contact
+                .force_probability(sensors.foot_force[i]);
+            let evidence = TouchEvidence {
+                phase: self.gait.leg_phase(leg).phase,
+                contact: self.status.contact_estimate[i] && p_force >= 0.5,
+                foot: base.position + base.rotation * self.legs[i].p_body,
+                target: traj.target(),
+            };
+            let Some(sole) = early_step(&evidence, r) else {
+                continue;
+            };
+            if let Some(map) = self.proprio.estimator_mut().map_mut() {
+                if mark_step(map, &evidence.foot, sole, cap) > 0 {
+                    self.status.step_touchdowns += 1;
+                    self.stepped[i] = true;
+                    self.cleared.recheck_all();
+                }
             }
         }
     }
@@ -733,7 +793,10 @@ impl Controller {
                     let (phase, duration) = match self.recovery[i] {
                         Some((t, d)) => (t / d, d),
                         None => {
-                            traj.set_target(footholds[i])?;
+                            let map = self.proprio.estimator().map();
+                            let c = self.cleared.update(i, traj, map, footholds[i])?;
+                            self.status.swing_raises += u64::from(c.first_raise);
+                            self.status.swing_clearance_fallbacks += u64::from(c.first_fallback);
                             let phase = self.gait.leg_phase(leg);
                             (phase.phase, phase.swing_duration_s)
                         }

@@ -71,6 +71,11 @@ impl Proprioception {
         &self.estimator
     }
 
+    /// Mutable estimator, for a direct map write (a step found by an early touchdown).
+    pub fn estimator_mut(&mut self) -> &mut StateEstimator {
+        &mut self.estimator
+    }
+
     /// Offsets (body frame, m) from each foot centre to where the centre of the undeformed foot
     /// would be, c F n with c `foot_compliance`, F the normal force (force_scale x (reading -
     /// learnt offset), >= 0)

@@ -105,6 +105,13 @@ pub struct ControllerStatus {
     /// Leg-ticks whose planned foothold lay on a drop cell and was moved back onto the known
     /// side.
     pub footholds_off_drops: u64,
+    /// Swings whose apex the clearance raised over the mapped terrain.
+    pub swing_raises: u64,
+    /// Swings that took the clearance's safe action (the highest apex): the map could not be
+    /// cleared within it.
+    pub swing_clearance_fallbacks: u64,
+    /// Swing feet that touched a step early and wrote it into the map.
+    pub step_touchdowns: u64,
 }
 
 impl ControllerStatus {
@@ -153,6 +160,9 @@ impl ControllerStatus {
             foothold_fallbacks: 0,
             ground_misses: 0,
             footholds_off_drops: 0,
+            swing_raises: 0,
+            swing_clearance_fallbacks: 0,
+            step_touchdowns: 0,
         }
     }
 }

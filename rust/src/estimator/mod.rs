@@ -490,6 +490,12 @@ impl StateEstimator {
         self.terrain.map()
     }
 
+    /// The map for a direct write (a step found by an early touchdown); `None` unless the
+    /// terrain method is the fusion ([`TerrainEstimator::map_mut`]).
+    pub fn map_mut(&mut self) -> Option<&mut TerrainMap> {
+        self.terrain.map_mut()
+    }
+
     /// The terrain estimator (footholds, method).
     pub fn terrain(&self) -> &TerrainEstimator {
         &self.terrain

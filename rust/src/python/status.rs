@@ -32,7 +32,7 @@ pub struct PyStatus {
 }
 
 /// The attribute names, in the order of `to_dict`.
-const NAMES: [&str; 46] = [
+const NAMES: [&str; 49] = [
     "state_source",
     "tick",
     "base_position",
@@ -63,6 +63,9 @@ const NAMES: [&str; 46] = [
     "foothold_fallbacks",
     "ground_misses",
     "footholds_off_drops",
+    "swing_raises",
+    "swing_clearance_fallbacks",
+    "step_touchdowns",
     "hazard",
     "disturbance_linear",
     "disturbance_angular",
@@ -121,6 +124,11 @@ impl PyStatus {
             "foothold_fallbacks" => s.foothold_fallbacks.into_pyobject(py)?.into_any(),
             "ground_misses" => s.ground_misses.into_pyobject(py)?.into_any(),
             "footholds_off_drops" => s.footholds_off_drops.into_pyobject(py)?.into_any(),
+            "swing_raises" => s.swing_raises.into_pyobject(py)?.into_any(),
+            "swing_clearance_fallbacks" => {
+                s.swing_clearance_fallbacks.into_pyobject(py)?.into_any()
+            }
+            "step_touchdowns" => s.step_touchdowns.into_pyobject(py)?.into_any(),
             "hazard" => match s.hazard {
                 None => py.None().into_bound(py),
                 Some(h) => {
@@ -224,6 +232,9 @@ getters!(
     foothold_fallbacks,
     ground_misses,
     footholds_off_drops,
+    swing_raises,
+    swing_clearance_fallbacks,
+    step_touchdowns,
     hazard,
     disturbance_linear,
     disturbance_angular,

@@ -250,6 +250,16 @@ impl TerrainEstimator {
         }
     }
 
+    /// Mutable access to the map for a direct observation (a step found by an early touchdown,
+    /// [`crate::swing::touchdown`]): the fusion map only. The point-update map is rebuilt from
+    /// its raw points every update, and local slope has no map: both give `None`.
+    pub fn map_mut(&mut self) -> Option<&mut TerrainMap> {
+        match &mut self.method {
+            TerrainMethod::Fusion(m) => Some(m),
+            TerrainMethod::PointUpdate(_) | TerrainMethod::LocalSlope(_) => None,
+        }
+    }
+
     /// The footholds used by the last update.
     pub fn footholds(&self) -> &FootholdMemory {
         &self.footholds

@@ -1,0 +1,173 @@
+"""Stairs, blind: a flight of steps climbed up or down on the controller's own estimates.
+
+:func:`stairs_scene` builds a straight flight parameterised by its rise (the built-in ``stairs``
+scene is ``stairs_scene(0.10, "up")`` with a shorter approach); :func:`run_stairs` trots across
+it at a constant speed and scores the walk from the simulator's truth: whether the robot fell,
+whether it reached the far level, and how often a swing foot struck the terrain before its
+scheduled touchdown (a scuff: the toe caught on a riser or a nose).
+
+The map only knows where the feet have been, so the swing clearance (rust/src/swing/clearance.rs)
+sees a step only after a foot has touched it; the early touchdown on a riser or a tread writes
+the map (rust/src/terrain/step_update.rs) for the feet behind.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any, Optional
+
+import numpy as np
+
+from ..config import ControllerConfig
+from ..controller import Command, Controller
+from ..route import Route, Segment
+from ..sim import Go1Sim
+from ..sim.scene import Scene, scene_from_dict
+from .walk import run_walk
+
+#: Trot in place before and after the crossing, s.
+SETTLE_S = 1.0
+#: Distance from the spawn to the first nose (up) or to the top nose (down), m.
+APPROACH_M = 0.6
+#: Flat length after the last step in the walking direction, m.
+EXIT_M = 1.5
+#: A foot touching the terrain within this fraction of its scheduled swing is a scuff.
+SCUFF_PHASE = 0.6
+#: Ticks after lift-off ignored by the scuff count (the foot leaves the ground).
+LIFTOFF_TICKS = 3
+
+
+def stairs_scene(
+    rise_m: float, direction: str, *, steps: int = 8, run_m: float = 0.30, width_m: float = 1.6
+) -> Scene:
+    """A straight flight of ``steps`` steps of ``rise_m`` (m) and ``run_m`` (tread, m) along +x,
+    ``width_m`` wide, with the robot spawned at the origin facing +x, :data:`APPROACH_M` before
+    the flight:
+
+    - ``"up"``: on the floor; the first nose is at x = APPROACH_M, the top landing
+      (:data:`EXIT_M` long) at ``steps * rise_m``.
+    - ``"down"``: on a landing ``steps * rise_m`` high; the top nose is at x = APPROACH_M and the
+      floor continues after the last step.
+
+    Raises:
+        ValueError: a rise outside (0, 0.3] m, a run outside [0.2, 0.6] m, fewer than 1 step, or
+            an unknown direction.
+    """
+    if direction not in ("up", "down"):
+        raise ValueError(f"direction: {direction!r} (expected 'up' or 'down')")
+    if not 0.0 < rise_m <= 0.3:
+        raise ValueError(f"rise_m: expected a rise in (0, 0.3] m, got {rise_m!r}")
+    if not 0.2 <= run_m <= 0.6:
+        raise ValueError(f"run_m: expected a tread in [0.2, 0.6] m, got {run_m!r}")
+    if steps < 1:
+        raise ValueError(f"steps: expected at least 1 step, got {steps!r}")
+    # Either way the flight has steps - 1 treads between the two levels (going up, the top
+    # tread is the landing's start).
+    length = (steps - 1) * run_m
+    if direction == "up":
+        flight = {"kind": "stairs", "name": "flight", "start": [APPROACH_M, 0.0],
+                  "heading_deg": 0.0, "width": width_m, "steps": steps, "rise": rise_m,
+                  "run": run_m, "landing": EXIT_M}
+    else:
+        # Ascending along -x from the bottom nose; the landing extends behind the spawn.
+        flight = {"kind": "stairs", "name": "flight", "start": [APPROACH_M + length, 0.0],
+                  "heading_deg": 180.0, "width": width_m, "steps": steps - 1, "rise": rise_m,
+                  "run": run_m, "landing": 0.0} if steps > 1 else None
+    features = [flight] if flight is not None else []
+    if direction == "down":
+        top = steps * rise_m
+        features.append({"kind": "box", "name": "landing", "center": [APPROACH_M - 1.0, 0.0],
+                         "size": [2.0, width_m], "height": top})
+    name = f"stairs_{direction}_{rise_m:g}"
+    return scene_from_dict({
+        "name": name, "friction": 1.0,
+        "description": f"{steps} steps of {rise_m:g} m rise and {run_m:g} m run, walked "
+                       f"{direction} along +x from the origin.",
+        "spawn": {"x": 0.0, "y": 0.0, "yaw_deg": 0.0},
+        "bounds": [-1.5, APPROACH_M + length + EXIT_M + 1.0, -1.5, 1.5],
+        "feature": features,
+    }, f"stairs {direction} {rise_m:g} m")
+
+
+@dataclass
+class StairsLog:
+    """Per-tick hook of a stairs walk: truth foot contacts against the scheduled swing."""
+
+    swing_ticks: list[int] = field(default_factory=lambda: [0, 0, 0, 0])
+    swing_length: list[int] = field(default_factory=lambda: [0, 0, 0, 0])
+    scuffed: list[bool] = field(default_factory=lambda: [False] * 4)
+    scuffs: int = 0
+    scuffs_per_leg: list[int] = field(default_factory=lambda: [0, 0, 0, 0])
+    max_height_m: float = 0.0
+
+    def __call__(self, sim: Go1Sim, controller: Controller) -> None:
+        swing = controller.status().scheduled_swing
+        truth = sim.truth()
+        self.max_height_m = max(self.max_height_m, float(truth.base_pos[2]))
+        for i in range(4):
+            if not swing[i]:
+                if self.swing_ticks[i]:
+                    self.swing_length[i] = self.swing_ticks[i]
+                self.swing_ticks[i] = 0
+                self.scuffed[i] = False
+                continue
+            self.swing_ticks[i] += 1
+            # Until the first complete swing is seen, assume the trot's 0.15-0.2 s (75-100 ticks).
+            length = self.swing_length[i] or 80
+            early = LIFTOFF_TICKS < self.swing_ticks[i] <= SCUFF_PHASE * length
+            if early and truth.foot_contact[i] and not self.scuffed[i]:
+                self.scuffed[i] = True
+                self.scuffs += 1
+                self.scuffs_per_leg[i] += 1
+
+
+def run_stairs(
+    direction: str, rise_m: float = 0.10, seed: int = 0, *, speed: float = 0.3,
+    steps: int = 8, config: Optional[ControllerConfig] = None,
+) -> dict[str, Any]:
+    """Trot across :func:`stairs_scene` (``direction``, ``rise_m``, ``steps``) at ``speed``
+    (m/s) from the controller's estimates, with the CBFs off (the stairs are the controller's
+    terrain, not a hazard, whatever the preset says), for the flight plus 1 m beyond.
+
+    Returns:
+        ``direction``, ``rise_m``, ``seed``, ``speed_mps``, ``fell``, ``fell_at_s``, ``reached``
+        (no fall and the trunk ended over the far level: beyond the last nose and, going up,
+        above the top), ``final_position`` (truth, m), ``scuffs`` (swing feet that touched the
+        terrain within :data:`SCUFF_PHASE` of their swing, count over the walk) and
+        ``scuffs_per_leg`` (FR, FL, RR, RL).
+    """
+    if not 0.0 < speed <= 1.0:
+        raise ValueError(f"speed: expected a speed in (0, 1] m/s, got {speed!r}")
+    base = config or ControllerConfig()
+    cfg = base.replace(safety=dataclasses.replace(base.safety, global_cbf=False, local_cbf=False))
+    scene = stairs_scene(rise_m, direction, steps=steps)
+    last_nose = APPROACH_M + (steps - 1) * 0.30
+    distance = last_nose + 1.0
+    route = Route((Segment(SETTLE_S, Command()), Segment(distance / speed, Command(vx=speed)),
+                   Segment(SETTLE_S, Command())))
+    log = StairsLog()
+    r = run_walk(scene, route=route, seconds=route.duration, config=cfg, seed=seed,
+                 frame_callback=log, frame_every=1)
+    x, _, z = r["final_position"]
+    top = steps * rise_m
+    over = x > last_nose + 0.1 if direction == "down" else x > last_nose and z > top + 0.2
+    return {"direction": direction, "rise_m": rise_m, "seed": seed, "speed_mps": speed,
+            "fell": bool(r["fell"]), "fell_at_s": r["fell_at_s"],
+            "reached": bool(over and not r["fell"]),
+            "final_position": [float(v) for v in r["final_position"]],
+            "scuffs": log.scuffs, "scuffs_per_leg": list(log.scuffs_per_leg),
+            "max_height_m": log.max_height_m, "realtime_factor": r.get("realtime_factor")}
+
+
+def stairs_table(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Rows (rise, direction) of :func:`run_stairs` results: seeds, falls, reached, max scuffs."""
+    rows: dict[tuple[float, str], list[dict[str, Any]]] = {}
+    for r in runs:
+        rows.setdefault((r["rise_m"], r["direction"]), []).append(r)
+    out = []
+    for (rise, direction), rs in sorted(rows.items()):
+        out.append({"rise_m": rise, "direction": direction, "seeds": [r["seed"] for r in rs],
+                    "fell": sum(r["fell"] for r in rs), "reached": sum(r["reached"] for r in rs),
+                    "max_scuffs": int(np.max([r["scuffs"] for r in rs]))})
+    return out

@@ -1,0 +1,123 @@
+//! A step found by an early touchdown: a swing foot that meets firm ground before its scheduled
+//! touchdown, clearly higher than the touchdown the plane predicted, stands on a step the map
+//! does not hold yet (the front feet on stairs climbed blind). The ground under it is written
+//! into the map at once, so the swing clearance ([`super::clearance`]) of this foot and of the
+//! feet behind it sees the step.
+//!
+//! The write only raises cells (the touch proves ground at least this high there) within
+//! [`STEP_MARK_RADIUS_M`] of the foot, with the fusion's confidence cap, so the support-triangle
+//! fusion (paper Algorithm 1) blends the cells again once the foot becomes a vertex of its
+//! triangles.
+
+use nalgebra::Vector3;
+
+use crate::terrain::{CellIndex, TerrainMap};
+
+/// Smallest height of the touched ground above the planned touchdown ground that counts as a
+/// step, m (below it the foot merely landed a little early on the expected ground).
+pub const STEP_MIN_RISE_M: f64 = 0.03;
+/// Earliest swing phase at which a touch counts (before it the foot is still leaving the
+/// ground it lifted off from).
+pub const EARLIEST_PHASE: f64 = 0.2;
+/// Cells whose centre lies within this distance of the foot are written, m.
+pub const STEP_MARK_RADIUS_M: f64 = 0.06;
+
+/// One swing foot's evidence this tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TouchEvidence {
+    /// Swing phase in [0, 1].
+    pub phase: f64,
+    /// Whether the contact estimator reports firm contact (force-confirmed).
+    pub contact: bool,
+    /// Foot-ball centre, world, m.
+    pub foot: Vector3<f64>,
+    /// Planned touchdown foot-ball centre, world, m.
+    pub target: Vector3<f64>,
+}
+
+/// The sole height of a step under the foot, or `None` when this is not an early touchdown on
+/// a step (no contact, too early in the swing, not higher than planned by
+/// [`STEP_MIN_RISE_M`], non-finite input).
+pub fn early_step(e: &TouchEvidence, foot_radius: f64) -> Option<f64> {
+    if !e.contact || !(EARLIEST_PHASE..1.0).contains(&e.phase) {
+        return None;
+    }
+    let sole = e.foot.z - foot_radius;
+    let rise = e.foot.z - e.target.z;
+    (sole.is_finite() && rise.is_finite() && rise >= STEP_MIN_RISE_M).then_some(sole)
+}
+
+/// Raises the cells within [`STEP_MARK_RADIUS_M`] of `foot` (xy) to at least `sole` (m), known,
+/// with `confidence`. Returns the cells written. Allocation-free.
+pub fn mark_step(map: &mut TerrainMap, foot: &Vector3<f64>, sole: f64, confidence: f64) -> usize {
+    let Some(centre) = map.index_of(foot.x, foot.y) else {
+        return 0;
+    };
+    let r = map.resolution();
+    let reach = (STEP_MARK_RADIUS_M / r).ceil() as i64;
+    let mut written = 0;
+    for iy in centre.iy - reach..=centre.iy + reach {
+        for ix in centre.ix - reach..=centre.ix + reach {
+            let idx = CellIndex { ix, iy };
+            let (cx, cy) = map.centre_of(idx);
+            if (cx - foot.x).hypot(cy - foot.y) > STEP_MARK_RADIUS_M {
+                continue;
+            }
+            let lower = map
+                .get(idx)
+                .map(|c| !c.known || c.height < sole)
+                .unwrap_or(false);
+            if lower && map.set(idx, sole, confidence) {
+                written += 1;
+            }
+        }
+    }
+    written
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::terrain::MapConfig;
+
+    fn evidence(phase: f64, contact: bool, foot_z: f64) -> TouchEvidence {
+        TouchEvidence {
+            phase,
+            contact,
+            foot: Vector3::new(0.6, 0.1, foot_z),
+            target: Vector3::new(0.65, 0.1, 0.02),
+        }
+    }
+
+    #[test]
+    fn a_firm_touch_well_above_the_plan_is_a_step() {
+        let sole = early_step(&evidence(0.6, true, 0.12), 0.02).unwrap();
+        assert!((sole - 0.10).abs() < 1e-12);
+        // Landing a little early on the expected ground, no contact, or still lifting off.
+        assert_eq!(early_step(&evidence(0.9, true, 0.03), 0.02), None);
+        assert_eq!(early_step(&evidence(0.6, false, 0.12), 0.02), None);
+        assert_eq!(early_step(&evidence(0.1, true, 0.12), 0.02), None);
+        assert_eq!(early_step(&evidence(f64::NAN, true, 0.12), 0.02), None);
+    }
+
+    #[test]
+    fn marking_raises_the_cells_around_the_foot_only() {
+        let mut m = TerrainMap::new(&MapConfig::default()).unwrap();
+        let foot = Vector3::new(0.61, 0.12, 0.12);
+        let under = m.index_of(foot.x, foot.y).unwrap();
+        let higher = CellIndex {
+            ix: under.ix + 1,
+            iy: under.iy,
+        };
+        m.set(higher, 0.3, 1.0);
+        let n = mark_step(&mut m, &foot, 0.10, 50.0);
+        assert!((4..=13).contains(&n), "{n} cells");
+        assert_eq!(m.height_at(foot.x, foot.y), Some(0.10));
+        assert_eq!(m.get(higher).unwrap().height, 0.3, "never lowered");
+        assert_eq!(m.height_at(foot.x + 0.2, foot.y), None, "beyond the radius");
+        let info = allocation_counter::measure(|| {
+            std::hint::black_box(mark_step(&mut m, &foot, 0.11, 50.0));
+        });
+        assert_eq!(info.count_total, 0);
+    }
+}
