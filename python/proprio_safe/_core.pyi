@@ -447,6 +447,9 @@ class Status:
     def step_touchdowns(self) -> int:
         """Swing feet that touched a step early and wrote it into the map."""
     @property
+    def swing_casts(self) -> int:
+        """Ball-triangle casts of the swing clearance since reset (its cost)."""
+    @property
     def hazard(self) -> Optional[dict[str, Any]]:
         """The hazard found: ``s`` and ``s_prime`` (3,) m, ``distance`` m; or None."""
     @property

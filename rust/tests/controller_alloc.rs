@@ -6,6 +6,11 @@ mod standing_robot;
 
 use nalgebra::Vector3;
 use proprio_safe::controller::{Controller, ControllerConfig, MpcExecution};
+use proprio_safe::swing::clearance::ClearanceParams;
+use proprio_safe::swing::cleared::ClearedSwings;
+use proprio_safe::swing::touchdown::mark_step;
+use proprio_safe::swing::{SwingTrajectory, DEFAULT_APEX_HEIGHT_M};
+use proprio_safe::terrain::{CellIndex, MapConfig, TerrainMap};
 
 /// Allocations clarabel 0.11.1 makes per solve() (its timer tree).
 const CLARABEL_ALLOCATIONS_PER_SOLVE: u64 = 1;
@@ -59,5 +64,40 @@ fn check_allocations(cfg: ControllerConfig) {
     assert!(
         solve_ticks > 100 && other_ticks > 1000,
         "{solve_ticks} / {other_ticks}"
+    );
+}
+
+#[test]
+fn swing_clearance_over_a_step_and_its_map_write_do_not_allocate() {
+    // The controller's clearance path (ClearedSwings::update: target onto the map, sweeps with
+    // parry casts, apex rate limit) and the early-touchdown write, over a 0.10 m step the map
+    // holds: on the flat map of the standing robot no triangle reaches the swept boxes.
+    let mut map = TerrainMap::new(&MapConfig::default()).unwrap();
+    for iy in -20..20 {
+        for ix in -20..20 {
+            let z = if ix < 2 { 0.0 } else { 0.10 };
+            map.set(CellIndex { ix, iy }, z, 1.0);
+        }
+    }
+    let mut cleared = ClearedSwings::new(ClearanceParams::default(), DEFAULT_APEX_HEIGHT_M, 0.02);
+    let target = Vector3::new(0.30, 0.1, 0.12);
+    let mut traj =
+        SwingTrajectory::new(Vector3::new(0.04, 0.1, 0.02), target, DEFAULT_APEX_HEIGHT_M).unwrap();
+    cleared.start(0);
+    let mut casts = 0;
+    let info = allocation_counter::measure(|| {
+        for k in 0..100 {
+            let c = cleared.update(0, &mut traj, &map, target).unwrap();
+            casts += c.casts;
+            std::hint::black_box(traj.sample(k as f64 / 100.0, 0.2).unwrap());
+        }
+        let foot = Vector3::new(0.5, 0.1, 0.14);
+        std::hint::black_box(mark_step(&mut map, &foot, 0.12, 50.0));
+    });
+    assert_eq!(info.count_total, 0);
+    assert!(casts > 50, "only {casts} casts");
+    assert!(
+        traj.apex_height() > DEFAULT_APEX_HEIGHT_M,
+        "the swing was raised"
     );
 }

@@ -34,8 +34,6 @@ APPROACH_M = 0.6
 EXIT_M = 1.5
 #: A foot touching the terrain within this fraction of its scheduled swing is a scuff.
 SCUFF_PHASE = 0.6
-#: Ticks after lift-off ignored by the scuff count (the foot leaves the ground).
-LIFTOFF_TICKS = 3
 
 
 def stairs_scene(
@@ -65,20 +63,21 @@ def stairs_scene(
     # Either way the flight has steps - 1 treads between the two levels (going up, the top
     # tread is the landing's start).
     length = (steps - 1) * run_m
+    features: list[dict[str, Any]] = []
     if direction == "up":
-        flight = {"kind": "stairs", "name": "flight", "start": [APPROACH_M, 0.0],
-                  "heading_deg": 0.0, "width": width_m, "steps": steps, "rise": rise_m,
-                  "run": run_m, "landing": EXIT_M}
+        features.append({"kind": "stairs", "name": "flight", "start": [APPROACH_M, 0.0],
+                         "heading_deg": 0.0, "width": width_m, "steps": steps, "rise": rise_m,
+                         "run": run_m, "landing": EXIT_M})
     else:
-        # Ascending along -x from the bottom nose; the landing extends behind the spawn.
-        flight = {"kind": "stairs", "name": "flight", "start": [APPROACH_M + length, 0.0],
-                  "heading_deg": 180.0, "width": width_m, "steps": steps - 1, "rise": rise_m,
-                  "run": run_m, "landing": 0.0} if steps > 1 else None
-    features = [flight] if flight is not None else []
-    if direction == "down":
-        top = steps * rise_m
+        if steps > 1:
+            # Ascending along -x from the bottom nose.
+            features.append({"kind": "stairs", "name": "flight",
+                             "start": [APPROACH_M + length, 0.0], "heading_deg": 180.0,
+                             "width": width_m, "steps": steps - 1, "rise": rise_m,
+                             "run": run_m, "landing": 0.0})
+        # The top landing, from behind the spawn to the top nose.
         features.append({"kind": "box", "name": "landing", "center": [APPROACH_M - 1.0, 0.0],
-                         "size": [2.0, width_m], "height": top})
+                         "size": [2.0, width_m], "height": steps * rise_m})
     name = f"stairs_{direction}_{rise_m:g}"
     return scene_from_dict({
         "name": name, "friction": 1.0,
@@ -92,55 +91,72 @@ def stairs_scene(
 
 @dataclass
 class StairsLog:
-    """Per-tick hook of a stairs walk: truth foot contacts against the scheduled swing."""
+    """Per-tick hook of a stairs walk: truth foot contacts against the scheduled swing.
+
+    A scuff is a swing foot that, after leaving the ground, touches the terrain again within
+    :data:`SCUFF_PHASE` of its swing (counted once per swing).
+    """
 
     swing_ticks: list[int] = field(default_factory=lambda: [0, 0, 0, 0])
     swing_length: list[int] = field(default_factory=lambda: [0, 0, 0, 0])
+    airborne: list[bool] = field(default_factory=lambda: [False] * 4)
     scuffed: list[bool] = field(default_factory=lambda: [False] * 4)
     scuffs: int = 0
     scuffs_per_leg: list[int] = field(default_factory=lambda: [0, 0, 0, 0])
-    max_height_m: float = 0.0
+    status: dict[str, Any] = field(default_factory=dict)
 
     def __call__(self, sim: Go1Sim, controller: Controller) -> None:
-        swing = controller.status().scheduled_swing
-        truth = sim.truth()
-        self.max_height_m = max(self.max_height_m, float(truth.base_pos[2]))
+        st = controller.status()
+        swing = st.scheduled_swing
+        contact = sim.truth().foot_contact
         for i in range(4):
             if not swing[i]:
                 if self.swing_ticks[i]:
                     self.swing_length[i] = self.swing_ticks[i]
                 self.swing_ticks[i] = 0
-                self.scuffed[i] = False
+                self.airborne[i] = self.scuffed[i] = False
                 continue
             self.swing_ticks[i] += 1
-            # Until the first complete swing is seen, assume the trot's 0.15-0.2 s (75-100 ticks).
-            length = self.swing_length[i] or 80
-            early = LIFTOFF_TICKS < self.swing_ticks[i] <= SCUFF_PHASE * length
-            if early and truth.foot_contact[i] and not self.scuffed[i]:
+            if not contact[i]:
+                self.airborne[i] = True
+                continue
+            # Until a whole swing has been seen, assume the trot's (about 75 ticks).
+            length = self.swing_length[i] or 75
+            if self.airborne[i] and not self.scuffed[i] and (
+                    self.swing_ticks[i] <= SCUFF_PHASE * length):
                 self.scuffed[i] = True
                 self.scuffs += 1
                 self.scuffs_per_leg[i] += 1
+        self.status = {"swing_raises": st.swing_raises,
+                       "swing_clearance_fallbacks": st.swing_clearance_fallbacks,
+                       "step_touchdowns": st.step_touchdowns}
 
 
 def run_stairs(
     direction: str, rise_m: float = 0.10, seed: int = 0, *, speed: float = 0.3,
-    steps: int = 8, config: Optional[ControllerConfig] = None,
+    steps: int = 8, cbf: bool = False, config: Optional[ControllerConfig] = None,
 ) -> dict[str, Any]:
     """Trot across :func:`stairs_scene` (``direction``, ``rise_m``, ``steps``) at ``speed``
-    (m/s) from the controller's estimates, with the CBFs off (the stairs are the controller's
-    terrain, not a hazard, whatever the preset says), for the flight plus 1 m beyond.
+    (m/s) from the controller's estimates, for the flight plus 1 m beyond. ``cbf=False`` (the
+    default) turns both CBFs of ``config`` off: the controller's own capability, as in the step
+    capability measurement; ``cbf=True`` keeps ``config``'s safety settings (its preset decides
+    whether a step is a hazard).
 
     Returns:
         ``direction``, ``rise_m``, ``seed``, ``speed_mps``, ``fell``, ``fell_at_s``, ``reached``
         (no fall and the trunk ended over the far level: beyond the last nose and, going up,
         above the top), ``final_position`` (truth, m), ``scuffs`` (swing feet that touched the
         terrain within :data:`SCUFF_PHASE` of their swing, count over the walk) and
-        ``scuffs_per_leg`` (FR, FL, RR, RL).
+        ``scuffs_per_leg`` (FR, FL, RR, RL), the status counters ``swing_raises``,
+        ``swing_clearance_fallbacks`` and ``step_touchdowns`` at the end, and
+        ``realtime_factor``.
     """
     if not 0.0 < speed <= 1.0:
         raise ValueError(f"speed: expected a speed in (0, 1] m/s, got {speed!r}")
-    base = config or ControllerConfig()
-    cfg = base.replace(safety=dataclasses.replace(base.safety, global_cbf=False, local_cbf=False))
+    cfg = config or ControllerConfig()
+    if not cbf:
+        cfg = cfg.replace(safety=dataclasses.replace(cfg.safety, global_cbf=False,
+                                                     local_cbf=False))
     scene = stairs_scene(rise_m, direction, steps=steps)
     last_nose = APPROACH_M + (steps - 1) * 0.30
     distance = last_nose + 1.0
@@ -157,7 +173,7 @@ def run_stairs(
             "reached": bool(over and not r["fell"]),
             "final_position": [float(v) for v in r["final_position"]],
             "scuffs": log.scuffs, "scuffs_per_leg": list(log.scuffs_per_leg),
-            "max_height_m": log.max_height_m, "realtime_factor": r.get("realtime_factor")}
+            **log.status, "realtime_factor": r.get("realtime_factor")}
 
 
 def stairs_table(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:

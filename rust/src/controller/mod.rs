@@ -797,6 +797,7 @@ impl Controller {
                             let c = self.cleared.update(i, traj, map, footholds[i])?;
                             self.status.swing_raises += u64::from(c.first_raise);
                             self.status.swing_clearance_fallbacks += u64::from(c.first_fallback);
+                            self.status.swing_casts += u64::from(c.casts);
                             let phase = self.gait.leg_phase(leg);
                             (phase.phase, phase.swing_duration_s)
                         }

@@ -112,6 +112,8 @@ pub struct ControllerStatus {
     pub swing_clearance_fallbacks: u64,
     /// Swing feet that touched a step early and wrote it into the map.
     pub step_touchdowns: u64,
+    /// Ball-triangle casts of the swing clearance since reset (its cost).
+    pub swing_casts: u64,
 }
 
 impl ControllerStatus {
@@ -163,6 +165,7 @@ impl ControllerStatus {
             swing_raises: 0,
             swing_clearance_fallbacks: 0,
             step_touchdowns: 0,
+            swing_casts: 0,
         }
     }
 }

@@ -32,7 +32,7 @@ pub struct PyStatus {
 }
 
 /// The attribute names, in the order of `to_dict`.
-const NAMES: [&str; 49] = [
+const NAMES: [&str; 50] = [
     "state_source",
     "tick",
     "base_position",
@@ -66,6 +66,7 @@ const NAMES: [&str; 49] = [
     "swing_raises",
     "swing_clearance_fallbacks",
     "step_touchdowns",
+    "swing_casts",
     "hazard",
     "disturbance_linear",
     "disturbance_angular",
@@ -129,6 +130,7 @@ impl PyStatus {
                 s.swing_clearance_fallbacks.into_pyobject(py)?.into_any()
             }
             "step_touchdowns" => s.step_touchdowns.into_pyobject(py)?.into_any(),
+            "swing_casts" => s.swing_casts.into_pyobject(py)?.into_any(),
             "hazard" => match s.hazard {
                 None => py.None().into_bound(py),
                 Some(h) => {
@@ -235,6 +237,7 @@ getters!(
     swing_raises,
     swing_clearance_fallbacks,
     step_touchdowns,
+    swing_casts,
     hazard,
     disturbance_linear,
     disturbance_angular,

@@ -46,7 +46,7 @@ pub const PATH_SEGMENTS: usize = 8;
 /// raised apex is at most 4 mm above the lowest that clears).
 pub const BISECTION_STEPS: usize = 5;
 /// Highest apex above the higher end of the swing, m: the cap of a raise and the safe action.
-pub const MAX_APEX_ABOVE_M: f64 = 0.20;
+pub const MAX_APEX_ABOVE_M: f64 = 0.14;
 /// The sweep starts and ends where the nominal swing is this much above the margin, so that
 /// the ground at lift-off and touchdown is never touched by the sweep itself, m.
 const WINDOW_SLACK_M: f64 = 0.002;
