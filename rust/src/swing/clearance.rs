@@ -42,10 +42,12 @@ use super::SwingTrajectory;
 
 /// Straight pieces of the swing path swept by the foot ball.
 pub const PATH_SEGMENTS: usize = 8;
-/// Bisection steps on the apex between the nominal and the highest one (0.12 m / 2^5: the
-/// raised apex is at most 4 mm above the lowest that clears).
+/// Bisection steps on the apex between the nominal and the highest one ((0.14 - 0.08) m / 2^5:
+/// the raised apex is at most 2 mm above the lowest that clears).
 pub const BISECTION_STEPS: usize = 5;
 /// Highest apex above the higher end of the swing, m: the cap of a raise and the safe action.
+/// 0.14 m keeps a swing onto a 0.10 m tread within the leg's reach at the nominal body height;
+/// with 0.20 m the stairs walks fell or stalled more often (docs/stairs.md).
 pub const MAX_APEX_ABOVE_M: f64 = 0.14;
 /// The sweep starts and ends where the nominal swing is this much above the margin, so that
 /// the ground at lift-off and touchdown is never touched by the sweep itself, m.
@@ -406,9 +408,9 @@ mod tests {
 
     #[test]
     fn a_step_mid_swing_raises_the_apex_and_unknown_ground_does_not() {
-        // Lift-off 0.06 m before a 0.10 m step the map holds, touchdown on its tread.
+        // Lift-off 0.065 m before a 0.10 m step the map holds, touchdown on its tread.
         let m = step_map(0.1, 0.10);
-        let tr = swing(0.04, 0.30, 0.10);
+        let tr = swing(0.035, 0.30, 0.10);
         let c = clear_swing(
             &m,
             &tr,
