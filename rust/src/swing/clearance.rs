@@ -28,8 +28,8 @@
 //!
 //! Safe action. A cast that parry cannot compute (`Unsupported`, counted as a touch) or a sweep
 //! that still touches at [`MAX_APEX_ABOVE_M`] gives the apex [`MAX_APEX_ABOVE_M`] above the
-//! higher end of the swing: the highest swing this controller uses (within the leg's reach at
-//! the nominal body height), reported as [`ClearanceOutcome::Fallback`].
+//! higher end of the swing: the highest swing this controller uses, reported as
+//! [`ClearanceOutcome::Fallback`].
 
 use nalgebra::{Isometry3, Point3, Vector3};
 use parry3d_f64::query::{cast_shapes, ShapeCastOptions};
@@ -46,8 +46,7 @@ pub const PATH_SEGMENTS: usize = 8;
 /// the raised apex is at most 2 mm above the lowest that clears).
 pub const BISECTION_STEPS: usize = 5;
 /// Highest apex above the higher end of the swing, m: the cap of a raise and the safe action.
-/// 0.14 m keeps a swing onto a 0.10 m tread within the leg's reach at the nominal body height;
-/// with 0.20 m the stairs walks fell or stalled more often (docs/stairs.md).
+/// 0.14 m: with 0.20 m one of five 0.10 m stair climbs fell (docs/stairs.md).
 pub const MAX_APEX_ABOVE_M: f64 = 0.14;
 /// The sweep starts and ends where the nominal swing is this much above the margin, so that
 /// the ground at lift-off and touchdown is never touched by the sweep itself, m.
