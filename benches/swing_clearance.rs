@@ -73,7 +73,7 @@ fn bench_calls(calls: usize) -> Vec<Row> {
         (
             "clear_swing: 0.10 m step (raised)",
             map_of(|x| if x < 0.1 { 0.0 } else { 0.10 }),
-            0.04,
+            0.035,
             0.30,
         ),
         (
