@@ -81,8 +81,12 @@ fn swing_clearance_over_a_step_and_its_map_write_do_not_allocate() {
     }
     let mut cleared = ClearedSwings::new(ClearanceParams::default(), DEFAULT_APEX_HEIGHT_M, 0.02);
     let target = Vector3::new(0.30, 0.1, 0.12);
-    let mut traj =
-        SwingTrajectory::new(Vector3::new(0.04, 0.1, 0.02), target, DEFAULT_APEX_HEIGHT_M).unwrap();
+    let mut traj = SwingTrajectory::new(
+        Vector3::new(0.035, 0.1, 0.02),
+        target,
+        DEFAULT_APEX_HEIGHT_M,
+    )
+    .unwrap();
     cleared.start(0);
     let mut casts = 0;
     let info = allocation_counter::measure(|| {
