@@ -203,6 +203,7 @@ class SwingConfig(_Table, table="swing"):
     """Footsteps and swing-leg control."""
 
     apex_height: float = _CORE
+    clearance: float = _CORE
     raibert_gain: float = _CORE
     foothold_clamp: float = _CORE
     kp: float = _CORE

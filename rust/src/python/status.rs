@@ -72,6 +72,12 @@ impl PyStatus {
             "foothold_fallbacks" => s.foothold_fallbacks.into_pyobject(py)?.into_any(),
             "ground_misses" => s.ground_misses.into_pyobject(py)?.into_any(),
             "footholds_off_drops" => s.footholds_off_drops.into_pyobject(py)?.into_any(),
+            "swing_raises" => s.swing_raises.into_pyobject(py)?.into_any(),
+            "swing_clearance_fallbacks" => {
+                s.swing_clearance_fallbacks.into_pyobject(py)?.into_any()
+            }
+            "step_touchdowns" => s.step_touchdowns.into_pyobject(py)?.into_any(),
+            "swing_casts" => s.swing_casts.into_pyobject(py)?.into_any(),
             "hazard" => match s.hazard {
                 None => py.None().into_bound(py),
                 Some(h) => {
@@ -152,6 +158,10 @@ attributes!(
     foothold_fallbacks,
     ground_misses,
     footholds_off_drops,
+    swing_raises,
+    swing_clearance_fallbacks,
+    step_touchdowns,
+    swing_casts,
     hazard,
     disturbance_linear,
     disturbance_angular,
