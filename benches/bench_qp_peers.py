@@ -445,11 +445,11 @@ def stats_ms(samples_s: list[float]) -> dict[str, Optional[float]]:
 def run(instances: list[Instance], peers: list[Peer], warmup: int = 3) -> dict:
     """Solves every instance with the Rust core, then (interleaved, so load drifts hit all
     alike) with each available peer; returns the per-solver rows and the per-instance records."""
-    mpc = _core.Mpc()
+    mpc = _core.Mpc({"mpc": {"formulation": "full"}})  # the exported QP is the full one
     horizon = int(mpc.config()["mpc"]["horizon"])
     for inst in instances[:warmup]:
         mpc.solve(**inst.problem.solve_kwargs())
-    reduced = _core.Mpc(formulation="sparse")
+    reduced = _core.Mpc({"mpc": {"formulation": "sparse"}})
     for inst in instances:  # builds every pattern's solver outside the timed pass
         reduced.solve(**inst.problem.solve_kwargs())
     unavailable = {p.name: availability(p) for p in peers}

@@ -30,7 +30,7 @@ INSTANCES = (1, 3)
 @pytest.fixture(scope="module")
 def solved() -> list[tuple[dict, dict, object]]:
     """(Rust output, raw qp_data, converted QP) for the two test instances."""
-    mpc = _core.Mpc()
+    mpc = _core.Mpc({"mpc": {"formulation": "full"}})
     params = bench.MpcParams.of(mpc)
     instances = bench.make_instances(4, 0, params)
     out = []

@@ -24,7 +24,10 @@ from proprio_safe.mpc_reference import (
 
 # The cost is very flat along internal forces (R = 1e-5 against Q up to 200), so forces agree
 # to 1e-3 only when both solvers converge tightly; the comparison runs the Rust MPC at tol 1e-10.
-TIGHT = {"mpc": {"tol": 1e-10, "max_iter": 200}}
+# The reference builds the full formulation's QP; the Rust side is compared on that one (the
+# reduced formulations are compared with it in test_reduced_formulations_*).
+FULL = {"mpc": {"formulation": "full"}}
+TIGHT = {"mpc": {"tol": 1e-10, "max_iter": 200, "formulation": "full"}}
 REF_TIGHT = {"tol_gap_abs": 1e-11, "tol_gap_rel": 1e-11, "tol_feas": 1e-11}
 N = 10
 DT = 0.034
@@ -236,7 +239,7 @@ def test_hand_built_instance_matches_reference(tight_mpc, name: str) -> None:
 def test_default_tolerance_matches_reference_net_wrench() -> None:
     """At the default tol 1e-7 the wrench on the body agrees tightly; individual forces differ
     more along the (nearly free) internal-force directions."""
-    mpc = _core.Mpc()
+    mpc = _core.Mpc(FULL)
     params = MpcParams.of(mpc)
     rng = np.random.default_rng(99)
     force_diffs, wrench_diffs = [], []

@@ -66,12 +66,14 @@ impl Default for CbfConfig {
 pub enum MpcFormulation {
     /// Sparse QP over all states and all twelve force components of every step, with equality
     /// rows pinning the swing forces and zero-coefficient inactive CBF rows: one fixed pattern,
-    /// set up once (`mpc::layout`). Kept for comparison.
-    #[default]
+    /// set up once (`mpc::layout`). Kept for comparison and as the rescue of a sparse solve
+    /// that does not converge (`mpc::full`).
     Full,
     /// The full formulation's sparse (x, u) QP without the variables and rows of swing legs and
     /// without inactive CBF rows and their slacks (`mpc::sparse`); its pattern depends on the
-    /// contact pattern and the active rows, cached like `Condensed`.
+    /// contact pattern and the active rows, cached like `Condensed`. The default: the same
+    /// forces as `Full` with 20-28 % fewer instructions per solve (docs/mpc_qp.md).
+    #[default]
     Sparse,
     /// States eliminated (the predicted states are affine in the forces), only the forces of
     /// stance legs and only the active CBF rows with their slacks: a dense Hessian over the
@@ -142,10 +144,9 @@ pub struct MpcConfig {
     pub tol: f64,
     /// Clarabel iteration limit. Default 100 (the value every controller run so far used).
     pub max_iter: u32,
-    /// QP formulation. Default [`MpcFormulation::Full`], the d103821 formulation; `Sparse` gives
-    /// the same forces with 20-28 % fewer instructions per solve (docs/mpc_qp.md) but has not
-    /// yet been run through the closed-loop walks; `Condensed` needs horizon <=
-    /// [`CONDENSED_MAX_HORIZON`].
+    /// QP formulation. Default [`MpcFormulation::Sparse`]; `Full` is the d103821 formulation
+    /// (the same forces, 20-28 % more instructions per solve, docs/mpc_qp.md); `Condensed`
+    /// needs horizon <= [`CONDENSED_MAX_HORIZON`].
     pub formulation: MpcFormulation,
 }
 

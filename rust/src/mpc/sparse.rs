@@ -15,7 +15,7 @@
 //! q = -2 Q (x_ref - shift) on the states, 0 on the forces, slack_linear on the slacks.
 //!
 //! Three reductions against the full formulation keep the same solution (docs/mpc_qp.md, "Steps
-//! tried"): the dynamics rows are combined so that the attitude and position rows carry no
+//! tried, measured"): the dynamics rows are combined so that the attitude and position rows carry no
 //! force (half the force coefficients); the normal-force lower bound is left out when f_min = 0, where the pyramid rows
 //! imply it; and the lower and upper local row of one axis share one slack. Both lowered the
 //! iteration count as well as the size: the redundant bound made the pyramid apex (a foot
