@@ -9,6 +9,7 @@ use crate::gait::{GaitKind, GaitParams};
 use crate::mpc::MpcConfig;
 use crate::robot::home_composite;
 use crate::swing::{RaibertParams, DEFAULT_APEX_HEIGHT_M};
+use crate::terrain::hazard::{HazardMeasure, HazardPolicy};
 use crate::terrain::HazardConfig;
 
 use super::disturbance::DisturbanceConfig;
@@ -36,14 +37,16 @@ impl StateSource {
 /// Which hazard threshold the safety layer uses (docs/step_capability.md).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum SafetyPreset {
-    /// Table I as configured (`hazard.h_thr`, the paper's 0.5 m by default): reproduces the
-    /// paper's experiment.
-    #[default]
+    /// Table I as configured (`hazard.h_thr`, the paper's 0.5 m by default) with the paper's
+    /// support-plane measure: reproduces the paper's experiment.
     Paper,
-    /// The threshold of this controller's measured step capability
-    /// ([`crate::terrain::hazard::MEASURED_H_THR_M`]) and a boundary at least the feet's reach
+    /// The default: the threshold of this controller's measured step capability
+    /// ([`crate::terrain::hazard::MEASURED_H_THR_M`]) on the step-local height measure
+    /// ([`crate::terrain::hazard::HazardMeasure::StepLocal`]: slopes and stairs the robot
+    /// walks are not hazards) and a boundary at least the feet's reach
     /// ([`crate::terrain::drops::DROP_SETBACK_M`]) before a hazard, so that a low ledge (a
     /// short theta_thr setback) still stops the front feet before its edge.
+    #[default]
     Measured,
 }
 
@@ -176,7 +179,7 @@ impl Default for ControllerConfig {
             estimator: EstimatorConfig::default(),
             hazard: HazardConfig::default(),
             hazard_min_speed: 0.05,
-            safety_preset: SafetyPreset::Paper,
+            safety_preset: SafetyPreset::Measured,
         }
     }
 }
@@ -195,20 +198,21 @@ fn positive(field: &'static str, value: f64, max: f64) -> Result<()> {
 }
 
 impl ControllerConfig {
-    /// The hazard search parameters in force and the smallest distance from a hazard S back
-    /// to the global CBF's boundary S' (m): Table I as configured with the paper's theta_thr
-    /// setback alone (`Paper`), or the measured capability's threshold and the feet's reach
-    /// (`Measured`, docs/step_capability.md).
-    pub fn hazard_in_force(&self) -> (HazardConfig, f64) {
+    /// The hazard search in force: Table I as configured with the paper's support-plane
+    /// measure and theta_thr setback alone (`Paper`), or the measured capability's threshold on
+    /// the step-local measure with at least the feet's reach as setback (`Measured`,
+    /// docs/step_capability.md).
+    pub fn hazard_in_force(&self) -> HazardPolicy {
         match self.safety_preset {
-            SafetyPreset::Paper => (self.hazard, 0.0),
-            SafetyPreset::Measured => (
-                HazardConfig {
+            SafetyPreset::Paper => HazardPolicy::paper(self.hazard),
+            SafetyPreset::Measured => HazardPolicy {
+                search: HazardConfig {
                     h_thr: crate::terrain::hazard::MEASURED_H_THR_M,
                     ..self.hazard
                 },
-                crate::terrain::drops::DROP_SETBACK_M,
-            ),
+                min_setback: crate::terrain::drops::DROP_SETBACK_M,
+                measure: HazardMeasure::StepLocal,
+            },
         }
     }
 

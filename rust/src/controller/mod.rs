@@ -355,17 +355,26 @@ impl Controller {
             Vector2::new(1.0, 0.0)
         };
         let map = self.proprio.estimator().map();
-        let mut put_down = false;
+        // Legs that missed this tick: (foot, recovery duration).
+        let mut new_miss: [Option<(Vector3<f64>, f64)>; NUM_LEGS] = [None; NUM_LEGS];
         for (i, &down) in contacts.iter().enumerate() {
+            // A recovery ends on known ground: the leg then supports the body, in its
+            // scheduled stance or put down early.
+            if let Some((t, d)) = self.recovery[i] {
+                let t = (t + self.cfg.dt).min(d);
+                if t < d {
+                    self.recovery[i] = Some((t, d));
+                } else {
+                    self.recovery[i] = None;
+                    self.forced_down[i] = !down;
+                }
+                continue;
+            }
             if down {
                 self.forced_down[i] = false;
             } else {
                 self.stance_ticks[i] = 0;
                 self.missed[i] = false;
-                continue;
-            }
-            if let Some((t, d)) = self.recovery[i].as_mut() {
-                *t = (*t + self.cfg.dt).min(*d);
                 continue;
             }
             self.stance_ticks[i] += 1;
@@ -385,30 +394,46 @@ impl Controller {
                 self.drops.mark_ahead(map, foot.xy(), direction, sole);
                 if !self.missed[i] {
                     self.status.ground_misses += 1;
-                    // Safe action: the leg leaves the stance and swings back to where it lifted
-                    // off, on known ground, for the rest of its scheduled stance.
                     let left = self.gait.leg_phase(Leg::ALL[i]).time_left_s;
                     let duration = if left.is_finite() {
                         left.clamp(RECOVERY_MIN_S, RECOVERY_MAX_S)
                     } else {
                         RECOVERY_MAX_S
                     };
-                    if let Ok(traj) =
-                        SwingTrajectory::new(foot, self.liftoff[i], self.cfg.apex_height)
-                    {
-                        self.swing[i] = Some(traj);
-                        self.recovery[i] = Some((0.0, duration));
-                        put_down = true;
-                    }
+                    new_miss[i] = Some((foot, duration));
                 }
                 self.missed[i] = true;
             } else if p_force >= 0.5 && self.status.contact_estimate[i] {
                 self.drops.unmark_at(map, &foot);
             }
         }
-        if put_down {
-            for (forced, &down) in self.forced_down.iter_mut().zip(&contacts) {
-                *forced |= !down;
+        if new_miss.iter().all(Option::is_none) {
+            return;
+        }
+        // Safe action: a leg that missed leaves the stance and swings back to where it lifted
+        // off, moved off the drop cells just marked (known ground), for the rest of its
+        // scheduled stance. The legs in swing are put down early (the robot must not stand on
+        // one foot meanwhile), where they are: just lifted, near their last foothold; one whose
+        // last foothold lies at the marked drop (the other front foot, on the edge) swings back
+        // off it over the shortest recovery instead.
+        for i in 0..NUM_LEGS {
+            let (from, duration) = match new_miss[i] {
+                Some(m) => m,
+                None if !contacts[i] && self.recovery[i].is_none() => {
+                    let back = self.off_drops(self.liftoff[i], base);
+                    if back == self.liftoff[i] {
+                        self.forced_down[i] = true;
+                        continue;
+                    }
+                    (base.position + base.rotation * self.legs[i].p_body, RECOVERY_MIN_S)
+                }
+                None => continue,
+            };
+            let target = self.off_drops(self.liftoff[i], base);
+            if let Ok(traj) = SwingTrajectory::new(from, target, self.cfg.apex_height) {
+                self.swing[i] = Some(traj);
+                self.recovery[i] = Some((0.0, duration));
+                self.liftoff[i] = target;
             }
         }
     }
@@ -559,16 +584,15 @@ impl Controller {
         } else {
             self.cfg.hazard.l_min
         };
-        let (hazard_cfg, min_setback) = self.cfg.hazard_in_force();
+        let policy = self.cfg.hazard_in_force();
         let found = find_hazard_with_drops(
             self.proprio.estimator().map(),
             Some(&self.drops),
             base.position.xy(),
             direction,
             &base.plane,
-            &hazard_cfg,
+            &policy,
             l_near,
-            min_setback,
         )?;
         self.status.hazard = found;
         if found.is_some() {

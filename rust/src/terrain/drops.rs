@@ -31,9 +31,10 @@ pub const MISS_AFTER_S: f64 = 0.03;
 pub const MISS_DEPTH_M: f64 = 0.03;
 /// Length marked ahead of the missing foot along the walking direction, m.
 pub const MARK_AHEAD_M: f64 = 0.3;
-/// Half-width marked across the walking direction around the missing foot, m (covers the other
-/// foot of the pair, 0.26 m apart).
-pub const MARK_HALF_WIDTH_M: f64 = 0.2;
+/// Half-width marked across the walking direction around the missing foot, m: covers the other
+/// front (or hind) foot, 0.26 m across, and 9 cm beyond it, so that its next footholds, at the
+/// edge of a drop square to the path, move back too.
+pub const MARK_HALF_WIDTH_M: f64 = 0.35;
 /// Distance from a drop cell back to the global CBF's boundary point, m: the front feet land
 /// up to ~0.22 m ahead of the trunk origin, plus a margin.
 pub const DROP_SETBACK_M: f64 = 0.3;
@@ -108,9 +109,11 @@ impl DropLayer {
     ) -> usize {
         let d = direction;
         let lateral = Vector2::new(-d.y, d.x);
+        let half = 0.5 * map.resolution();
         let mut lo = Vector2::new(f64::INFINITY, f64::INFINITY);
         let mut hi = -lo;
-        for a in [0.0, MARK_AHEAD_M] {
+        // From half a cell behind the foot: the cell under it is marked too.
+        for a in [-half, MARK_AHEAD_M] {
             for w in [-MARK_HALF_WIDTH_M, MARK_HALF_WIDTH_M] {
                 let c = foot_xy + d * a + lateral * w;
                 lo = lo.inf(&c);
@@ -120,7 +123,6 @@ impl DropLayer {
         let Some(rect) = map.index_rect(lo.x, lo.y, hi.x, hi.y) else {
             return 0;
         };
-        let half = 0.5 * map.resolution();
         let mut added = 0;
         for idx in rect.iter() {
             let (cx, cy) = map.centre_of(idx);
@@ -210,7 +212,12 @@ mod tests {
         assert!(drops.is_drop_at(&map, 1.02, 0.0));
         assert!(drops.is_drop_at(&map, 1.28, 0.18));
         assert!(!drops.is_drop_at(&map, 0.9, 0.0)); // behind the foot
-        assert!(!drops.is_drop_at(&map, 1.1, 0.3)); // beside the strip
+        assert!(drops.is_drop_at(&map, 1.1, -0.3)); // the other foot of a front pair
+        // The cell under a foot past its centre is marked.
+        let mut under = DropLayer::new(&map);
+        under.mark_ahead(&map, Vector2::new(1.04, 0.0), Vector2::new(1.0, 0.0), -0.1);
+        assert!(under.is_drop_at(&map, 1.01, 0.0));
+        assert!(!drops.is_drop_at(&map, 1.1, 0.4)); // beside the strip
         drops.unmark_at(&map, &Vector3::new(1.02, 0.02, 0.0));
         assert!(!drops.is_drop_at(&map, 1.02, 0.02));
         let mut out = vec![false; map.shape().0 * map.shape().1];

@@ -14,6 +14,14 @@
 //! the strip the legs sweep when walking along d; wider would stop the robot for drops beside its
 //! path, narrower could miss an edge that only one foot track would cross.
 //!
+//! The `measured` preset replaces `|P_z - S_z| > h_thr` by a step-local measure
+//! ([`HazardMeasure::StepLocal`]): S qualifies when, against a known cell N up to
+//! [`STEP_WINDOW_M`] before it on the ray back towards P, the height difference is more than a
+//! walkable slope of [`WALKABLE_SLOPE_DEG`] explains by more than h_thr:
+//! `|S_z - N_z| - tan(WALKABLE_SLOPE_DEG) |S_xy - N_xy| > h_thr`. A ramp of up to 20 deg or stairs
+//! of 0.10 m rise never do, whatever the robot's own plane; a ledge does, where it is, whether
+//! the robot stands above it, below it or on a slope leading to it.
+//!
 //! S' moves S towards the robot onto the support plane by the traversable-slope line of angle
 //! theta_thr (side view, drop below the plane; a step up is the mirror image):
 //!
@@ -58,12 +66,52 @@ pub struct HazardConfig {
 /// [`HazardConfig::default`]) is above what a trotting Go1 can step down (0.2 m at 0.3 m/s).
 pub const MEASURED_H_THR_M: f64 = 0.12;
 
+/// Horizontal window of the step-local measure, m: one cell short of a stair run (0.30 m), so
+/// that it spans at most one riser of a stair, and wide enough to bridge a strip of unknown
+/// cells along an edge the feet did not reach.
+pub const STEP_WINDOW_M: f64 = 0.25;
+
+/// Steepest slope the step-local measure attributes to walkable ground, deg (the ramps the
+/// controller climbs and descends, 10-20 deg).
+pub const WALKABLE_SLOPE_DEG: f64 = 20.0;
+
 impl HazardConfig {
     /// The `measured` preset: Table I with `h_thr` = [`MEASURED_H_THR_M`].
     pub fn measured() -> Self {
         Self {
             h_thr: MEASURED_H_THR_M,
             ..Self::default()
+        }
+    }
+}
+
+/// How a map cell's height difference is measured against `h_thr`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HazardMeasure {
+    /// Paper Sec. IV-A: `|P_z - S_z|` against the robot's support plane.
+    SupportPlane,
+    /// The height jump across a short horizontal distance at S (see the module doc).
+    StepLocal,
+}
+
+/// The hazard search in force (`ControllerConfig::hazard_in_force`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HazardPolicy {
+    /// Table I's parameters (h_thr possibly replaced by a preset's).
+    pub search: HazardConfig,
+    /// Smallest distance from a mapped hazard S back to S', m (0 = the paper's theta_thr line).
+    pub min_setback: f64,
+    /// What height difference qualifies a cell.
+    pub measure: HazardMeasure,
+}
+
+impl HazardPolicy {
+    /// The paper's search (Table I as `cfg`, support-plane measure, theta_thr setback).
+    pub fn paper(cfg: HazardConfig) -> Self {
+        Self {
+            search: cfg,
+            min_setback: 0.0,
+            measure: HazardMeasure::SupportPlane,
         }
     }
 }
@@ -153,25 +201,27 @@ pub fn find_hazard_within(
     cfg: &HazardConfig,
     l_near: f64,
 ) -> Result<Option<Hazard>> {
-    find_hazard_with_drops(map, None, base_xy, direction, plane, cfg, l_near, 0.0)
+    let policy = HazardPolicy::paper(*cfg);
+    find_hazard_with_drops(map, None, base_xy, direction, plane, &policy, l_near)
 }
 
 /// [`find_hazard_within`] that also treats the cells of `drops` (missing ground found by a
 /// foot, [`super::drops`]) as hazards at any distance in the corridor (up to `l_max`): S is the
 /// drop cell at the recorded sole height and S' lies [`DROP_SETBACK_M`] before it towards the
 /// robot (the depth of an unseen drop is unknown, so the theta_thr setback does not apply).
-/// The setback of a mapped hazard is at least `min_setback` (m; 0 = the paper's).
-#[allow(clippy::too_many_arguments)]
+/// Mapped cells qualify by `policy.measure`; the setback of a mapped hazard is at least
+/// `policy.min_setback`.
 pub fn find_hazard_with_drops(
     map: &TerrainMap,
     drops: Option<&DropLayer>,
     base_xy: Vector2<f64>,
     direction: Vector2<f64>,
     plane: &Plane,
-    cfg: &HazardConfig,
+    policy: &HazardPolicy,
     l_near: f64,
-    min_setback: f64,
 ) -> Result<Option<Hazard>> {
+    let cfg = &policy.search;
+    let min_setback = policy.min_setback;
     check_finite("hazard.l_near", l_near)?;
     check_finite("hazard.min_setback", min_setback)?;
     if !(0.0..=cfg.l_max).contains(&l_near) {
@@ -228,7 +278,16 @@ pub fn find_hazard_with_drops(
         let l = rel.norm();
         let qualifies = match drop {
             Some(_) => l <= cfg.l_max,
-            None => l >= l_near && l <= cfg.l_max && (pz - height).abs() > cfg.h_thr,
+            None => {
+                l >= l_near
+                    && l <= cfg.l_max
+                    && match policy.measure {
+                        HazardMeasure::SupportPlane => (pz - height).abs() > cfg.h_thr,
+                        HazardMeasure::StepLocal => {
+                            step_jump(map, cx, cy, height, -rel / l.max(1e-9)) > cfg.h_thr
+                        }
+                    }
+            }
         };
         if qualifies && best.is_none_or(|(bl, _, _)| l < bl) {
             best = Some((l, Vector3::new(cx, cy, height), drop.is_some()));
@@ -253,6 +312,36 @@ pub fn find_hazard_with_drops(
             distance: l,
         }
     }))
+}
+
+/// The step-local jump at the cell centre (x, y) of height `z`: the largest
+/// `|z - N_z| - tan(WALKABLE_SLOPE_DEG) dist` over the known cells N at one to
+/// [`STEP_WINDOW_M`] / resolution cells from it along the unit vector `back` (towards the
+/// robot), m; negative infinity with no such cell.
+fn step_jump(map: &TerrainMap, x: f64, y: f64, z: f64, back: Vector2<f64>) -> f64 {
+    let res = map.resolution();
+    let slope = WALKABLE_SLOPE_DEG.to_radians().tan();
+    let steps = (STEP_WINDOW_M / res).round().max(1.0) as usize;
+    let mut worst = f64::NEG_INFINITY;
+    let mut last = None;
+    for k in 1..=steps {
+        let dist = k as f64 * res;
+        let (nx, ny) = (x + back.x * dist, y + back.y * dist);
+        let Some(idx) = map.index_of(nx, ny) else {
+            break;
+        };
+        // A diagonal ray visits some cells twice.
+        if last == Some(idx) {
+            continue;
+        }
+        last = Some(idx);
+        if let Some(c) = map.get(idx).filter(|c| c.known) {
+            let (cx, cy) = map.centre_of(idx);
+            let run = (cx - x).hypot(cy - y);
+            worst = worst.max((z - c.height).abs() - slope * run);
+        }
+    }
+    worst
 }
 
 #[cfg(test)]
