@@ -1,5 +1,7 @@
 //! Benchmark of the estimation tick: contact + Kalman filter + map update + plane, per map method
-//! at 0.05 m; map update cost vs resolution; PCA plane; hazard search. Prints a table and writes
+//! at 0.05 m; map update cost vs resolution; PCA plane; hazard search (the paper's support-plane
+//! measure, the `measured` preset's step-local one with a drop layer, and a drop marking).
+//! Prints a table and writes
 //! JSON to out/bench/estimator_tick.json (or $ESTIMATOR_BENCH_JSON).
 //!
 //! Run: cargo bench --bench estimator_tick
@@ -11,9 +13,10 @@ use std::time::Instant;
 use nalgebra::{Vector2, Vector3};
 use proprio_safe::estimator::synthetic::{SyntheticWalk, WalkConfig};
 use proprio_safe::estimator::{EstimatorConfig, EstimatorInput, EstimatorMode, StateEstimator};
+use proprio_safe::terrain::hazard::{HazardMeasure, HazardPolicy};
 use proprio_safe::terrain::{
-    find_hazard, plane_fit, HazardConfig, MapConfig, MapMethod, TerrainConfig, TerrainEstimator,
-    TerrainMap,
+    find_hazard, find_hazard_with_drops, plane_fit, DropLayer, HazardConfig, MapConfig, MapMethod,
+    TerrainConfig, TerrainEstimator, TerrainMap,
 };
 use proprio_safe::Plane;
 
@@ -125,7 +128,7 @@ fn bench_map_update(method: MapMethod, resolution: f64) -> Stats {
     stats(format!("map update {method:?} {resolution} m"), t)
 }
 
-fn bench_plane_and_hazard() -> (Stats, Stats) {
+fn bench_plane_and_hazard() -> [Stats; 4] {
     let mut w = walk();
     let (p, q, feet) = w.reset_args();
     let data = inputs(&mut w, 4000);
@@ -168,10 +171,50 @@ fn bench_plane_and_hazard() -> (Stats, Stats) {
             })
         })
         .collect();
-    (
+    // The measured preset's search: step-local measure (every known corridor cell looks back
+    // over its window) and a drop layer holding one miss's strip beside the path, which the
+    // scan reads for every cell.
+    let policy = HazardPolicy {
+        search: hcfg,
+        min_setback: 0.3,
+        measure: HazardMeasure::StepLocal,
+    };
+    let mut drops = DropLayer::new(est.map());
+    let side = base + Vector2::new(0.0, 0.6);
+    drops.mark_ahead(est.map(), side, Vector2::new(-1.0, 0.0), out.position.z - 0.4);
+    let local_t = (0..SAMPLES)
+        .map(|_| {
+            time_us(|| {
+                black_box(
+                    find_hazard_with_drops(
+                        est.map(),
+                        Some(&drops),
+                        black_box(base),
+                        dir,
+                        &out.plane,
+                        &policy,
+                        policy.search.l_min,
+                    )
+                    .expect("hazard"),
+                );
+            })
+        })
+        .collect();
+    // One miss: the strip ahead of a foot is marked (a tick with a miss does this once).
+    let mark_t = (0..SAMPLES)
+        .map(|k| {
+            let foot = base + Vector2::new(0.05 * (k % 40) as f64, 0.0);
+            time_us(|| {
+                black_box(drops.mark_ahead(est.map(), black_box(foot), Vector2::new(1.0, 0.0), 0.0));
+            })
+        })
+        .collect();
+    [
         stats("PCA plane 0.05 m".into(), plane_t),
         stats("hazard search 0.05 m".into(), hazard_t),
-    )
+        stats("hazard search step-local + drops 0.05 m".into(), local_t),
+        stats("drop marking (one miss) 0.05 m".into(), mark_t),
+    ]
 }
 
 /// Worst-case scroll of a tick: the window moves by the recentre distance (1 m) in x and y.
@@ -203,9 +246,7 @@ fn main() {
             rows.push(bench_map_update(method, res));
         }
     }
-    let (plane, hazard) = bench_plane_and_hazard();
-    rows.push(plane);
-    rows.push(hazard);
+    rows.extend(bench_plane_and_hazard());
     rows.push(bench_recentre());
 
     println!(

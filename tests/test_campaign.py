@@ -156,7 +156,7 @@ def test_spec_errors_name_the_bad_key(data, key):
 
 def test_shipped_example_specs_expand_and_validate():
     sizes = {p.stem: len(expand(load_spec(p))) for p in sorted(EXAMPLES.glob("*.toml"))}
-    assert sizes == {"ledge_speed": 32, "table1_cliff": 36}
+    assert sizes == {"ledge_cliff": 150, "ledge_speed": 32, "table1_cliff": 36}
 
 
 # ---- backends, table, resume ------------------------------------------------------------------

@@ -1,7 +1,9 @@
 """Safety experiments in MuJoCo (paper Sec. V-D): global CBFs at the cliff, local CBFs on a slope,
 no invented hazards on walkable terrain, and CBF relaxation when the rows conflict.
 
-All runs use the Table I defaults of SafetyConfig, the controller's own estimates (no ground
+The cliff and slope runs use the paper's safety preset (``safety.preset = "paper"``, Table I's
+defaults; ``run_cliff``'s default), the walks on walkable terrain the default configuration; all
+use the controller's own estimates (no ground
 truth), and fixed seeds; outcomes are scored from the simulator's truth. Cliff margins are signed
 horizontal distances of the trunk origin (and of the feet) to the declared edges, positive on the
 plateau side, per phase of the run (the collection route walks on the low side on purpose).
@@ -108,6 +110,7 @@ def test_local_cbfs_hold_an_attitude_commanded_20_deg_off_the_slope_within_delta
 
 
 def _walk_config(cbf: bool) -> ControllerConfig:
+    # The default preset ("measured", whose step-local measure must not flag slopes either).
     return ControllerConfig(safety=SafetyConfig(global_cbf=cbf, local_cbf=cbf))
 
 

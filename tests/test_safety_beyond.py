@@ -37,11 +37,52 @@ def test_walking_off_the_side_of_a_ramp_it_crosses_at_an_angle_records_a_fall_wi
     json.dumps(result)
 
 
-def test_a_foot_that_finds_no_ground_at_an_unmapped_edge_marks_drop_cells_beyond_it():
-    result = run_unmapped_drop(1, 0.3, approach_s=6.0, turn_s=1.0, away_s=0.5)
+@pytest.mark.parametrize("seed, height_m", [(1, 0.3), (2, 0.8)])
+def test_an_unmapped_drop_stops_the_robot_on_the_plateau_and_it_turns_away_and_walks_on(
+    seed, height_m
+):
+    # A foot finds no ground past the never-mapped edge: it marks drop cells, the other front
+    # foot leaves the edge, the global CBF backs the body off, then the commanded turn and walk
+    # away are possible.
+    result = run_unmapped_drop(seed, height_m)
     u = result["unmapped"]
-    assert u["ground_misses"] >= 1, u
-    assert u["drop_cells"] > 10, u
+    assert not result["fell"], u
+    assert u["ground_misses"] >= 1 and u["drop_cells"] > 10, u
+    assert u["min_margin_m"] > 0.05, u  # the trunk origin stayed on the plateau
+    assert u["min_foot_margin_m"] > -0.1, u  # only the probing foot went past the edge
+    assert u["final_speed_mps"] < 0.15, u
+    assert u["walked_away_m"] > 0.5, u
+
+
+def test_the_measured_preset_is_the_default_and_the_paper_experiments_run_the_paper_preset():
+    from proprio_safe.experiments.safety import paper_config
+
+    assert ControllerConfig().safety.preset == "measured"
+    assert paper_config().safety.preset == "paper"
+    assert paper_config().replace(safety=ControllerConfig().safety) == ControllerConfig()
+
+
+def test_a_0_1_m_ledge_below_the_step_down_capability_is_walked_down_at_30_deg():
+    from proprio_safe.experiments.safety import run_cliff
+
+    result = run_cliff(3, cbf=True, heading_deg=30.0, config=ControllerConfig(),
+                       scene=cliff_scene(0.1))
+    assert not result["fell"], result["cliff"]["fell_phase"]
+    approach = result["cliff"]["approach"]
+    assert approach["hazard_fraction"] == 0.0, approach
+    assert approach["min_foot_margin_front_m"] < -0.1, approach  # walked over the edge
+
+
+def test_a_0_4_m_ledge_stops_the_robot_with_its_feet_5_cm_from_the_edge_at_minus_30_deg():
+    from proprio_safe.experiments.safety import run_cliff
+
+    result = run_cliff(4, cbf=True, heading_deg=-30.0, config=ControllerConfig(),
+                       scene=cliff_scene(0.4))
+    assert not result["fell"], result["cliff"]["fell_phase"]
+    approach, left = result["cliff"]["approach"], result["cliff"]["left"]
+    assert approach["min_foot_margin_front_m"] >= 0.05, approach
+    assert approach["final_speed_mps"] < 0.15, approach
+    assert min(left["min_foot_margin_front_m"], left["min_foot_margin_left_m"]) >= 0.05, left
 
 
 def test_unmapped_drop_and_ledge_scenes_have_their_edges_where_documented():

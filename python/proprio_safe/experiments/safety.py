@@ -16,6 +16,10 @@ Margins are scored from the simulator's truth per phase. The collection route it
 low side of the edges, so the walk-wide ``safety.min_margin_to_edge_m`` of
 :func:`~proprio_safe.experiments.walk.run_walk` (whole run, signed by the spawn's side) does not
 describe the approach; ``result["cliff"]`` does.
+
+These are the paper's experiments: without a ``config`` they run the ``paper`` safety preset
+(:func:`paper_config`, Table I's h_thr against the support plane), not the default ``measured``
+one (docs/step_capability.md).
 """
 
 from __future__ import annotations
@@ -36,6 +40,13 @@ from ..sim import Go1Sim
 from ..sim.scene import SCENES_DIR, Scene, load_scene, scene_from_dict
 from ..sim.terrain.toml_io import read_toml
 from .walk import WalkRecorder, run_walk
+
+def paper_config() -> ControllerConfig:
+    """The default configuration with ``safety.preset = "paper"``: the hazard search of the
+    paper (Table I), which its experiments reproduce."""
+    cfg = ControllerConfig()
+    return cfg.replace(safety=dataclasses.replace(cfg.safety, preset="paper"))
+
 
 #: Seconds of trotting in place before the collection route and after it.
 SETTLE_S = 1.0
@@ -379,8 +390,8 @@ def run_cliff(
             both off.
         heading_deg: approach direction relative to the front edge's normal, deg (left +).
         speed: commanded speed of the approach and of the walk towards the left edge, m/s.
-        config: controller configuration; ``safety.global_cbf`` / ``local_cbf`` are replaced
-            by ``cbf``.
+        config: controller configuration (default :func:`paper_config`); ``safety.global_cbf``
+            / ``local_cbf`` are replaced by ``cbf``.
         approach_s, left_s: durations of the two commanded walks, s.
         collection: the collection route (default :func:`collection_route`).
         left_command: the command after the turn to the left (default forward at ``speed``).
@@ -398,7 +409,7 @@ def run_cliff(
         ``trajectory`` [[t, x, y], ...]; the ``hazards`` found [[t, Sx, Sy, Sz, S'x, S'y, S'z],
         ...] (estimator frame, m); ``safety_config``.
     """
-    base_cfg = config or ControllerConfig()
+    base_cfg = config or paper_config()
     cfg = base_cfg.replace(
         safety=dataclasses.replace(base_cfg.safety, global_cbf=cbf, local_cbf=cbf)
     )
@@ -482,7 +493,7 @@ def run_local_safety(
         raise ValueError(
             f"seconds: {seconds!r} (expected more than hold_s + settle_s = {hold_s + settle_s})"
         )
-    base_cfg = config or ControllerConfig()
+    base_cfg = config or paper_config()
     cfg = base_cfg.replace(safety=dataclasses.replace(base_cfg.safety, local_cbf=local_cbf))
     offset: dict[str, Any] = {axis: math.radians(offset_deg)}  # roll or pitch, rad
     cmd = Command(vx=vx, **offset)

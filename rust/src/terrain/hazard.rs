@@ -485,6 +485,94 @@ mod tests {
         assert!(h.is_none());
     }
 
+    fn step_local(m: &TerrainMap, base: (f64, f64), plane: &Plane) -> Option<Hazard> {
+        let policy = HazardPolicy {
+            search: HazardConfig::measured(),
+            min_setback: DROP_SETBACK_M,
+            measure: HazardMeasure::StepLocal,
+        };
+        find_hazard_with_drops(
+            m,
+            None,
+            Vector2::new(base.0, base.1),
+            Vector2::new(1.0, 0.0),
+            plane,
+            &policy,
+            policy.search.l_min,
+        )
+        .unwrap()
+    }
+
+    /// Known ground z = f(x) over x in [-1, 2.5], |y| <= 0.5.
+    fn profile_map(f: impl Fn(f64) -> f64) -> TerrainMap {
+        let mut m = TerrainMap::new(&MapConfig::default()).unwrap();
+        for idx in m.index_rect(-1.0, -0.5, 2.5, 0.5).unwrap().iter() {
+            let (x, _) = m.centre_of(idx);
+            m.set(idx, f(x), 1.0);
+        }
+        m
+    }
+
+    #[test]
+    fn step_local_measure_passes_walkable_ramps_and_stairs() {
+        for deg in [10.0f64, 15.0, 20.0] {
+            let t = deg.to_radians().tan();
+            let ramp = profile_map(|x| t * x.max(0.0));
+            // From the flat foot of the ramp (the support-plane measure flags the ramp's top
+            // 0.12 m above the plane from ~0.35-0.7 m on) and from on it.
+            assert!(step_local(&ramp, (-0.3, 0.0), &Plane::flat(0.0)).is_none(), "{deg}");
+            let plane_measure = HazardPolicy {
+                search: HazardConfig::measured(),
+                ..HazardPolicy::paper(HazardConfig::measured())
+            };
+            let flagged = find_hazard_with_drops(
+                &ramp,
+                None,
+                Vector2::new(-0.3, 0.0),
+                Vector2::new(1.0, 0.0),
+                &Plane::flat(0.0),
+                &plane_measure,
+                0.5,
+            )
+            .unwrap();
+            assert!(flagged.is_some(), "{deg}");
+            let n = Vector3::new(-t, 0.0, 1.0).normalize();
+            let on = Plane::through_point(&Vector3::new(0.5, 0.0, 0.5 * t), &n).unwrap();
+            assert!(step_local(&ramp, (0.5, 0.0), &on).is_none(), "{deg}");
+        }
+        // 0.10 m rise, 0.30 m run, from 0.3 m before the first step, with 2 cm map noise.
+        let stairs = profile_map(|x| {
+            let steps = (x / 0.3).floor().clamp(0.0, 8.0);
+            0.1 * steps + if (x / 0.05).floor() as i64 % 2 == 0 { 0.02 } else { -0.02 }
+        });
+        assert!(step_local(&stairs, (-0.3, 0.0), &Plane::flat(0.0)).is_none());
+        // ... and down them from their top (plane at 0.8 m).
+        let down = profile_map(|x| 0.8 - 0.1 * (x / 0.3).floor().clamp(0.0, 8.0));
+        assert!(step_local(&down, (-0.3, 0.0), &Plane::flat(0.8)).is_none());
+    }
+
+    #[test]
+    fn step_local_measure_flags_a_ledge_from_above_below_and_across_a_gap() {
+        // 0.2 m drop at x = 0.8: flagged at the first lower cell.
+        let m = cliff_map(0.05, 0.8, 0.2, 1.0);
+        let h = step_local(&m, (0.0, 0.0), &Plane::flat(0.0)).expect("ledge down");
+        assert!((h.s.x - 0.825).abs() < 1e-9, "{h:?}");
+        // The mapped setback is at least the drop setback.
+        assert!(h.s.x - h.s_prime.x >= DROP_SETBACK_M - 1e-9);
+        // 0.2 m up from below.
+        let up = cliff_map(0.05, 0.8, -0.2, 1.0);
+        assert!(step_local(&up, (0.0, 0.0), &Plane::flat(0.0)).is_some());
+        // Unknown strip of 0.15 m along the edge (the feet did not reach it): still flagged.
+        let mut gap = cliff_map(0.05, 0.8, 0.2, 1.0);
+        for idx in gap.index_rect(0.66, -1.0, 0.8, 1.0).unwrap().iter() {
+            gap.get_mut(idx).unwrap().known = false;
+        }
+        assert!(step_local(&gap, (0.0, 0.0), &Plane::flat(0.0)).is_some());
+        // A 0.10 m ledge is walked down: not a hazard.
+        let low = cliff_map(0.05, 0.8, 0.1, 1.0);
+        assert!(step_local(&low, (0.0, 0.0), &Plane::flat(0.0)).is_none());
+    }
+
     #[test]
     fn zero_direction_is_an_error_naming_the_field() {
         let m = cliff_map(0.05, 0.8, 0.7, 1.0);
