@@ -181,7 +181,12 @@ fn bench_plane_and_hazard() -> [Stats; 4] {
     };
     let mut drops = DropLayer::new(est.map());
     let side = base + Vector2::new(0.0, 0.6);
-    drops.mark_ahead(est.map(), side, Vector2::new(-1.0, 0.0), out.position.z - 0.4);
+    drops.mark_ahead(
+        est.map(),
+        side,
+        Vector2::new(-1.0, 0.0),
+        out.position.z - 0.4,
+    );
     let local_t = (0..SAMPLES)
         .map(|_| {
             time_us(|| {
@@ -205,7 +210,12 @@ fn bench_plane_and_hazard() -> [Stats; 4] {
         .map(|k| {
             let foot = base + Vector2::new(0.05 * (k % 40) as f64, 0.0);
             time_us(|| {
-                black_box(drops.mark_ahead(est.map(), black_box(foot), Vector2::new(1.0, 0.0), 0.0));
+                black_box(drops.mark_ahead(
+                    est.map(),
+                    black_box(foot),
+                    Vector2::new(1.0, 0.0),
+                    0.0,
+                ));
             })
         })
         .collect();

@@ -41,6 +41,7 @@ from ..sim.scene import SCENES_DIR, Scene, load_scene, scene_from_dict
 from ..sim.terrain.toml_io import read_toml
 from .walk import WalkRecorder, run_walk
 
+
 def paper_config() -> ControllerConfig:
     """The default configuration with ``safety.preset = "paper"``: the hazard search of the
     paper (Table I), which its experiments reproduce."""

@@ -425,7 +425,10 @@ impl Controller {
                         self.forced_down[i] = true;
                         continue;
                     }
-                    (base.position + base.rotation * self.legs[i].p_body, RECOVERY_MIN_S)
+                    (
+                        base.position + base.rotation * self.legs[i].p_body,
+                        RECOVERY_MIN_S,
+                    )
                 }
                 None => continue,
             };

@@ -213,7 +213,7 @@ mod tests {
         assert!(drops.is_drop_at(&map, 1.28, 0.18));
         assert!(!drops.is_drop_at(&map, 0.9, 0.0)); // behind the foot
         assert!(drops.is_drop_at(&map, 1.1, -0.3)); // the other foot of a front pair
-        // The cell under a foot past its centre is marked.
+                                                    // The cell under a foot past its centre is marked.
         let mut under = DropLayer::new(&map);
         under.mark_ahead(&map, Vector2::new(1.04, 0.0), Vector2::new(1.0, 0.0), -0.1);
         assert!(under.is_drop_at(&map, 1.01, 0.0));

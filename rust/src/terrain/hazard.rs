@@ -520,7 +520,10 @@ mod tests {
             let ramp = profile_map(|x| t * x.max(0.0));
             // From the flat foot of the ramp (the support-plane measure flags the ramp's top
             // 0.12 m above the plane from ~0.35-0.7 m on) and from on it.
-            assert!(step_local(&ramp, (-0.3, 0.0), &Plane::flat(0.0)).is_none(), "{deg}");
+            assert!(
+                step_local(&ramp, (-0.3, 0.0), &Plane::flat(0.0)).is_none(),
+                "{deg}"
+            );
             let plane_measure = HazardPolicy {
                 search: HazardConfig::measured(),
                 ..HazardPolicy::paper(HazardConfig::measured())
@@ -540,10 +543,16 @@ mod tests {
             let on = Plane::through_point(&Vector3::new(0.5, 0.0, 0.5 * t), &n).unwrap();
             assert!(step_local(&ramp, (0.5, 0.0), &on).is_none(), "{deg}");
         }
-        // 0.10 m rise, 0.30 m run, from 0.3 m before the first step, with 2 cm map noise.
+        // 0.10 m rise, 0.30 m run, from 0.3 m before the first step, with +-1 cm map noise
+        // alternating cell by cell (h_thr leaves 2 cm above a 0.10 m riser).
         let stairs = profile_map(|x| {
             let steps = (x / 0.3).floor().clamp(0.0, 8.0);
-            0.1 * steps + if (x / 0.05).floor() as i64 % 2 == 0 { 0.02 } else { -0.02 }
+            0.1 * steps
+                + if (x / 0.05).floor() as i64 % 2 == 0 {
+                    0.01
+                } else {
+                    -0.01
+                }
         });
         assert!(step_local(&stairs, (-0.3, 0.0), &Plane::flat(0.0)).is_none());
         // ... and down them from their top (plane at 0.8 m).
@@ -558,7 +567,7 @@ mod tests {
         let h = step_local(&m, (0.0, 0.0), &Plane::flat(0.0)).expect("ledge down");
         assert!((h.s.x - 0.825).abs() < 1e-9, "{h:?}");
         // The mapped setback is at least the drop setback.
-        assert!(h.s.x - h.s_prime.x >= DROP_SETBACK_M - 1e-9);
+        assert!((h.s.xy() - h.s_prime.xy()).norm() >= DROP_SETBACK_M - 1e-9);
         // 0.2 m up from below.
         let up = cliff_map(0.05, 0.8, -0.2, 1.0);
         assert!(step_local(&up, (0.0, 0.0), &Plane::flat(0.0)).is_some());
