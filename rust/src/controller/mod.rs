@@ -384,9 +384,16 @@ impl Controller {
                 .estimator
                 .contact
                 .force_probability(sensors.foot_force[i]);
+            // Expected ground: the plane, or the map's known height under the foot where that
+            // is lower (a step down mapped from below is walked down, not taken for a drop).
+            let plane_z = base.plane.height_at(foot.x, foot.y);
+            let lower = map
+                .height_at(foot.x, foot.y)
+                .map_or(0.0, |z| (plane_z - z).max(0.0));
             let evidence = FootEvidence {
                 stance_time_s: self.stance_ticks[i] as f64 * self.cfg.dt,
-                sole_distance_m: base.plane.signed_distance(&foot) - r,
+                sole_distance_m: base.plane.signed_distance(&foot) - r
+                    + lower * base.plane.normal.z,
                 force_probability: p_force,
             };
             if missed_ground(&evidence) {

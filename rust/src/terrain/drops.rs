@@ -3,7 +3,9 @@
 //! The map only knows where the feet have been, so the hazard search of [`super::hazard`] cannot
 //! see a sheer edge the robot walks towards on ground it is exploring. A foot that should have
 //! landed tells: a leg scheduled in stance for longer than [`MISS_AFTER_S`] whose foot sole is
-//! still more than [`MISS_DEPTH_M`] below the support plane and whose force sensor reads less
+//! still more than [`MISS_DEPTH_M`] below the ground it expected (the support plane, or the
+//! map's lower known height under the foot: a mapped step down is not a miss) and whose force
+//! sensor reads less
 //! than half-contact (P_force < 0.5, eq. 6) has found no ground where the plane said it was.
 //! A foot that meets ground lower than the plane (a step down) is loaded and is not a miss.
 //!
@@ -26,8 +28,9 @@ use super::grid::{CellIndex, TerrainMap};
 /// (a trot swing is 0.17 s; touchdown jitter is a few ms, a late touchdown on a 5 cm lower
 /// step ~20 ms).
 pub const MISS_AFTER_S: f64 = 0.03;
-/// Depth of the foot sole below the support plane from which a foot without force has missed,
-/// m (plane errors are a few mm; the swing overshoots by ~1 cm).
+/// Depth of the foot sole below the expected ground (the support plane, or the map's known
+/// height under the foot where that is lower: a mapped step down) from which a foot without
+/// force has missed, m (plane errors are a few mm; the swing overshoots by ~1 cm).
 pub const MISS_DEPTH_M: f64 = 0.03;
 /// Length marked ahead of the missing foot along the walking direction, m.
 pub const MARK_AHEAD_M: f64 = 0.3;
@@ -185,7 +188,7 @@ impl DropLayer {
 pub struct FootEvidence {
     /// Time since the scheduled touchdown, s (negative or NaN: not in stance).
     pub stance_time_s: f64,
-    /// Signed distance of the foot sole below (negative) or above the support plane, m.
+    /// Signed distance of the foot sole below (negative) or above the expected ground, m.
     pub sole_distance_m: f64,
     /// P_force of the foot (eq. 6).
     pub force_probability: f64,
