@@ -20,7 +20,9 @@
 //! walkable slope of [`WALKABLE_SLOPE_DEG`] explains by more than h_thr:
 //! `|S_z - N_z| - tan(WALKABLE_SLOPE_DEG) |S_xy - N_xy| > h_thr`. A ramp of up to 20 deg or stairs
 //! of 0.10 m rise never do, whatever the robot's own plane; a ledge does, where it is, whether
-//! the robot stands above it, below it or on a slope leading to it.
+//! the robot stands above it, below it or on a slope leading to it. With no known cell in the
+//! window (a ledge mapped from below: the top near its edge is unknown until the feet reach
+//! it) S is measured against the support plane at S.
 //!
 //! S' moves S towards the robot onto the support plane by the traversable-slope line of angle
 //! theta_thr (side view, drop below the plane; a step up is the mirror image):
@@ -64,6 +66,9 @@ pub struct HazardConfig {
 /// down at every trot speed from 0.3 to 1.0 m/s, below the lowest it failed at (0.15 m up, at
 /// every speed; 0.15 m down fails at 1.0 m/s). Table I's 0.5 m (the `paper` preset,
 /// [`HazardConfig::default`]) is above what a trotting Go1 can step down (0.2 m at 0.3 m/s).
+/// The map and odometry err by a few cm on a ledge's height (a 0.10 m ledge mapped from below
+/// measured 0.127 m in the cliff experiment, and was stopped at; at 0.14 m it was walked off
+/// and the robot fell, seed 3 at +30 deg).
 pub const MEASURED_H_THR_M: f64 = 0.12;
 
 /// Horizontal window of the step-local measure, m: one cell short of a stair run (0.30 m), so
@@ -283,8 +288,13 @@ pub fn find_hazard_with_drops(
                     && l <= cfg.l_max
                     && match policy.measure {
                         HazardMeasure::SupportPlane => (pz - height).abs() > cfg.h_thr,
+                        // Without a known cell in the window (a ledge mapped from below: the
+                        // top near its edge is unknown until the feet get there) the jump is
+                        // taken against the support plane at S.
                         HazardMeasure::StepLocal => {
-                            step_jump(map, cx, cy, height, -rel / l.max(1e-9)) > cfg.h_thr
+                            step_jump(map, cx, cy, height, -rel / l.max(1e-9)).unwrap_or_else(
+                                || (height - plane.height_at(cx, cy)).abs(),
+                            ) > cfg.h_thr
                         }
                     }
             }
@@ -317,12 +327,12 @@ pub fn find_hazard_with_drops(
 /// The step-local jump at the cell centre (x, y) of height `z`: the largest
 /// `|z - N_z| - tan(WALKABLE_SLOPE_DEG) dist` over the known cells N at one to
 /// [`STEP_WINDOW_M`] / resolution cells from it along the unit vector `back` (towards the
-/// robot), m; negative infinity with no such cell.
-fn step_jump(map: &TerrainMap, x: f64, y: f64, z: f64, back: Vector2<f64>) -> f64 {
+/// robot), m; `None` with no such cell.
+fn step_jump(map: &TerrainMap, x: f64, y: f64, z: f64, back: Vector2<f64>) -> Option<f64> {
     let res = map.resolution();
     let slope = WALKABLE_SLOPE_DEG.to_radians().tan();
     let steps = (STEP_WINDOW_M / res).round().max(1.0) as usize;
-    let mut worst = f64::NEG_INFINITY;
+    let mut worst: Option<f64> = None;
     let mut last = None;
     for k in 1..=steps {
         let dist = k as f64 * res;
@@ -338,7 +348,8 @@ fn step_jump(map: &TerrainMap, x: f64, y: f64, z: f64, back: Vector2<f64>) -> f6
         if let Some(c) = map.get(idx).filter(|c| c.known) {
             let (cx, cy) = map.centre_of(idx);
             let run = (cx - x).hypot(cy - y);
-            worst = worst.max((z - c.height).abs() - slope * run);
+            let jump = (z - c.height).abs() - slope * run;
+            worst = Some(worst.map_or(jump, |w| w.max(jump)));
         }
     }
     worst
@@ -577,6 +588,12 @@ mod tests {
             gap.get_mut(idx).unwrap().known = false;
         }
         assert!(step_local(&gap, (0.0, 0.0), &Plane::flat(0.0)).is_some());
+        // The top unknown for 0.5 m before the edge (mapped from below): against the plane.
+        let mut below = cliff_map(0.05, 0.8, 0.2, 1.0);
+        for idx in below.index_rect(0.3, -1.0, 0.8, 1.0).unwrap().iter() {
+            below.get_mut(idx).unwrap().known = false;
+        }
+        assert!(step_local(&below, (0.0, 0.0), &Plane::flat(0.0)).is_some());
         // A 0.10 m ledge is walked down: not a hazard.
         let low = cliff_map(0.05, 0.8, 0.1, 1.0);
         assert!(step_local(&low, (0.0, 0.0), &Plane::flat(0.0)).is_none());
