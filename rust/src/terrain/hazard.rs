@@ -292,9 +292,9 @@ pub fn find_hazard_with_drops(
                         // top near its edge is unknown until the feet get there) the jump is
                         // taken against the support plane at S.
                         HazardMeasure::StepLocal => {
-                            step_jump(map, cx, cy, height, -rel / l.max(1e-9)).unwrap_or_else(
-                                || (height - plane.height_at(cx, cy)).abs(),
-                            ) > cfg.h_thr
+                            step_jump(map, cx, cy, height, -rel / l.max(1e-9))
+                                .unwrap_or_else(|| (height - plane.height_at(cx, cy)).abs())
+                                > cfg.h_thr
                         }
                     }
             }
