@@ -14,6 +14,16 @@
 //! the strip the legs sweep when walking along d; wider would stop the robot for drops beside its
 //! path, narrower could miss an edge that only one foot track would cross.
 //!
+//! The `measured` preset replaces `|P_z - S_z| > h_thr` by a step-local measure
+//! ([`HazardMeasure::StepLocal`]): S qualifies when, against a known cell N up to
+//! [`STEP_WINDOW_M`] before it on the ray back towards P, the height difference is more than a
+//! walkable slope of [`WALKABLE_SLOPE_DEG`] explains by more than h_thr:
+//! `|S_z - N_z| - tan(WALKABLE_SLOPE_DEG) |S_xy - N_xy| > h_thr`. A ramp of up to 20 deg or stairs
+//! of 0.10 m rise never do, whatever the robot's own plane; a ledge does, where it is, whether
+//! the robot stands above it, below it or on a slope leading to it. With no known cell in the
+//! window (a ledge mapped from below: the top near its edge is unknown until the feet reach
+//! it) S is measured against the support plane at S.
+//!
 //! S' moves S towards the robot onto the support plane by the traversable-slope line of angle
 //! theta_thr (side view, drop below the plane; a step up is the mirror image):
 //!
@@ -56,7 +66,19 @@ pub struct HazardConfig {
 /// down at every trot speed from 0.3 to 1.0 m/s, below the lowest it failed at (0.15 m up, at
 /// every speed; 0.15 m down fails at 1.0 m/s). Table I's 0.5 m (the `paper` preset,
 /// [`HazardConfig::default`]) is above what a trotting Go1 can step down (0.2 m at 0.3 m/s).
+/// The map and odometry err by a few cm on a ledge's height (a 0.10 m ledge mapped from below
+/// measured 0.127 m in the cliff experiment, and was stopped at; at 0.14 m it was walked off
+/// and the robot fell, seed 3 at +30 deg).
 pub const MEASURED_H_THR_M: f64 = 0.12;
+
+/// Horizontal window of the step-local measure, m: one cell short of a stair run (0.30 m), so
+/// that it spans at most one riser of a stair, and wide enough to bridge a strip of unknown
+/// cells along an edge the feet did not reach.
+pub const STEP_WINDOW_M: f64 = 0.25;
+
+/// Steepest slope the step-local measure attributes to walkable ground, deg (the ramps the
+/// controller climbs and descends, 10-20 deg).
+pub const WALKABLE_SLOPE_DEG: f64 = 20.0;
 
 impl HazardConfig {
     /// The `measured` preset: Table I with `h_thr` = [`MEASURED_H_THR_M`].
@@ -64,6 +86,37 @@ impl HazardConfig {
         Self {
             h_thr: MEASURED_H_THR_M,
             ..Self::default()
+        }
+    }
+}
+
+/// How a map cell's height difference is measured against `h_thr`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HazardMeasure {
+    /// Paper Sec. IV-A: `|P_z - S_z|` against the robot's support plane.
+    SupportPlane,
+    /// The height jump across a short horizontal distance at S (see the module doc).
+    StepLocal,
+}
+
+/// The hazard search in force (`ControllerConfig::hazard_in_force`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HazardPolicy {
+    /// Table I's parameters (h_thr possibly replaced by a preset's).
+    pub search: HazardConfig,
+    /// Smallest distance from a mapped hazard S back to S', m (0 = the paper's theta_thr line).
+    pub min_setback: f64,
+    /// What height difference qualifies a cell.
+    pub measure: HazardMeasure,
+}
+
+impl HazardPolicy {
+    /// The paper's search (Table I as `cfg`, support-plane measure, theta_thr setback).
+    pub fn paper(cfg: HazardConfig) -> Self {
+        Self {
+            search: cfg,
+            min_setback: 0.0,
+            measure: HazardMeasure::SupportPlane,
         }
     }
 }
@@ -153,25 +206,27 @@ pub fn find_hazard_within(
     cfg: &HazardConfig,
     l_near: f64,
 ) -> Result<Option<Hazard>> {
-    find_hazard_with_drops(map, None, base_xy, direction, plane, cfg, l_near, 0.0)
+    let policy = HazardPolicy::paper(*cfg);
+    find_hazard_with_drops(map, None, base_xy, direction, plane, &policy, l_near)
 }
 
 /// [`find_hazard_within`] that also treats the cells of `drops` (missing ground found by a
 /// foot, [`super::drops`]) as hazards at any distance in the corridor (up to `l_max`): S is the
 /// drop cell at the recorded sole height and S' lies [`DROP_SETBACK_M`] before it towards the
 /// robot (the depth of an unseen drop is unknown, so the theta_thr setback does not apply).
-/// The setback of a mapped hazard is at least `min_setback` (m; 0 = the paper's).
-#[allow(clippy::too_many_arguments)]
+/// Mapped cells qualify by `policy.measure`; the setback of a mapped hazard is at least
+/// `policy.min_setback`.
 pub fn find_hazard_with_drops(
     map: &TerrainMap,
     drops: Option<&DropLayer>,
     base_xy: Vector2<f64>,
     direction: Vector2<f64>,
     plane: &Plane,
-    cfg: &HazardConfig,
+    policy: &HazardPolicy,
     l_near: f64,
-    min_setback: f64,
 ) -> Result<Option<Hazard>> {
+    let cfg = &policy.search;
+    let min_setback = policy.min_setback;
     check_finite("hazard.l_near", l_near)?;
     check_finite("hazard.min_setback", min_setback)?;
     if !(0.0..=cfg.l_max).contains(&l_near) {
@@ -228,7 +283,21 @@ pub fn find_hazard_with_drops(
         let l = rel.norm();
         let qualifies = match drop {
             Some(_) => l <= cfg.l_max,
-            None => l >= l_near && l <= cfg.l_max && (pz - height).abs() > cfg.h_thr,
+            None => {
+                l >= l_near
+                    && l <= cfg.l_max
+                    && match policy.measure {
+                        HazardMeasure::SupportPlane => (pz - height).abs() > cfg.h_thr,
+                        // Without a known cell in the window (a ledge mapped from below: the
+                        // top near its edge is unknown until the feet get there) the jump is
+                        // taken against the support plane at S.
+                        HazardMeasure::StepLocal => {
+                            step_jump(map, cx, cy, height, -rel / l.max(1e-9))
+                                .unwrap_or_else(|| (height - plane.height_at(cx, cy)).abs())
+                                > cfg.h_thr
+                        }
+                    }
+            }
         };
         if qualifies && best.is_none_or(|(bl, _, _)| l < bl) {
             best = Some((l, Vector3::new(cx, cy, height), drop.is_some()));
@@ -253,6 +322,37 @@ pub fn find_hazard_with_drops(
             distance: l,
         }
     }))
+}
+
+/// The step-local jump at the cell centre (x, y) of height `z`: the largest
+/// `|z - N_z| - tan(WALKABLE_SLOPE_DEG) dist` over the known cells N at one to
+/// [`STEP_WINDOW_M`] / resolution cells from it along the unit vector `back` (towards the
+/// robot), m; `None` with no such cell.
+fn step_jump(map: &TerrainMap, x: f64, y: f64, z: f64, back: Vector2<f64>) -> Option<f64> {
+    let res = map.resolution();
+    let slope = WALKABLE_SLOPE_DEG.to_radians().tan();
+    let steps = (STEP_WINDOW_M / res).round().max(1.0) as usize;
+    let mut worst: Option<f64> = None;
+    let mut last = None;
+    for k in 1..=steps {
+        let dist = k as f64 * res;
+        let (nx, ny) = (x + back.x * dist, y + back.y * dist);
+        let Some(idx) = map.index_of(nx, ny) else {
+            break;
+        };
+        // A diagonal ray visits some cells twice.
+        if last == Some(idx) {
+            continue;
+        }
+        last = Some(idx);
+        if let Some(c) = map.get(idx).filter(|c| c.known) {
+            let (cx, cy) = map.centre_of(idx);
+            let run = (cx - x).hypot(cy - y);
+            let jump = (z - c.height).abs() - slope * run;
+            worst = Some(worst.map_or(jump, |w| w.max(jump)));
+        }
+    }
+    worst
 }
 
 #[cfg(test)]
@@ -394,6 +494,109 @@ mod tests {
         )
         .unwrap();
         assert!(h.is_none());
+    }
+
+    fn step_local(m: &TerrainMap, base: (f64, f64), plane: &Plane) -> Option<Hazard> {
+        let policy = HazardPolicy {
+            search: HazardConfig::measured(),
+            min_setback: DROP_SETBACK_M,
+            measure: HazardMeasure::StepLocal,
+        };
+        find_hazard_with_drops(
+            m,
+            None,
+            Vector2::new(base.0, base.1),
+            Vector2::new(1.0, 0.0),
+            plane,
+            &policy,
+            policy.search.l_min,
+        )
+        .unwrap()
+    }
+
+    /// Known ground z = f(x) over x in [-1, 2.5], |y| <= 0.5.
+    fn profile_map(f: impl Fn(f64) -> f64) -> TerrainMap {
+        let mut m = TerrainMap::new(&MapConfig::default()).unwrap();
+        for idx in m.index_rect(-1.0, -0.5, 2.5, 0.5).unwrap().iter() {
+            let (x, _) = m.centre_of(idx);
+            m.set(idx, f(x), 1.0);
+        }
+        m
+    }
+
+    #[test]
+    fn step_local_measure_passes_walkable_ramps_and_stairs() {
+        for deg in [10.0f64, 15.0, 20.0] {
+            let t = deg.to_radians().tan();
+            let ramp = profile_map(|x| t * x.max(0.0));
+            // From the flat foot of the ramp (the support-plane measure flags the ramp's top
+            // 0.12 m above the plane from ~0.35-0.7 m on) and from on it.
+            assert!(
+                step_local(&ramp, (-0.3, 0.0), &Plane::flat(0.0)).is_none(),
+                "{deg}"
+            );
+            let plane_measure = HazardPolicy {
+                search: HazardConfig::measured(),
+                ..HazardPolicy::paper(HazardConfig::measured())
+            };
+            let flagged = find_hazard_with_drops(
+                &ramp,
+                None,
+                Vector2::new(-0.3, 0.0),
+                Vector2::new(1.0, 0.0),
+                &Plane::flat(0.0),
+                &plane_measure,
+                0.5,
+            )
+            .unwrap();
+            assert!(flagged.is_some(), "{deg}");
+            let n = Vector3::new(-t, 0.0, 1.0).normalize();
+            let on = Plane::through_point(&Vector3::new(0.5, 0.0, 0.5 * t), &n).unwrap();
+            assert!(step_local(&ramp, (0.5, 0.0), &on).is_none(), "{deg}");
+        }
+        // 0.10 m rise, 0.30 m run, from 0.3 m before the first step, with +-1 cm map noise
+        // alternating cell by cell (h_thr leaves 2 cm above a 0.10 m riser).
+        let stairs = profile_map(|x| {
+            let steps = (x / 0.3).floor().clamp(0.0, 8.0);
+            0.1 * steps
+                + if (x / 0.05).floor() as i64 % 2 == 0 {
+                    0.01
+                } else {
+                    -0.01
+                }
+        });
+        assert!(step_local(&stairs, (-0.3, 0.0), &Plane::flat(0.0)).is_none());
+        // ... and down them from their top (plane at 0.8 m).
+        let down = profile_map(|x| 0.8 - 0.1 * (x / 0.3).floor().clamp(0.0, 8.0));
+        assert!(step_local(&down, (-0.3, 0.0), &Plane::flat(0.8)).is_none());
+    }
+
+    #[test]
+    fn step_local_measure_flags_a_ledge_from_above_below_and_across_a_gap() {
+        // 0.2 m drop at x = 0.8: flagged at the first lower cell.
+        let m = cliff_map(0.05, 0.8, 0.2, 1.0);
+        let h = step_local(&m, (0.0, 0.0), &Plane::flat(0.0)).expect("ledge down");
+        assert!((h.s.x - 0.825).abs() < 1e-9, "{h:?}");
+        // The mapped setback is at least the drop setback.
+        assert!((h.s.xy() - h.s_prime.xy()).norm() >= DROP_SETBACK_M - 1e-9);
+        // 0.2 m up from below.
+        let up = cliff_map(0.05, 0.8, -0.2, 1.0);
+        assert!(step_local(&up, (0.0, 0.0), &Plane::flat(0.0)).is_some());
+        // Unknown strip of 0.15 m along the edge (the feet did not reach it): still flagged.
+        let mut gap = cliff_map(0.05, 0.8, 0.2, 1.0);
+        for idx in gap.index_rect(0.66, -1.0, 0.8, 1.0).unwrap().iter() {
+            gap.get_mut(idx).unwrap().known = false;
+        }
+        assert!(step_local(&gap, (0.0, 0.0), &Plane::flat(0.0)).is_some());
+        // The top unknown for 0.5 m before the edge (mapped from below): against the plane.
+        let mut below = cliff_map(0.05, 0.8, 0.2, 1.0);
+        for idx in below.index_rect(0.3, -1.0, 0.8, 1.0).unwrap().iter() {
+            below.get_mut(idx).unwrap().known = false;
+        }
+        assert!(step_local(&below, (0.0, 0.0), &Plane::flat(0.0)).is_some());
+        // A 0.10 m ledge is walked down: not a hazard.
+        let low = cliff_map(0.05, 0.8, 0.1, 1.0);
+        assert!(step_local(&low, (0.0, 0.0), &Plane::flat(0.0)).is_none());
     }
 
     #[test]
