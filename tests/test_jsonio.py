@@ -89,10 +89,11 @@ def test_an_unknown_non_finite_policy_is_an_error_naming_it() -> None:
 
 
 #: json.dumps outside jsonio that does not write a JSON file: TOML basic strings quoted with
-#: JSON's string escapes (a subset of TOML's); the runner-tick bench's worker pipe, which must
-#: also run against an old tree that has no jsonio (its summary file goes through jsonio).
+#: JSON's string escapes (a subset of TOML's); the runner-tick and walk benches' worker pipes,
+#: which must also run against an old tree that has no jsonio (their summary files go through
+#: jsonio).
 NOT_JSON_OUTPUT = {"sim/terrain/toml_io.py", "campaign/templates.py",
-                   "benches/bench_runner_tick.py"}
+                   "benches/bench_runner_tick.py", "benches/bench_walk.py"}
 
 
 def test_every_json_the_package_and_the_benchmarks_write_goes_through_jsonio() -> None:
