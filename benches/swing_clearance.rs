@@ -112,7 +112,7 @@ fn bench_calls(calls: usize) -> Vec<Row> {
 
 fn bench_ticks(ticks: u64) -> Vec<Row> {
     let names = [
-        "tick: clearance 0.03 m (default)",
+        "tick: clearance 0.03 m (stairs)",
         "tick: clearance 0.1 m (widest)",
         "tick: clearance off",
     ];

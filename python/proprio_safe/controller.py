@@ -10,6 +10,7 @@ and stance/swing leg torques. :meth:`Controller.step` releases the GIL while the
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 from typing import Any, Optional
 
@@ -21,6 +22,10 @@ from .errors import InputError
 from .lowlevel import LowState, MotorCommand
 
 GAITS = ("stand", "trot", "walk", "pace", "bound")
+
+
+#: How many MPC solve times a :class:`Controller` keeps (at ~65 solves/s, about 33 min).
+SOLVE_TIMES_KEPT = 1 << 17
 
 
 def latency_ticks_for(solve_time_s: float, dt: float = 0.002) -> int:
@@ -126,7 +131,7 @@ class Controller:
     def __init__(self, config: Optional[ControllerConfig] = None) -> None:
         self.config = (config or ControllerConfig()).validate()
         self._core = _core.Controller(self.config.to_dict())
-        self._solve_ms: list[float] = []
+        self._solve_ms: deque[float] = deque(maxlen=SOLVE_TIMES_KEPT)
         self._last_solves = 0
 
     @property
@@ -194,7 +199,8 @@ class Controller:
         return (bool(fr), bool(fl), bool(rr), bool(rl))
 
     def solve_times_ms(self) -> list[float]:
-        """Wall times of the MPC solves since reset, ms."""
+        """Wall times of the MPC solves since reset, ms: the last :data:`SOLVE_TIMES_KEPT` of
+        them (about half an hour of walking), so a long onboard run keeps constant memory."""
         return list(self._solve_ms)
 
     def map_arrays(self) -> dict[str, Any]:

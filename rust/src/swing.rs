@@ -302,20 +302,26 @@ pub struct SwingTrajectory {
     apex_height: f64,
 }
 
+/// An apex height must be finite and >= 0 (m).
+fn check_apex_height(apex_height: f64) -> Result<()> {
+    check_finite("swing.apex_height", apex_height)?;
+    if apex_height < 0.0 {
+        return Err(Error::OutOfRange {
+            field: "swing.apex_height",
+            value: apex_height,
+            min: 0.0,
+            max: f64::INFINITY,
+        });
+    }
+    Ok(())
+}
+
 impl SwingTrajectory {
     /// Trajectory from `start` (lift-off foot position) to `target` with `apex_height` (m, >= 0).
     pub fn new(start: Vector3<f64>, target: Vector3<f64>, apex_height: f64) -> Result<Self> {
         check_all_finite("swing.start", start.as_slice())?;
         check_all_finite("swing.target", target.as_slice())?;
-        check_finite("swing.apex_height", apex_height)?;
-        if apex_height < 0.0 {
-            return Err(Error::OutOfRange {
-                field: "swing.apex_height",
-                value: apex_height,
-                min: 0.0,
-                max: f64::INFINITY,
-            });
-        }
+        check_apex_height(apex_height)?;
         Ok(Self {
             start,
             target,
@@ -348,15 +354,7 @@ impl SwingTrajectory {
     /// Replaces the apex height (m, >= 0; e.g. raised by [`clearance::clear_swing`]). The
     /// sample moves by at most the change of the apex.
     pub fn set_apex_height(&mut self, apex_height: f64) -> Result<()> {
-        check_finite("swing.apex_height", apex_height)?;
-        if apex_height < 0.0 {
-            return Err(Error::OutOfRange {
-                field: "swing.apex_height",
-                value: apex_height,
-                min: 0.0,
-                max: f64::INFINITY,
-            });
-        }
+        check_apex_height(apex_height)?;
         self.apex_height = apex_height;
         Ok(())
     }

@@ -27,6 +27,9 @@ from ..sim.scene import Scene, scene_from_dict
 from .walk import run_walk
 
 #: Trot in place before and after the crossing, s.
+#: ``swing.clearance`` the stairs walks use when no configuration is given, m (the key is off,
+#: 0, by default: docs/stairs.md).
+STAIRS_CLEARANCE_M = 0.03
 SETTLE_S = 1.0
 #: Distance from the spawn to the first nose (up) or to the top nose (down), m.
 APPROACH_M = 0.6
@@ -132,6 +135,12 @@ class StairsLog:
                        "step_touchdowns": st.step_touchdowns}
 
 
+def stairs_config() -> ControllerConfig:
+    """The default configuration with the swing clearance on (:data:`STAIRS_CLEARANCE_M`)."""
+    cfg = ControllerConfig()
+    return cfg.replace(swing=dataclasses.replace(cfg.swing, clearance=STAIRS_CLEARANCE_M))
+
+
 def run_stairs(
     direction: str, rise_m: float = 0.10, seed: int = 0, *, speed: float = 0.3,
     steps: int = 8, cbf: bool = False, config: Optional[ControllerConfig] = None,
@@ -153,7 +162,7 @@ def run_stairs(
     """
     if not 0.0 < speed <= 1.0:
         raise ValueError(f"speed: expected a speed in (0, 1] m/s, got {speed!r}")
-    cfg = config or ControllerConfig()
+    cfg = config or stairs_config()
     if not cbf:
         cfg = cfg.replace(safety=dataclasses.replace(cfg.safety, global_cbf=False,
                                                      local_cbf=False))

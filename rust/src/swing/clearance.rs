@@ -63,7 +63,9 @@ pub struct ClearanceParams {
 
 impl Default for ClearanceParams {
     fn default() -> Self {
-        Self { margin_m: 0.03 }
+        // Off by default: on soft feet the early-touchdown map writes moved the height estimate
+        // (docs/stairs.md); the stairs experiment turns it on.
+        Self { margin_m: 0.0 }
     }
 }
 
