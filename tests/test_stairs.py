@@ -72,6 +72,6 @@ def test_the_table_counts_falls_and_scuffs_per_rise_and_direction() -> None:
 
 def test_the_clearance_margin_is_a_configuration_key() -> None:
     cfg = ControllerConfig()
-    assert cfg.swing.clearance == 0.0  # off by default; the stairs experiment sets STAIRS_CLEARANCE_M
+    assert cfg.swing.clearance == 0.0  # off by default; run_stairs uses STAIRS_CLEARANCE_M
     with pytest.raises(ValueError, match="swing.clearance"):
         cfg.replace(swing=cfg.swing.__class__(clearance=0.5)).validate()
