@@ -79,7 +79,9 @@ fn swing_clearance_over_a_step_and_its_map_write_do_not_allocate() {
             map.set(CellIndex { ix, iy }, z, 1.0);
         }
     }
-    let mut cleared = ClearedSwings::new(ClearanceParams::default(), DEFAULT_APEX_HEIGHT_M, 0.02);
+    // The stairs experiment's margin (the key is off by default).
+    let on = ClearanceParams { margin_m: 0.03 };
+    let mut cleared = ClearedSwings::new(on, DEFAULT_APEX_HEIGHT_M, 0.02);
     let target = Vector3::new(0.30, 0.1, 0.12);
     let mut traj = SwingTrajectory::new(
         Vector3::new(0.035, 0.1, 0.02),

@@ -11,9 +11,18 @@ use proprio_safe::mpc::{Mpc, MpcConfig, MpcFormulation};
 /// Allocations clarabel 0.11.1 makes per solve() (its timer tree), measured on this code.
 const CLARABEL_ALLOCATIONS_PER_SOLVE: u64 = 1;
 
+/// The full formulation: one pattern, set up in `Mpc::new`, so no warm-up is needed (the
+/// default, sparse, is checked after a warm-up below).
+fn full() -> MpcConfig {
+    MpcConfig {
+        formulation: MpcFormulation::Full,
+        ..MpcConfig::default()
+    }
+}
+
 #[test]
 fn update_path_makes_no_heap_allocation() {
-    let mut mpc = Mpc::new(MpcConfig::default()).unwrap();
+    let mut mpc = Mpc::new(full()).unwrap();
     let dt = mpc.config().dt;
     for seed in 0..50 {
         mpc_instances::fill_instance(seed, mpc.input_mut(), dt);
@@ -26,7 +35,7 @@ fn update_path_makes_no_heap_allocation() {
 
 #[test]
 fn solve_allocates_a_constant_amount_independent_of_iterations() {
-    let mut mpc = Mpc::new(MpcConfig::default()).unwrap();
+    let mut mpc = Mpc::new(full()).unwrap();
     let dt = mpc.config().dt;
     // The first solve creates clarabel's timer tree once.
     mpc_instances::fill_instance(1000, mpc.input_mut(), dt);

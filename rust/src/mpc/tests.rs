@@ -612,7 +612,11 @@ fn sparse_qp_has_no_force_in_attitude_or_position_rows_one_slack_per_axis_and_no
 
 #[test]
 fn a_failed_reduced_solve_is_solved_again_by_the_full_formulation() {
-    let mut full = Mpc::new(MpcConfig::default()).unwrap();
+    let mut full = Mpc::new(MpcConfig {
+        formulation: MpcFormulation::Full,
+        ..MpcConfig::default()
+    })
+    .unwrap();
     let mut sparse = Mpc::new(MpcConfig {
         formulation: MpcFormulation::Sparse,
         ..MpcConfig::default()

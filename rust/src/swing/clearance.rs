@@ -317,6 +317,9 @@ pub fn target_on_map(map: &TerrainMap, target: Vector3<f64>, foot_radius: f64) -
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The margin the stairs experiment uses (the key's default, 0, turns the check off).
+    const ON: ClearanceParams = ClearanceParams { margin_m: 0.03 };
     use crate::swing::DEFAULT_APEX_HEIGHT_M;
     use crate::terrain::MapConfig;
 
@@ -367,13 +370,7 @@ mod tests {
     fn flat_ground_leaves_the_nominal_swing_unchanged() {
         let m = step_map(10.0, 0.0);
         let tr = swing(0.0, 0.25, 0.0);
-        let c = clear_swing(
-            &m,
-            &tr,
-            DEFAULT_APEX_HEIGHT_M,
-            R,
-            &ClearanceParams::default(),
-        );
+        let c = clear_swing(&m, &tr, DEFAULT_APEX_HEIGHT_M, R, &ON);
         assert_eq!(c.outcome, ClearanceOutcome::Clear);
         assert_eq!(c.apex_height, DEFAULT_APEX_HEIGHT_M);
     }
@@ -388,13 +385,7 @@ mod tests {
         let (s0, s1) = sweep_window(&tr, 0.03).unwrap();
         let nominal_gap = min_gap(&tr, edge, 0.10, s0, s1);
         assert!(nominal_gap < 0.0, "nominal gap {nominal_gap}");
-        let c = clear_swing(
-            &m,
-            &tr,
-            DEFAULT_APEX_HEIGHT_M,
-            R,
-            &ClearanceParams::default(),
-        );
+        let c = clear_swing(&m, &tr, DEFAULT_APEX_HEIGHT_M, R, &ON);
         // So close to the riser the needed apex may exceed the highest one: either way raised.
         assert_ne!(c.outcome, ClearanceOutcome::Clear);
         assert!(c.apex_height > DEFAULT_APEX_HEIGHT_M && c.apex_height <= MAX_APEX_ABOVE_M);
@@ -412,13 +403,7 @@ mod tests {
         // Lift-off 0.065 m before a 0.10 m step the map holds, touchdown on its tread.
         let m = step_map(0.1, 0.10);
         let tr = swing(0.035, 0.30, 0.10);
-        let c = clear_swing(
-            &m,
-            &tr,
-            DEFAULT_APEX_HEIGHT_M,
-            R,
-            &ClearanceParams::default(),
-        );
+        let c = clear_swing(&m, &tr, DEFAULT_APEX_HEIGHT_M, R, &ON);
         assert_eq!(c.outcome, ClearanceOutcome::Raised);
         assert!(c.apex_height > DEFAULT_APEX_HEIGHT_M && c.apex_height < MAX_APEX_ABOVE_M);
         // The same step never mapped: nothing to clear.
@@ -428,13 +413,7 @@ mod tests {
                 blind.set(CellIndex { ix, iy }, 0.0, 1.0);
             }
         }
-        let c = clear_swing(
-            &blind,
-            &tr,
-            DEFAULT_APEX_HEIGHT_M,
-            R,
-            &ClearanceParams::default(),
-        );
+        let c = clear_swing(&blind, &tr, DEFAULT_APEX_HEIGHT_M, R, &ON);
         assert_eq!(c.outcome, ClearanceOutcome::Clear);
     }
 
@@ -448,13 +427,7 @@ mod tests {
             }
         }
         let tr = swing(0.0, 0.3, 0.0);
-        let c = clear_swing(
-            &m,
-            &tr,
-            DEFAULT_APEX_HEIGHT_M,
-            R,
-            &ClearanceParams::default(),
-        );
+        let c = clear_swing(&m, &tr, DEFAULT_APEX_HEIGHT_M, R, &ON);
         assert_eq!(c.outcome, ClearanceOutcome::Fallback);
         assert_eq!(c.apex_height, MAX_APEX_ABOVE_M);
     }
@@ -487,7 +460,7 @@ mod tests {
     fn the_clearance_check_does_not_allocate() {
         let m = step_map(0.1, 0.10);
         let tr = swing(0.05, 0.30, 0.10);
-        let p = ClearanceParams::default();
+        let p = ON;
         let info = allocation_counter::measure(|| {
             for _ in 0..20 {
                 std::hint::black_box(clear_swing(&m, &tr, DEFAULT_APEX_HEIGHT_M, R, &p));
