@@ -184,6 +184,7 @@ class MpcConfig(_Table, table="mpc"):
     execution: str = _CORE
     latency_ticks: Optional[int] = _CORE
     formulation: str = _CORE
+    active_set: bool = _CORE
 
 
 class GaitConfig(_Table, table="gait"):

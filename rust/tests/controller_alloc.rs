@@ -43,15 +43,18 @@ fn check_allocations(cfg: ControllerConfig) {
     let (mut solve_ticks, mut other_ticks) = (0, 0);
     for k in 500..2500 {
         let sensors = standing_robot::sensors(k);
-        let solves_before = c.status().mpc_solves;
+        let (solves_before, warm_before) =
+            (c.status().mpc_solves, c.status().mpc_active_set_solves);
         let info = allocation_counter::measure(|| {
             c.step(&sensors, &cmd, None).unwrap();
         });
         let solved = c.status().mpc_solves - solves_before;
+        // A solve answered from the predicted active set allocates nothing.
+        let interior_point = solved - (c.status().mpc_active_set_solves - warm_before);
         assert_eq!(
             info.count_total,
-            solved * CLARABEL_ALLOCATIONS_PER_SOLVE,
-            "tick {k}: {solved} solves"
+            interior_point * CLARABEL_ALLOCATIONS_PER_SOLVE,
+            "tick {k}: {solved} solves, {interior_point} by clarabel"
         );
         assert_eq!(info.count_current, 0, "tick {k} leaked");
         if solved > 0 {

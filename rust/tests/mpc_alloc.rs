@@ -12,10 +12,12 @@ use proprio_safe::mpc::{Mpc, MpcConfig, MpcFormulation};
 const CLARABEL_ALLOCATIONS_PER_SOLVE: u64 = 1;
 
 /// The full formulation: one pattern, set up in `Mpc::new`, so no warm-up is needed (the
-/// default, sparse, is checked after a warm-up below).
+/// default, sparse, is checked after a warm-up below). Without the predicted active set, so that
+/// every solve is clarabel's (the active-set path is checked on its own below).
 fn full() -> MpcConfig {
     MpcConfig {
         formulation: MpcFormulation::Full,
+        active_set: false,
         ..MpcConfig::default()
     }
 }
@@ -67,6 +69,7 @@ fn reduced_formulations_allocate_nothing_after_warm_up_over_the_patterns() {
     for formulation in [MpcFormulation::Sparse, MpcFormulation::Condensed] {
         let mut mpc = Mpc::new(MpcConfig {
             formulation,
+            active_set: false,
             ..MpcConfig::default()
         })
         .unwrap();
@@ -101,6 +104,57 @@ fn reduced_formulations_allocate_nothing_after_warm_up_over_the_patterns() {
             mpc.cache_stats().unwrap().builds,
             builds,
             "{formulation:?} rebuilt"
+        );
+    }
+}
+
+/// A solve answered from the predicted active set (the same instance again: its guess is
+/// exact) makes no allocation at all, in every formulation; a rejected guess costs clarabel's.
+#[test]
+fn a_solve_from_the_predicted_active_set_allocates_nothing() {
+    for formulation in [
+        MpcFormulation::Full,
+        MpcFormulation::Sparse,
+        MpcFormulation::Condensed,
+    ] {
+        let mut mpc = Mpc::new(MpcConfig {
+            formulation,
+            ..MpcConfig::default()
+        })
+        .unwrap();
+        let dt = mpc.config().dt;
+        let mut hits = 0;
+        for seed in 0..40 {
+            mpc_instances::fill_instance(seed, mpc.input_mut(), dt);
+            mpc.solve().unwrap();
+            let mut from_active_set = false;
+            let info = allocation_counter::measure(|| {
+                from_active_set = mpc.solve().unwrap().from_active_set;
+            });
+            let expected = if from_active_set {
+                0
+            } else {
+                CLARABEL_ALLOCATIONS_PER_SOLVE
+            };
+            assert_eq!(
+                info.count_total, expected,
+                "{formulation:?} instance {seed}"
+            );
+            assert_eq!(info.count_current, 0, "{formulation:?} {seed} leaked");
+            hits += usize::from(from_active_set);
+        }
+        // Degenerate rows (multiplier and slack both near zero) can make the guess fail; the
+        // repeated instance must still be answered from it in most cases. The condensed QP's
+        // dense, badly conditioned KKT system rarely refines to the acceptance tolerance
+        // (docs/mpc_qp.md), so it only has to be allocation-free when it is.
+        let least = if formulation == MpcFormulation::Condensed {
+            1
+        } else {
+            32
+        };
+        assert!(
+            hits >= least,
+            "{formulation:?}: {hits} of 40 from the active set"
         );
     }
 }

@@ -224,6 +224,7 @@ def run_walk(
             "max": float(np.max(solve_ms)) if solve_ms.size else math.nan,
             "count": int(solve_ms.size),
         },
+        "mpc_active_set_solves": int(status.mpc_active_set_solves),
         "qp_relaxed_count": int(status.qp_relaxed_count),
         "realtime_factor": sim_time / wall if wall > 0 else math.nan,
         "max_abs_torque_nm": max_tau,

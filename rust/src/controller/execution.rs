@@ -97,8 +97,9 @@ impl MpcExecutor {
         self.current.status = crate::mpc::MpcStatus::NotSolved;
         self.outstanding = None;
         self.first_seq = self.next_seq;
-        if let Engine::Worker(w) = &self.engine {
-            w.cancel();
+        match &mut self.engine {
+            Engine::Worker(w) => w.cancel(),
+            Engine::Inline(mpc) => mpc.forget_active_sets(),
         }
     }
 
@@ -279,5 +280,8 @@ fn record(status: &mut ControllerStatus, s: &Solution) {
     }
     if !s.usable() {
         status.mpc_failures += 1;
+    }
+    if s.from_active_set {
+        status.mpc_active_set_solves += 1;
     }
 }

@@ -68,6 +68,8 @@ struct Mailbox {
     /// Results overwritten by a newer one before the tick took them.
     overwritten: u64,
     shutdown: bool,
+    /// The next problem starts without the memory of earlier solves (after a reset).
+    forget: bool,
     /// Test hook: extra time the worker sleeps before each solve.
     stall: Duration,
 }
@@ -133,6 +135,7 @@ impl MpcWorker {
                 result_ready: false,
                 overwritten: 0,
                 shutdown: false,
+                forget: false,
                 stall: Duration::ZERO,
             }),
             wake_worker: Condvar::new(),
@@ -214,6 +217,7 @@ impl MpcWorker {
         mb.problem_waiting = false;
         mb.result_ready = false;
         mb.overwritten = 0;
+        mb.forget = true;
     }
 
     /// True once the thread has ended.
@@ -275,6 +279,10 @@ fn run(mut mpc: Mpc, shared: Arc<Shared>) {
                 return;
             }
             copy_input(mpc.input_mut(), &mb.problem);
+            if mb.forget {
+                mpc.forget_active_sets();
+                mb.forget = false;
+            }
             mb.problem_waiting = false;
             mb.busy = true;
             mb.solving_seq = mb.problem_seq;

@@ -39,6 +39,8 @@ pub struct Solution {
     pub relaxed: bool,
     /// Interior-point iterations.
     pub iterations: u32,
+    /// Solved from the predicted active set (`MpcOutput::from_active_set`).
+    pub from_active_set: bool,
     /// Wall time of the solve, s.
     pub solve_time_s: f64,
     /// Predicted state x_1 [rpy, p_com, omega, v_com].
@@ -56,6 +58,7 @@ impl Solution {
             status: MpcStatus::NotSolved,
             relaxed: false,
             iterations: 0,
+            from_active_set: false,
             solve_time_s: 0.0,
             x_pred0: SVector::zeros(),
         }
@@ -83,6 +86,7 @@ impl Solution {
         self.status = out.status;
         self.relaxed = out.relaxed;
         self.iterations = out.iterations;
+        self.from_active_set = out.from_active_set;
         self.solve_time_s = out.solve_time_s;
         self.x_pred0 = out.predicted.first().copied().unwrap_or_default();
     }
@@ -100,6 +104,7 @@ impl Solution {
         self.status = MpcStatus::Failed { solver, fallback };
         self.relaxed = false;
         self.iterations = 0;
+        self.from_active_set = false;
         self.solve_time_s = 0.0;
     }
 
@@ -112,6 +117,7 @@ impl Solution {
         self.status = other.status;
         self.relaxed = other.relaxed;
         self.iterations = other.iterations;
+        self.from_active_set = other.from_active_set;
         self.solve_time_s = other.solve_time_s;
         self.x_pred0 = other.x_pred0;
     }

@@ -493,6 +493,9 @@ pub static FIELDS: &[FieldSpec] = &[
         [MpcFormulation::Full, MpcFormulation::Sparse, MpcFormulation::Condensed],
         "QP the MPC solves, the same forces up to the tolerance: \"full\" (all states and forces, one fixed pattern), \"sparse\" (without swing forces and inactive CBF rows) or \"condensed\" (states eliminated, horizon at most 50)",
         |c| c.mpc.formulation),
+    field!("mpc.active_set", Kind::Bool, None, "",
+        "solve first from the active set of the pattern's last solution, kept only when it satisfies the KKT conditions (the QP's optimum), else clarabel's interior-point solve",
+        |c| c.mpc.active_set),
     // gait timing
     field!("gait.trot_period", Kind::Float, PERIOD, "s", "trot cycle", |c| c.gaits.trot.period_s),
     field!("gait.trot_duty", Kind::Float, DUTY, "-", "stance fraction of the trot", |c| c.gaits.trot.duty),

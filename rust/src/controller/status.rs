@@ -38,6 +38,8 @@ pub struct ControllerStatus {
     pub qp_relaxed_count: u64,
     /// Solves that returned no solution (forces from the documented fallback).
     pub mpc_failures: u64,
+    /// Solves answered from the predicted active set without the interior-point method.
+    pub mpc_active_set_solves: u64,
     /// Wall time of the last solve, s.
     pub last_solve_time_s: f64,
     /// Interior-point iterations of the last solve.
@@ -141,6 +143,7 @@ impl ControllerStatus {
             mpc_solves: 0,
             qp_relaxed_count: 0,
             mpc_failures: 0,
+            mpc_active_set_solves: 0,
             last_solve_time_s: 0.0,
             last_iterations: 0,
             last_mpc_status: MpcStatus::NotSolved,

@@ -323,7 +323,6 @@ impl CondensedQp {
         self.qp.as_ref()
     }
 
-    #[cfg(test)]
     pub fn qp_mut(&mut self) -> Option<&mut Qp> {
         self.qp.as_mut()
     }

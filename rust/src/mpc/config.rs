@@ -148,6 +148,10 @@ pub struct MpcConfig {
     /// (the same forces, 20-28 % more instructions per solve, docs/mpc_qp.md); `Condensed`
     /// needs horizon <= [`CONDENSED_MAX_HORIZON`].
     pub formulation: MpcFormulation,
+    /// Try each solve first from the active set of the pattern's last solution and keep it only
+    /// when it satisfies the KKT conditions ([`crate::mpc::active_set`]); else clarabel's
+    /// interior-point solve. Default true.
+    pub active_set: bool,
 }
 
 /// Go1 composite inertia about the whole-robot COM at the home pose, body frame, kg m^2.
@@ -176,6 +180,7 @@ impl Default for MpcConfig {
             tol: 1e-7,
             max_iter: 100,
             formulation: MpcFormulation::default(),
+            active_set: true,
         }
     }
 }

@@ -19,6 +19,7 @@
 //! Modules: [`config`] parameters, [`input`] per-solve inputs, [`srb`] model and discretisation,
 //! [`cbf`] barrier rows, [`friction`] pyramid rows, [`qp`] clarabel, [`output`] results.
 
+pub mod active_set;
 pub mod assemble;
 pub mod cbf;
 pub mod condensed;
@@ -109,7 +110,6 @@ impl PatternQp {
             PatternQp::Condensed(q) => q.qp(),
         }
     }
-    #[cfg(test)]
     fn qp_mut(&mut self) -> Option<&mut Qp> {
         match self {
             PatternQp::Sparse(q) => Some(q.qp_mut()),
@@ -250,6 +250,22 @@ impl Mpc {
         }
     }
 
+    /// Forgets the predicted active sets of every solver (after a reset: the next solves are
+    /// clarabel's, as in a new `Mpc`).
+    pub fn forget_active_sets(&mut self) {
+        match &mut self.backend {
+            Backend::Full(f) => f.qp.forget_active_set(),
+            Backend::Pattern(c) => {
+                c.rescue.qp.forget_active_set();
+                for q in c.cache.values_mut() {
+                    if let Some(qp) = q.qp_mut() {
+                        qp.forget_active_set();
+                    }
+                }
+            }
+        }
+    }
+
     /// Validates the input and writes it into the solver without solving. No heap allocation,
     /// except that the condensed formulation builds the solver of a pattern on its first use.
     pub fn update(&mut self) -> Result<()> {
@@ -282,8 +298,15 @@ impl Mpc {
         }
         let usable = usable(status);
         let read = if usable { self.read_solution() } else { None };
+        let from_active_set = usable
+            && match &self.backend {
+                Backend::Full(f) => f.qp.accepted(),
+                Backend::Pattern(c) if c.rescued => c.rescue.qp.accepted(),
+                Backend::Pattern(c) => c.cache.get(c.current).qp().is_some_and(Qp::accepted),
+            };
         let out = &mut self.output;
         out.iterations = iterations;
+        out.from_active_set = from_active_set;
         if let Some(max_slack) = read {
             out.max_slack = max_slack;
             out.relaxed = max_slack > RELAXED_THRESHOLD;

@@ -66,8 +66,10 @@ pub struct MpcOutput {
     /// Largest CBF slack (m/s for the global row, rad/s for the local rows). On failure it is
     /// taken from the solver's last iterate, for diagnosis only.
     pub max_slack: f64,
-    /// Interior-point iterations.
+    /// Interior-point iterations (0 when the solve came from the predicted active set).
     pub iterations: u32,
+    /// The solution is the predicted active set's, verified optimal ([`crate::mpc::active_set`]).
+    pub from_active_set: bool,
     /// Wall time of the data update and the solve, s.
     pub solve_time_s: f64,
     /// Predicted states x_1..x_N of the last good solution (x0 repeated before the first one).
@@ -86,6 +88,7 @@ impl MpcOutput {
             relaxed: false,
             max_slack: 0.0,
             iterations: 0,
+            from_active_set: false,
             solve_time_s: 0.0,
             predicted: vec![SVector::zeros(); n],
             force_plan: vec![[Vector3::zeros(); 4]; n],

@@ -5,6 +5,7 @@ use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 
+use super::active_set::ActiveSet;
 use super::config::MpcConfig;
 use crate::error::{Error, Result};
 
@@ -45,6 +46,10 @@ pub struct Qp {
     pub q: Vec<f64>,
     pub b: Vec<f64>,
     solver: DefaultSolver<f64>,
+    /// The predicted-active-set solve tried before clarabel's (`mpc.active_set`).
+    active_set: Option<ActiveSet>,
+    /// The last solution is the active-set solve's.
+    accepted: bool,
 }
 
 impl Qp {
@@ -79,7 +84,20 @@ impl Qp {
                 detail: "clarabel does not allow in-place data updates for this problem".into(),
             });
         }
-        Ok(Self { p, a, q, b, solver })
+        let active_set = if cfg.active_set {
+            Some(ActiveSet::new(&solver.data, n_eq, cfg.tol)?)
+        } else {
+            None
+        };
+        Ok(Self {
+            p,
+            a,
+            q,
+            b,
+            solver,
+            active_set,
+            accepted: false,
+        })
     }
 
     /// Copies q, A and b (same pattern) into the solver, and P too when `with_p`.
@@ -97,15 +115,53 @@ impl Qp {
         Ok(())
     }
 
-    /// Runs the interior-point method on the current data.
+    /// Solves the current data: from the predicted active set when that gives the optimum
+    /// (0 iterations, [`super::active_set`]), else by the interior-point method, whose solution
+    /// then predicts the next active set.
     pub fn solve(&mut self) -> (SolverStatus, u32) {
+        let data = &self.solver.data;
+        if let Some(a) = &mut self.active_set {
+            if a.try_solve(data, &data.equilibration.d) {
+                self.accepted = true;
+                return (SolverStatus::Solved, 0);
+            }
+        }
+        self.accepted = false;
         self.solver.solve();
-        (self.solver.solution.status, self.solver.solution.iterations)
+        let solution = &self.solver.solution;
+        if let Some(a) = &mut self.active_set {
+            if solution.status == SolverStatus::Solved {
+                a.learn(&self.solver.variables);
+            } else {
+                a.forget();
+            }
+        }
+        (solution.status, solution.iterations)
     }
 
     /// Primal solution of the last solve.
     pub fn x(&self) -> &[f64] {
-        &self.solver.solution.x
+        match &self.active_set {
+            Some(a) if self.accepted => a.x(),
+            _ => &self.solver.solution.x,
+        }
+    }
+
+    /// Drops the predicted active set: the next solve is clarabel's.
+    pub fn forget_active_set(&mut self) {
+        if let Some(a) = &mut self.active_set {
+            a.forget();
+        }
+    }
+
+    /// The last solution is the predicted active set's.
+    pub fn accepted(&self) -> bool {
+        self.accepted
+    }
+
+    /// (accepted, rejected) active-set solves; (0, 0) when `mpc.active_set` is off.
+    pub fn active_set_counts(&self) -> (u64, u64) {
+        self.active_set.as_ref().map_or((0, 0), ActiveSet::counts)
     }
 }
 

@@ -617,8 +617,11 @@ fn a_failed_reduced_solve_is_solved_again_by_the_full_formulation() {
         ..MpcConfig::default()
     })
     .unwrap();
+    // Without the predicted active set: the repeated instance would otherwise be answered from
+    // it and never reach the starved interior-point solver.
     let mut sparse = Mpc::new(MpcConfig {
         formulation: MpcFormulation::Sparse,
+        active_set: false,
         ..MpcConfig::default()
     })
     .unwrap();
@@ -644,4 +647,91 @@ fn a_failed_reduced_solve_is_solved_again_by_the_full_formulation() {
     assert_eq!(out.forces, expected.forces);
     assert_eq!(out.force_plan, expected.force_plan);
     assert_eq!(sparse.cache_stats().unwrap().rescues, rescues + 1);
+}
+
+// ---- the predicted active set (super::active_set) ----
+
+fn with_active_set(formulation: MpcFormulation, active_set: bool, tol: f64) -> MpcConfig {
+    MpcConfig {
+        formulation,
+        active_set,
+        tol,
+        max_iter: 200,
+        ..MpcConfig::default()
+    }
+}
+
+/// The same instance solved twice: the second solve comes from the first one's active set, with
+/// 0 iterations, and its plan is as close to the QP's optimum (a tight, 1e-10 interior-point
+/// solve) as clarabel's own answer at the default tolerance is.
+#[test]
+fn a_repeated_instance_is_answered_from_its_active_set_with_the_optimal_forces() {
+    let gaits = [Gait::Trot, Gait::Walk, Gait::Pace, Gait::Bound, Gait::Stand];
+    for formulation in [MpcFormulation::Sparse, MpcFormulation::Full] {
+        let mut mpc = Mpc::new(with_active_set(formulation, true, 1e-7)).unwrap();
+        let mut plain = Mpc::new(with_active_set(formulation, false, 1e-7)).unwrap();
+        let mut tight = Mpc::new(with_active_set(formulation, false, 1e-10)).unwrap();
+        let (mut hits, mut worst, mut worst_plain) = (0, 0.0f64, 0.0f64);
+        for seed in 0..40u64 {
+            let hazard = (seed % 3 == 0).then_some(0.2 + 0.1 * (seed % 5) as f64);
+            let gait = gaits[seed as usize % gaits.len()];
+            random_instance(seed, gait, hazard, seed % 4 != 3, mpc.input_mut());
+            mpc.solve().unwrap();
+            let again = mpc.solve().unwrap().clone();
+            *plain.input_mut() = mpc.input().clone();
+            *tight.input_mut() = mpc.input().clone();
+            let p = plain.solve().unwrap().clone();
+            let t = tight.solve().unwrap();
+            assert!(
+                t.status.is_solution() && p.status.is_solution(),
+                "seed {seed}"
+            );
+            if again.from_active_set {
+                hits += 1;
+                assert_eq!(again.iterations, 0);
+                assert_eq!(again.status, MpcStatus::Solved);
+                let d = plan_diff(&again.force_plan, &t.force_plan);
+                let d_plain = plan_diff(&p.force_plan, &t.force_plan);
+                (worst, worst_plain) = (worst.max(d), worst_plain.max(d_plain));
+                // Nearly free internal-force directions (R = 1e-5) make both answers differ from
+                // the tight one by up to a few 1e-2 on some instances; never more than clarabel's.
+                assert!(
+                    d <= 2.0 * d_plain + 2e-4,
+                    "{formulation:?} seed {seed}: plan differs by {d:.2e} (clarabel {d_plain:.2e})"
+                );
+                assert_eq!(again.relaxed, t.relaxed, "seed {seed}");
+            }
+        }
+        println!(
+            "{formulation:?}: {hits} of 40 from the active set, max plan difference to a tight \
+             solve {worst:.2e} (clarabel at the default tolerance {worst_plain:.2e})"
+        );
+        assert!(hits >= 32, "{formulation:?}: only {hits} of 40");
+    }
+}
+
+/// A guess that no longer holds (a hazard moved close, so the global CBF row becomes active) is
+/// rejected, and the solve is clarabel's: bit for bit the solve of an MPC without the active set
+/// that saw the same instances.
+#[test]
+fn a_guess_that_no_longer_holds_is_rejected_and_clarabel_solves() {
+    let mut mpc = Mpc::new(with_active_set(MpcFormulation::Sparse, true, 1e-7)).unwrap();
+    let mut plain = Mpc::new(with_active_set(MpcFormulation::Sparse, false, 1e-7)).unwrap();
+    for (step, ahead) in [(0, 3.0), (1, 3.0), (2, 0.15)] {
+        random_instance(7, Gait::Trot, Some(ahead), true, mpc.input_mut());
+        *plain.input_mut() = mpc.input().clone();
+        let a = mpc.solve().unwrap().clone();
+        let b = plain.solve().unwrap();
+        match step {
+            0 => assert!(!a.from_active_set, "no guess before the first solve"),
+            1 => assert!(a.from_active_set, "the same instance again"),
+            _ => {
+                assert!(!a.from_active_set, "the barrier row is active now");
+                assert!(a.relaxed || a.max_slack >= 0.0);
+                assert_eq!(a.force_plan, b.force_plan);
+                assert_eq!(a.iterations, b.iterations);
+            }
+        }
+        assert!(b.iterations > 0);
+    }
 }

@@ -53,6 +53,7 @@ impl PyStatus {
             "mpc_solves" => s.mpc_solves.into_pyobject(py)?.into_any(),
             "qp_relaxed_count" => s.qp_relaxed_count.into_pyobject(py)?.into_any(),
             "mpc_failures" => s.mpc_failures.into_pyobject(py)?.into_any(),
+            "mpc_active_set_solves" => s.mpc_active_set_solves.into_pyobject(py)?.into_any(),
             "last_solve_time_s" => s.last_solve_time_s.into_pyobject(py)?.into_any(),
             "last_iterations" => s.last_iterations.into_pyobject(py)?.into_any(),
             "last_mpc_status" => mpc_status_name(&s.last_mpc_status)
@@ -141,6 +142,7 @@ attributes!(
     mpc_solves,
     qp_relaxed_count,
     mpc_failures,
+    mpc_active_set_solves,
     last_solve_time_s,
     last_iterations,
     last_mpc_status,
