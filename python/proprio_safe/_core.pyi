@@ -350,7 +350,37 @@ class Mpc:
         """
 
 
-_BaseTuple = Tuple[ArrayLike, ArrayLike, ArrayLike, ArrayLike, ArrayLike, float]
+class _LowStateLike(Protocol):
+    """What the controller reads of a LowState (``proprio_safe.LowState``), by attribute."""
+
+    @property
+    def quaternion(self) -> ArrayLike: ...
+    @property
+    def gyroscope(self) -> ArrayLike: ...
+    @property
+    def accelerometer(self) -> ArrayLike: ...
+    @property
+    def q(self) -> ArrayLike: ...
+    @property
+    def dq(self) -> ArrayLike: ...
+    @property
+    def foot_force(self) -> ArrayLike: ...
+
+class _BaseStateLike(Protocol):
+    """What the controller reads of a supplied base state (``proprio_safe.BaseState``)."""
+
+    @property
+    def position(self) -> ArrayLike: ...
+    @property
+    def quaternion(self) -> ArrayLike: ...
+    @property
+    def velocity_world(self) -> ArrayLike: ...
+    @property
+    def omega_body(self) -> ArrayLike: ...
+    @property
+    def plane_normal(self) -> ArrayLike: ...
+    @property
+    def plane_d(self) -> float: ...
 
 
 @final
@@ -511,28 +541,26 @@ cls, config: Optional[dict[str, Any]] = None) -> Self: ...
         on its four feet."""
     def step(
         self,
-        quaternion: ArrayLike,
-        gyroscope: ArrayLike,
-        accelerometer: ArrayLike,
-        q: ArrayLike,
-        dq: ArrayLike,
-        foot_force: ArrayLike,
+        state: _LowStateLike,
         command: _CommandLike,
-        base: Optional[_BaseTuple] = None,
+        base: Optional[_BaseStateLike] = None,
     ) -> Tuple[
         NDArray[np.float64],
         NDArray[np.float64],
         NDArray[np.float64],
         NDArray[np.float64],
         NDArray[np.float64],
+        Optional[float],
     ]:
-        """One tick from the LowState fields (SI units, motor order FR, FL, RR, RL x hip, thigh,
-        calf) and ``command`` (read by attribute: vx m/s, vy m/s, yaw_rate rad/s, body_height m,
-        gait name, pitch and roll offsets rad). ``base`` = (position, quaternion, velocity (world),
-        omega (body), plane normal, plane d) is required when the state source is "truth".
-        Returns (tau N m, q rad, dq rad/s, kp, kd), each (12,), finite and within the torque
-        limits. Raises InputError naming the field for a non-finite or mis-shaped input.
-        Releases the GIL while the tick runs (the inputs are copied first)."""
+        """One tick from the LowState fields of ``state`` (read by attribute; SI units, motor
+        order FR, FL, RR, RL x hip, thigh, calf) and ``command`` (read by attribute: vx m/s, vy
+        m/s, yaw_rate rad/s, body_height m, gait name, pitch and roll offsets rad). ``base`` (read
+        by attribute: position, quaternion, velocity_world, omega_body, plane_normal, plane_d)
+        is required when the state source is "truth". Returns (tau N m, q rad, dq rad/s, kp,
+        kd), each (12,), finite and within the torque limits, and the wall time (s) of the
+        newest MPC solve finished since the previous call (None if none). Raises InputError
+        naming the field for a non-finite or mis-shaped input. Releases the GIL while the tick
+        runs (the inputs are copied first)."""
     def mpc_stats(self) -> dict[str, Any]:
         """``solves``, ``last_solve_time_s``, ``last_iterations``, ``qp_relaxed_count``."""
     def scheduled_swing(self) -> Tuple[bool, bool, bool, bool]:

@@ -19,7 +19,7 @@ import numpy as np
 from . import _core
 from .config import ControllerConfig
 from .errors import InputError
-from .lowlevel import LowState, MotorCommand
+from .lowlevel import LowState, MotorCommand, servo_modes
 
 GAITS = ("stand", "trot", "walk", "pace", "bound")
 
@@ -132,7 +132,7 @@ class Controller:
         self.config = (config or ControllerConfig()).validate()
         self._core = _core.Controller(self.config.to_dict())
         self._solve_ms: deque[float] = deque(maxlen=SOLVE_TIMES_KEPT)
-        self._last_solves = 0
+        self._on_truth = self.config.state_source == "truth"
 
     @property
     def state_source(self) -> str:
@@ -152,7 +152,6 @@ class Controller:
         pos = standing_position(state) if position is None else np.asarray(position, float)
         self._core.reset(np.asarray(state.quaternion, float), np.asarray(state.q, float), pos)
         self._solve_ms.clear()
-        self._last_solves = 0
 
     def step(
         self, state: LowState, command: Command, base: Optional[BaseState] = None
@@ -163,33 +162,16 @@ class Controller:
         input is missing, mis-shaped or not finite (the command is checked by the core); never
         returns a non-finite command.
         """
-        if self.state_source == "truth" and base is None:
+        if base is None and self._on_truth:
             raise InputError("base: state_source is 'truth' but no base state was supplied")
-        base_tuple = None
-        if base is not None and self.state_source == "truth":
-            base_tuple = (
-                np.asarray(base.position, float),
-                np.asarray(base.quaternion, float),
-                np.asarray(base.velocity_world, float),
-                np.asarray(base.omega_body, float),
-                np.asarray(base.plane_normal, float),
-                float(base.plane_d),
-            )
-        tau, q, dq, kp, kd = self._core.step(
-            np.asarray(state.quaternion, float),
-            np.asarray(state.gyroscope, float),
-            np.asarray(state.accelerometer, float),
-            np.asarray(state.q, float),
-            np.asarray(state.dq, float),
-            np.asarray(state.foot_force, float),
-            command,
-            base_tuple,
+        # the core reads the LowState, command and base fields by attribute and returns the
+        # time of a solve finished in this tick, so the tick builds no array, tuple or dict here
+        tau, q, dq, kp, kd, solve_s = self._core.step(
+            state, command, base if self._on_truth else None
         )
-        st = self._core.mpc_stats()
-        if st["solves"] != self._last_solves:
-            self._last_solves = st["solves"]
-            self._solve_ms.append(1e3 * st["last_solve_time_s"])
-        return MotorCommand(tau=tau, q=q, dq=dq, kp=kp, kd=kd)
+        if solve_s is not None:
+            self._solve_ms.append(1e3 * solve_s)
+        return MotorCommand(tau, q, dq, kp, kd, servo_modes())
 
     def scheduled_swing(self) -> tuple[bool, bool, bool, bool]:
         """The legs (order FR, FL, RR, RL) the estimator was told the controller swung in the last

@@ -37,6 +37,15 @@ MODE_SERVO = 0x0A
 MODE_DAMPING = 0x00
 
 
+_SERVO_MODES = np.full(NUM_MOTORS, MODE_SERVO, dtype=np.uint8)
+
+
+def servo_modes() -> np.ndarray:
+    """A fresh (12,) uint8 array of :data:`MODE_SERVO` (a copy of one template: a tenth of the
+    cost of ``np.full`` in a 500 Hz loop)."""
+    return _SERVO_MODES.copy()
+
+
 class LowLevelError(ProprioSafeError, ValueError):
     """A low-level message had a missing, mis-shaped or non-finite field."""
 
@@ -138,9 +147,7 @@ class MotorCommand:
     dq: np.ndarray
     kp: np.ndarray
     kd: np.ndarray
-    mode: np.ndarray = field(
-        default_factory=lambda: np.full(NUM_MOTORS, MODE_SERVO, dtype=np.uint8)
-    )
+    mode: np.ndarray = field(default_factory=servo_modes)
 
     @classmethod
     def zeros(cls) -> MotorCommand:

@@ -4,7 +4,7 @@
 use nalgebra::Vector3;
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::{PyAny, PyDict};
+use pyo3::types::{PyDict, PyTuple};
 
 use super::arrays::{fixed, Array1};
 use super::config::{build_from_py, config_to_py};
@@ -106,10 +106,62 @@ fn sensors_from_arrays(a: [&Array1<'_>; 6]) -> PyResult<SensorInput> {
     })
 }
 
+/// The LowState fields the controller reads, by attribute from any object with the fields of
+/// `proprio_safe.LowState` (the wrapper then converts nothing per tick).
+#[derive(FromPyObject)]
+struct LowStateArg<'py> {
+    quaternion: Array1<'py>,
+    gyroscope: Array1<'py>,
+    accelerometer: Array1<'py>,
+    q: Array1<'py>,
+    dq: Array1<'py>,
+    foot_force: Array1<'py>,
+}
+
+impl LowStateArg<'_> {
+    fn to_core(&self) -> PyResult<SensorInput> {
+        sensors_from_arrays([
+            &self.quaternion,
+            &self.gyroscope,
+            &self.accelerometer,
+            &self.q,
+            &self.dq,
+            &self.foot_force,
+        ])
+    }
+}
+
+/// A supplied base state, by attribute from any object with the fields of
+/// `proprio_safe.BaseState`.
+#[derive(FromPyObject)]
+struct BaseStateArg<'py> {
+    position: Array1<'py>,
+    quaternion: Array1<'py>,
+    velocity_world: Array1<'py>,
+    omega_body: Array1<'py>,
+    plane_normal: Array1<'py>,
+    plane_d: f64,
+}
+
+impl BaseStateArg<'_> {
+    fn to_core(&self) -> PyResult<SuppliedBaseState> {
+        let n = Vector3::from(fixed::<3>("base.plane_normal", &self.plane_normal)?);
+        Ok(SuppliedBaseState {
+            position: Vector3::from(fixed::<3>("base.position", &self.position)?),
+            quaternion: fixed::<4>("base.quaternion", &self.quaternion)?,
+            velocity: Vector3::from(fixed::<3>("base.velocity_world", &self.velocity_world)?),
+            omega_body: Vector3::from(fixed::<3>("base.omega_body", &self.omega_body)?),
+            plane: Plane::from_coefficients(n, self.plane_d).map_err(to_py_err)?,
+        })
+    }
+}
+
 /// The locomotion controller (see `_core.pyi`).
 #[pyclass(name = "Controller", module = "proprio_safe._core")]
 pub struct PyController {
     inner: Controller,
+    /// `mpc_solves` when `step` last reported a solve time (0 after a reset, as the status).
+    reported_solves: u64,
 }
 
 #[pymethods]
@@ -119,6 +171,7 @@ impl PyController {
     fn new(config: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         Ok(Self {
             inner: build_from_py(config, Controller::new)?,
+            reported_solves: 0,
         })
     }
 
@@ -140,66 +193,46 @@ impl PyController {
         let p = fixed::<3>("position", &position)?;
         self.inner
             .reset(Vector3::from(p), quat, &q)
-            .map_err(to_py_err)
+            .map_err(to_py_err)?;
+        self.reported_solves = 0;
+        Ok(())
     }
 
-    /// One tick; returns (tau, q, dq, kp, kd), each a (12,) array.
-    #[pyo3(signature = (quaternion, gyroscope, accelerometer, q, dq, foot_force, command, base=None))]
-    #[allow(clippy::too_many_arguments)]
+    /// One tick from a LowState-like `state` and a Command-like `command` (both read by
+    /// attribute) and, on truth, a BaseState-like `base`; returns (tau, q, dq, kp, kd), each a
+    /// (12,) array, and the wall time (s) of the newest MPC solve finished since the previous
+    /// call, or None.
+    #[pyo3(signature = (state, command, base=None))]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
-        quaternion: Array1<'py>,
-        gyroscope: Array1<'py>,
-        accelerometer: Array1<'py>,
-        q: Array1<'py>,
-        dq: Array1<'py>,
-        foot_force: Array1<'py>,
+        state: LowStateArg<'py>,
         command: CommandArg,
-        base: Option<&Bound<'py, PyAny>>,
-    ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
-        let sensors = sensors_from_arrays([
-            &quaternion,
-            &gyroscope,
-            &accelerometer,
-            &q,
-            &dq,
-            &foot_force,
-        ])?;
+        base: Option<BaseStateArg<'py>>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        let sensors = state.to_core()?;
         let cmd = command.to_core()?;
-        let supplied = match base {
-            None => None,
-            Some(b) => {
-                let (p, qt, v, w, n, d): (
-                    Array1<'_>,
-                    Array1<'_>,
-                    Array1<'_>,
-                    Array1<'_>,
-                    Array1<'_>,
-                    f64,
-                ) = b.extract()?;
-                let n = Vector3::from(fixed::<3>("base.plane_normal", &n)?);
-                Some(SuppliedBaseState {
-                    position: Vector3::from(fixed::<3>("base.position", &p)?),
-                    quaternion: fixed::<4>("base.quaternion", &qt)?,
-                    velocity: Vector3::from(fixed::<3>("base.velocity", &v)?),
-                    omega_body: Vector3::from(fixed::<3>("base.omega_body", &w)?),
-                    plane: Plane::from_coefficients(n, d).map_err(to_py_err)?,
-                })
-            }
-        };
+        let supplied = base.as_ref().map(BaseStateArg::to_core).transpose()?;
         let inner = &mut self.inner;
         let out = py
             .detach(|| inner.step(&sensors, &cmd, supplied.as_ref()).copied())
             .map_err(to_py_err)?;
-        let arrays = [
+        let s = self.inner.status();
+        let solve = if s.mpc_solves != self.reported_solves {
+            self.reported_solves = s.mpc_solves;
+            s.last_solve_time_s.into_pyobject(py)?.into_any()
+        } else {
+            py.None().into_bound(py)
+        };
+        (
             PyArray1::from_slice(py, &out.tau),
             PyArray1::from_slice(py, &out.q),
             PyArray1::from_slice(py, &out.dq),
             PyArray1::from_slice(py, &out.kp),
             PyArray1::from_slice(py, &out.kd),
-        ];
-        pyo3::types::PyTuple::new(py, arrays)
+            solve,
+        )
+            .into_pyobject(py)
     }
 
     /// The estimator's terrain map as arrays (see `Estimator.map_arrays` in `_core.pyi`), plus
