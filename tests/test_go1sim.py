@@ -595,3 +595,30 @@ def test_contact_truth_and_fall_test_classify_the_geoms_of_each_contact():
         sim.step(stand_cmd())
     np.testing.assert_array_equal(sim.foot_contact(), sim.truth().foot_contact)
     assert sim.foot_contact().all() and not sim.fell()
+
+
+def test_motor_law_bound_to_arrays_matches_apply_and_detects_a_written_state():
+    from proprio_safe import _core
+
+    rng = np.random.default_rng(7)
+    law = _core.MotorLaw(list(range(12)), list(range(12)), list(range(12)), TORQUE_LIMITS)
+    with pytest.raises(ValueError, match="no arrays bound"):
+        law.apply_bound()
+    qpos, qvel, ctrl = rng.normal(size=12), rng.normal(size=12), np.zeros(12)
+    with pytest.raises(ValueError, match="ctrl: the same buffer as qpos"):
+        law.bind(qpos, qvel, qpos)
+    law.bind(qpos, qvel, ctrl)
+    f = [rng.normal(size=12) for _ in range(3)] + [rng.uniform(0, 30, 12) for _ in range(2)]
+    assert law.load(*f, np.full(12, 0x0A, np.uint8))
+    law.apply_bound()
+    want = np.zeros(12)
+    law.apply(qpos, qvel, want)
+    np.testing.assert_array_equal(ctrl, want)
+    assert not law.state_unchanged()  # nothing remembered yet
+    law.remember_state()
+    assert law.state_unchanged()
+    qvel[3] = np.nextafter(qvel[3], np.inf)  # a one-ulp write is a new state
+    assert not law.state_unchanged()
+    law.remember_state()
+    law.forget_state()
+    assert not law.state_unchanged()

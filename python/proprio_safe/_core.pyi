@@ -623,6 +623,18 @@ class MotorLaw:
     def apply(self, qpos: NDArray[np.float64], qvel: NDArray[np.float64],
               ctrl: NDArray[np.float64]) -> None:
         """``ctrl[actuator] = clamp(motor law at qpos[qpos_adr], qvel[dof_adr])``."""
+    def bind(self, qpos: NDArray[np.float64], qvel: NDArray[np.float64],
+             ctrl: NDArray[np.float64]) -> None:
+        """Binds MuJoCo's ``qpos``, ``qvel`` and ``ctrl`` (distinct contiguous float64 arrays that
+        keep their buffers, as MjData's do) for the methods below; InputError otherwise."""
+    def apply_bound(self) -> None:
+        """:meth:`apply` on the bound arrays (InputError if none are bound)."""
+    def remember_state(self) -> None:
+        """Remembers the bound ``qpos`` and ``qvel`` as the state ``mj_forward`` just evaluated."""
+    def forget_state(self) -> None:
+        """Forgets the remembered state."""
+    def state_unchanged(self) -> bool:
+        """Whether the bound ``qpos`` and ``qvel`` equal the remembered state bit for bit."""
 
 
 @final

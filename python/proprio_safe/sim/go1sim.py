@@ -132,12 +132,14 @@ class Go1Sim:
         # the command of the current tick, validated, and the motor law at the physics rate
         self._law = _core.MotorLaw(idx.qpos_adr.tolist(), idx.dof_adr.tolist(),
                                    idx.actuator.tolist(), TORQUE_LIMITS)
+        # bound once: a substep then converts no array, and the law also remembers the state
+        # mj_forward last evaluated (compared bit for bit)
+        self._law.bind(self._qpos, self._qvel, self._ctrl)
         self._contacts = _core.ContactClassifier(idx.geom_is_terrain.tolist(),
                                                  idx.geom_falls.tolist(),
                                                  idx.foot_geom.tolist(), int(idx.base_qpos_adr))
         self._foot_leg = {int(g): leg for leg, g in enumerate(idx.foot_geom.tolist())}
         self._geom_terrain = idx.geom_is_terrain.tolist()
-        self._evaluated: Optional[tuple] = None  # (qpos, qvel) bytes mj_forward last evaluated
 
     # ---- properties ---------------------------------------------------------------------------
     @property
@@ -226,35 +228,35 @@ class Go1Sim:
         ``mujoco.mj_forward`` before the next step.
         """
         self._load_command(cmd)
-        m, d = self._model, self._data
-        law, qpos, qvel, ctrl = self._law.apply, self._qpos, self._qvel, self._ctrl
-        if self._evaluated == (qpos.tobytes(), qvel.tobytes()):
+        m, d, law = self._model, self._data, self._law
+        apply = law.apply_bound
+        if law.state_unchanged():
             # mj_forward has just evaluated this state: mj_step = checks + mj_step1 + mj_step2,
             # and mj_step1's results are already in d
             mujoco.mj_checkPos(m, d)
             mujoco.mj_checkVel(m, d)
-            law(qpos, qvel, ctrl)
+            apply()
             mujoco.mj_step2(m, d)
         else:
-            law(qpos, qvel, ctrl)
+            apply()
             mujoco.mj_step(m, d)
         for _ in range(self._substeps - 1):
-            law(qpos, qvel, ctrl)
+            apply()
             mujoco.mj_step(m, d)
-        self._applied_tau = ctrl[self._act_span].copy()
+        self._applied_tau = self._ctrl[self._act_span].copy()
         mujoco.mj_forward(m, d)
         w = self._warnings
         if w[_DIVERGENCE_WARNINGS[0]] or w[_DIVERGENCE_WARNINGS[1]] or w[_DIVERGENCE_WARNINGS[2]]:
-            self._evaluated = None
+            law.forget_state()
             raise SimulationDivergedError(
                 f"physics diverged at t = {d.time:.4f} s (MuJoCo found a non-finite or huge "
                 "position, velocity or acceleration and reset the state); call reset()"
             )
-        self._evaluated = (qpos.tobytes(), qvel.tobytes())
+        law.remember_state()
         return self._observe()
 
     def _remember_evaluated(self) -> None:
-        self._evaluated = (self._qpos.tobytes(), self._qvel.tobytes())
+        self._law.remember_state()
 
     def _load_command(self, cmd: MotorCommand) -> None:
         """Validate ``cmd`` (as :meth:`MotorCommand.validate`) and hand it to the motor law for

@@ -2,7 +2,7 @@
 //! values out, an `InputError` naming the field on a wrong shape.
 
 use nalgebra::Vector3;
-use numpy::{AllowTypeChange, PyArrayLike1, PyArrayLike2};
+use numpy::{AllowTypeChange, PyArray1, PyArrayLike1, PyArrayLike2, PyArrayMethods};
 use pyo3::prelude::*;
 
 use super::input_err;
@@ -22,6 +22,27 @@ pub(crate) fn fixed<const N: usize>(field: &str, a: &Array1<'_>) -> PyResult<[f6
         )));
     }
     Ok(std::array::from_fn(|i| v[i]))
+}
+
+/// Copies an aligned, contiguous float64 (N,) numpy array, the per-tick case, without
+/// rust-numpy's borrow tracking (a process-wide hash map updated on every borrow and release);
+/// `None` for anything else (another type, dtype or length, a strided or unaligned view).
+pub(crate) fn copy_f64<const N: usize>(obj: &Bound<'_, PyAny>) -> Option<[f64; N]> {
+    let arr = obj.cast::<PyArray1<f64>>().ok()?;
+    // SAFETY: the values are copied at once with the GIL held, and no code of this crate keeps
+    // a Rust view of an array a caller passes in beyond the call that received it, so no
+    // mutable Rust view of this array exists during the copy.
+    let s = unsafe { arr.as_slice() }.ok()?;
+    <[f64; N]>::try_from(s).ok()
+}
+
+/// [`fixed`] of any object: the fast copy of a float64 array, else the general conversion
+/// (ints, lists, other dtypes), naming `field` on a wrong length.
+pub(crate) fn fixed_any<const N: usize>(field: &str, obj: &Bound<'_, PyAny>) -> PyResult<[f64; N]> {
+    match copy_f64::<N>(obj) {
+        Some(v) => Ok(v),
+        None => fixed::<N>(field, &obj.extract::<Array1<'_>>()?),
+    }
 }
 
 /// A (4, 3) array as one vector per leg (FR, FL, RR, RL).

@@ -4,9 +4,9 @@
 use nalgebra::Vector3;
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyTuple};
+use pyo3::types::{PyAny, PyDict, PyTuple};
 
-use super::arrays::{fixed, Array1};
+use super::arrays::{fixed, fixed_any, Array1};
 use super::config::{build_from_py, config_to_py};
 use super::estimate::PyEstimate;
 use super::status::PyStatus;
@@ -110,24 +110,24 @@ fn sensors_from_arrays(a: [&Array1<'_>; 6]) -> PyResult<SensorInput> {
 /// `proprio_safe.LowState` (the wrapper then converts nothing per tick).
 #[derive(FromPyObject)]
 struct LowStateArg<'py> {
-    quaternion: Array1<'py>,
-    gyroscope: Array1<'py>,
-    accelerometer: Array1<'py>,
-    q: Array1<'py>,
-    dq: Array1<'py>,
-    foot_force: Array1<'py>,
+    quaternion: Bound<'py, PyAny>,
+    gyroscope: Bound<'py, PyAny>,
+    accelerometer: Bound<'py, PyAny>,
+    q: Bound<'py, PyAny>,
+    dq: Bound<'py, PyAny>,
+    foot_force: Bound<'py, PyAny>,
 }
 
 impl LowStateArg<'_> {
     fn to_core(&self) -> PyResult<SensorInput> {
-        sensors_from_arrays([
-            &self.quaternion,
-            &self.gyroscope,
-            &self.accelerometer,
-            &self.q,
-            &self.dq,
-            &self.foot_force,
-        ])
+        Ok(SensorInput {
+            quaternion: fixed_any::<4>("low_state.quaternion", &self.quaternion)?,
+            gyroscope: fixed_any::<3>("low_state.gyroscope", &self.gyroscope)?,
+            accelerometer: fixed_any::<3>("low_state.accelerometer", &self.accelerometer)?,
+            q: fixed_any::<12>("low_state.q", &self.q)?,
+            dq: fixed_any::<12>("low_state.dq", &self.dq)?,
+            foot_force: fixed_any::<4>("low_state.foot_force", &self.foot_force)?,
+        })
     }
 }
 

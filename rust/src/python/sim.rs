@@ -9,7 +9,7 @@ use numpy::{
 use pyo3::prelude::*;
 use pyo3::types::PyAny;
 
-use super::arrays::{fixed, Array1};
+use super::arrays::{copy_f64, fixed, Array1};
 use super::{input_err, to_py_err};
 use crate::sim_kernels::{
     roll_pitch, ContactClassifier, GeomClass, MotorCommandRows, ReadingModel, NOISY_SIZE,
@@ -36,20 +36,13 @@ fn indices12(field: &str, v: &[i64]) -> PyResult<[usize; NUM_MOTORS]> {
 
 /// Copies a float64 (12,) array into `out`; false for anything else (another dtype or shape).
 fn read12(a: &Bound<'_, PyAny>, out: &mut [f64; NUM_MOTORS]) -> bool {
-    let Ok(arr) = a.cast::<PyArray1<f64>>() else {
-        return false;
-    };
-    let Ok(view) = arr.try_readonly() else {
-        return false;
-    };
-    let v = view.as_array();
-    if v.len() != NUM_MOTORS {
-        return false;
+    match copy_f64::<NUM_MOTORS>(a) {
+        Some(v) => {
+            *out = v;
+            true
+        }
+        None => false,
     }
-    for (o, x) in out.iter_mut().zip(v.iter()) {
-        *o = *x;
-    }
-    true
 }
 
 /// Whether `mode` is a uint8 (12,) array with every motor in servo mode.
@@ -57,11 +50,40 @@ fn all_servo(mode: &Bound<'_, PyAny>) -> bool {
     let Ok(arr) = mode.cast::<PyArray1<u8>>() else {
         return false;
     };
-    let Ok(view) = arr.try_readonly() else {
+    // SAFETY: as in `arrays::copy_f64`: read at once with the GIL held, no Rust view kept.
+    let Ok(v) = (unsafe { arr.as_slice() }) else {
         return false;
     };
-    let v = view.as_array();
     v.len() == NUM_MOTORS && v.iter().all(|m| *m == MODE_SERVO)
+}
+
+/// MuJoCo's `qpos`, `qvel` and `ctrl` (MjData keeps its buffers for its lifetime), bound once so
+/// that a substep converts no argument, and the state `mj_forward` last evaluated.
+struct BoundState {
+    qpos: Py<PyArray1<f64>>,
+    qvel: Py<PyArray1<f64>>,
+    ctrl: Py<PyArray1<f64>>,
+    /// qpos then qvel as `mj_forward` last evaluated them (empty: unknown).
+    evaluated: Vec<f64>,
+}
+
+/// A bound MuJoCo array as a slice.
+fn mj_slice<'a>(field: &str, a: &'a Bound<'_, PyArray1<f64>>) -> PyResult<&'a [f64]> {
+    // SAFETY: MuJoCo writes these buffers only inside an mj_* call, which needs the GIL this
+    // call holds; the slice lives only within this call and no mutable view of the same array
+    // exists meanwhile (`ctrl` is the only one taken mutably, and it is another buffer).
+    unsafe { a.as_slice() }
+        .map_err(|_| input_err(format!("{field}: not an aligned contiguous float64 array")))
+}
+
+/// The value at `i` of a MuJoCo array, naming the array if the model's index lies outside it.
+fn at_slice(field: &str, a: &[f64], i: usize) -> PyResult<f64> {
+    a.get(i).copied().ok_or_else(|| {
+        input_err(format!(
+            "{field}: index {i} outside the array of {} values",
+            a.len()
+        ))
+    })
 }
 
 /// The value at `i` of a MuJoCo array, naming the array if the model's index lies outside it.
@@ -82,6 +104,7 @@ pub(crate) struct PyMotorLaw {
     qpos_adr: [usize; NUM_MOTORS],
     dof_adr: [usize; NUM_MOTORS],
     actuator: [usize; NUM_MOTORS],
+    bound: Option<BoundState>,
 }
 
 #[pymethods]
@@ -108,7 +131,92 @@ impl PyMotorLaw {
             qpos_adr: indices12("qpos_adr", &qpos_adr)?,
             dof_adr: indices12("dof_adr", &dof_adr)?,
             actuator: indices12("actuator", &actuator)?,
+            bound: None,
         })
+    }
+
+    /// Binds MuJoCo's `qpos`, `qvel` and `ctrl` (distinct, contiguous float64 arrays that keep
+    /// their buffers) for :meth:`apply_bound` and the evaluated-state memory.
+    fn bind(
+        &mut self,
+        qpos: Bound<'_, PyArray1<f64>>,
+        qvel: Bound<'_, PyArray1<f64>>,
+        ctrl: Bound<'_, PyArray1<f64>>,
+    ) -> PyResult<()> {
+        let (np, nv) = (
+            mj_slice("qpos", &qpos)?.len(),
+            mj_slice("qvel", &qvel)?.len(),
+        );
+        mj_slice("ctrl", &ctrl)?;
+        if ctrl.is(&qpos)
+            || ctrl.is(&qvel)
+            || ctrl.data() == qpos.data()
+            || ctrl.data() == qvel.data()
+        {
+            return Err(input_err(
+                "ctrl: the same buffer as qpos or qvel".to_string(),
+            ));
+        }
+        self.bound = Some(BoundState {
+            qpos: qpos.unbind(),
+            qvel: qvel.unbind(),
+            ctrl: ctrl.unbind(),
+            evaluated: Vec::with_capacity(np + nv),
+        });
+        Ok(())
+    }
+
+    /// :meth:`apply` on the bound arrays.
+    fn apply_bound(&self, py: Python<'_>) -> PyResult<()> {
+        let b = self.bound_state()?;
+        let (qpos, qvel, ctrl) = (b.qpos.bind(py), b.qvel.bind(py), b.ctrl.bind(py));
+        let (qpos, qvel) = (mj_slice("qpos", qpos)?, mj_slice("qvel", qvel)?);
+        // SAFETY: as in `mj_slice`; `bind` checked that ctrl is neither qpos's nor qvel's buffer.
+        let ctrl = unsafe { ctrl.as_slice_mut() }
+            .map_err(|_| input_err("ctrl: not an aligned contiguous float64 array".to_string()))?;
+        for i in 0..NUM_MOTORS {
+            let q = at_slice("qpos", qpos, self.qpos_adr[i])?;
+            let dq = at_slice("qvel", qvel, self.dof_adr[i])?;
+            let n = ctrl.len();
+            let out = ctrl.get_mut(self.actuator[i]).ok_or_else(|| {
+                input_err(format!(
+                    "ctrl: index {} outside the array of {n} values",
+                    self.actuator[i]
+                ))
+            })?;
+            *out = self.rows.torque(i, q, dq, self.limit[i]);
+        }
+        Ok(())
+    }
+
+    /// Remembers the bound qpos and qvel as the state `mj_forward` has just evaluated.
+    fn remember_state(&mut self, py: Python<'_>) -> PyResult<()> {
+        let b = self.bound.as_mut().ok_or_else(not_bound)?;
+        let (qpos, qvel) = (b.qpos.bind(py), b.qvel.bind(py));
+        b.evaluated.clear();
+        b.evaluated.extend_from_slice(mj_slice("qpos", qpos)?);
+        b.evaluated.extend_from_slice(mj_slice("qvel", qvel)?);
+        Ok(())
+    }
+
+    /// Forgets the remembered state (after a reset of a diverged state).
+    fn forget_state(&mut self) -> PyResult<()> {
+        self.bound.as_mut().ok_or_else(not_bound)?.evaluated.clear();
+        Ok(())
+    }
+
+    /// Whether the bound qpos and qvel are, bit for bit, the remembered state.
+    fn state_unchanged(&self, py: Python<'_>) -> PyResult<bool> {
+        let b = self.bound_state()?;
+        let (qpos, qvel) = (
+            mj_slice("qpos", b.qpos.bind(py))?,
+            mj_slice("qvel", b.qvel.bind(py))?,
+        );
+        let same = |a: &[f64], e: &[f64]| a.iter().zip(e).all(|(x, y)| x.to_bits() == y.to_bits());
+        let e = &b.evaluated;
+        Ok(e.len() == qpos.len() + qvel.len()
+            && same(qpos, &e[..qpos.len()])
+            && same(qvel, &e[qpos.len()..]))
     }
 
     /// Takes a command whose float fields are float64 (12,) arrays, all finite with gains
@@ -192,6 +300,16 @@ impl PyMotorLaw {
         }
         Ok(())
     }
+}
+
+impl PyMotorLaw {
+    fn bound_state(&self) -> PyResult<&BoundState> {
+        self.bound.as_ref().ok_or_else(not_bound)
+    }
+}
+
+fn not_bound() -> PyErr {
+    input_err("MotorLaw: no arrays bound (call bind(qpos, qvel, ctrl) first)".to_string())
 }
 
 /// The sensor model's deterministic part: noise scaling, IMU biases, foot-force scale and
