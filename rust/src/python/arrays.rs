@@ -36,6 +36,27 @@ pub(crate) fn copy_f64<const N: usize>(obj: &Bound<'_, PyAny>) -> Option<[f64; N
     <[f64; N]>::try_from(s).ok()
 }
 
+/// Runs `f` on the values of `obj`: in place for an aligned, contiguous float64 1-D numpy array
+/// (no copy, no borrow tracking), else on the general conversion (ints, lists, other dtypes).
+pub(crate) fn with_f64<R>(
+    obj: &Bound<'_, PyAny>,
+    f: impl FnOnce(&[f64]) -> PyResult<R>,
+) -> PyResult<R> {
+    if let Ok(arr) = obj.cast::<PyArray1<f64>>() {
+        // SAFETY: as in `copy_f64`; `f` only reads the values, with the GIL held, and runs no
+        // Python code that could write the array meanwhile.
+        if let Ok(s) = unsafe { arr.as_slice() } {
+            return f(s);
+        }
+    }
+    let a: Array1<'_> = obj.extract()?;
+    let v = a.as_array();
+    match v.as_slice() {
+        Some(s) => f(s),
+        None => f(&v.to_vec()),
+    }
+}
+
 /// [`fixed`] of any object: the fast copy of a float64 array, else the general conversion
 /// (ints, lists, other dtypes), naming `field` on a wrong length.
 pub(crate) fn fixed_any<const N: usize>(field: &str, obj: &Bound<'_, PyAny>) -> PyResult<[f64; N]> {

@@ -9,7 +9,7 @@ use numpy::{
 use pyo3::prelude::*;
 use pyo3::types::PyAny;
 
-use super::arrays::{copy_f64, fixed, Array1};
+use super::arrays::{copy_f64, fixed, with_f64, Array1};
 use super::{input_err, to_py_err};
 use crate::sim_kernels::{
     roll_pitch, ContactClassifier, GeomClass, MotorCommandRows, ReadingModel, NOISY_SIZE,
@@ -355,25 +355,25 @@ impl PySensorReadings {
     fn fill<'py>(
         &mut self,
         py: Python<'py>,
-        raw: Array1<'py>,
-        applied_tau: Array1<'py>,
-        normal: PyReadonlyArray1<'py, f64>,
+        raw: &Bound<'py, PyAny>,
+        applied_tau: &Bound<'py, PyAny>,
+        normal: &Bound<'py, PyAny>,
         offset: usize,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        copy_into("raw", raw.as_array(), &mut self.raw)?;
-        copy_into("applied_tau", applied_tau.as_array(), &mut self.tau)?;
-        let normal = normal.as_array();
-        let block = offset
-            .checked_add(NOISY_SIZE)
-            .filter(|end| *end <= normal.len())
-            .map(|end| normal.slice(numpy::ndarray::s![offset..end]))
-            .ok_or_else(|| {
-                input_err(format!(
-                    "normal: {} values, expected {NOISY_SIZE} from offset {offset}",
-                    normal.len()
-                ))
-            })?;
-        copy_into("normal", block, &mut self.normal)?;
+        with_f64(raw, |v| copy_into("raw", v, &mut self.raw))?;
+        with_f64(applied_tau, |v| copy_into("applied_tau", v, &mut self.tau))?;
+        with_f64(normal, |v| {
+            let block = offset
+                .checked_add(NOISY_SIZE)
+                .and_then(|end| v.get(offset..end))
+                .ok_or_else(|| {
+                    input_err(format!(
+                        "normal: {} values, expected {NOISY_SIZE} from offset {offset}",
+                        v.len()
+                    ))
+                })?;
+            copy_into("normal", block, &mut self.normal)
+        })?;
         let mut out = [0.0; READING_SIZE];
         self.model
             .fill(&self.raw, &self.tau, &self.normal, &mut out);
@@ -381,7 +381,7 @@ impl PySensorReadings {
     }
 }
 
-fn copy_into(field: &str, v: numpy::ndarray::ArrayView1<'_, f64>, out: &mut [f64]) -> PyResult<()> {
+fn copy_into(field: &str, v: &[f64], out: &mut [f64]) -> PyResult<()> {
     if v.len() != out.len() {
         return Err(input_err(format!(
             "{field}: got {} values, expected {}",
@@ -389,9 +389,7 @@ fn copy_into(field: &str, v: numpy::ndarray::ArrayView1<'_, f64>, out: &mut [f64
             out.len()
         )));
     }
-    for (o, x) in out.iter_mut().zip(v.iter()) {
-        *o = *x;
-    }
+    out.copy_from_slice(v);
     Ok(())
 }
 
