@@ -77,3 +77,19 @@ def test_a_refused_input_leaves_the_controller_working_and_outputs_bounded(stand
         state = sim.step(motor)
     assert not sim.fell()
     assert sim.truth().base_pos[0] > 0.5
+
+
+def test_lowstate_fields_as_lists_or_strided_views_give_the_same_commands(standing):
+    import dataclasses
+
+    sim, state, controller = standing
+    other = Controller(ControllerConfig())
+    other.reset(state, position=sim.truth().base_pos)
+    for tick in range(20):
+        motor = controller.step(state, Command(vx=0.3))
+        as_lists = dataclasses.replace(state, q=state.q.tolist(), foot_force=list(state.foot_force))
+        strided = dataclasses.replace(state, gyroscope=np.repeat(state.gyroscope, 2)[::2])
+        same = other.step(strided if tick % 2 else as_lists, Command(vx=0.3))
+        for name in ("tau", "q", "dq", "kp", "kd"):
+            np.testing.assert_array_equal(getattr(same, name), getattr(motor, name))
+        state = sim.step(motor)
