@@ -83,7 +83,11 @@ class _TimedMujoco:
         return call
 
     def __getattr__(self, name: str) -> Any:
-        return getattr(mujoco, name)
+        # kept on first use: the adapter's untimed per-tick calls (mj_checkPos, ...) then cost
+        # what they cost without the bench
+        value = getattr(mujoco, name)
+        setattr(self, name, value)
+        return value
 
 
 def _timed_controller(clock: _Clock) -> type:

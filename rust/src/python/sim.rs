@@ -3,7 +3,7 @@
 //! are read and written in place, without a copy.
 
 use numpy::{
-    PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1,
+    PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1,
     PyUntypedArrayMethods,
 };
 use pyo3::prelude::*;
@@ -465,28 +465,35 @@ impl PyContactClassifier {
     /// trunk's roll or pitch (from the quaternion in `qpos`) exceeds `tilt_limit` rad.
     fn contact_or_tilt_fall(
         &self,
-        contact_geom: PyReadonlyArray2<'_, i32>,
-        qpos: PyReadonlyArray1<'_, f64>,
+        contact_geom: Bound<'_, PyArray2<i32>>,
+        qpos: &Bound<'_, PyAny>,
         tilt_limit: f64,
     ) -> PyResult<bool> {
-        let geom = contact_geom.as_array();
+        // SAFETY: MuJoCo's contact array (a strided view into its contact structs) is written
+        // only inside mj_* calls, which need the GIL this call holds; the view is dropped
+        // before returning, and this crate never holds a mutable view of it.
+        let geom = unsafe { contact_geom.as_array() };
         if geom.ncols() != 2 && geom.nrows() > 0 {
             return Err(input_err(format!(
                 "contact_geom: shape {:?}, expected (ncon, 2)",
-                contact_geom.shape()
+                geom.shape()
             )));
         }
         if self.inner.any_fall_contact(pairs(&geom)) {
             return Ok(true);
         }
-        let qpos = qpos.as_array();
         let b = self.base_qpos_adr + 3;
-        let quat = [
-            at("qpos", &qpos, b)?,
-            at("qpos", &qpos, b + 1)?,
-            at("qpos", &qpos, b + 2)?,
-            at("qpos", &qpos, b + 3)?,
-        ];
+        let quat = with_f64(qpos, |q| {
+            q.get(b..b + 4)
+                .map(|v| [v[0], v[1], v[2], v[3]])
+                .ok_or_else(|| {
+                    input_err(format!(
+                        "qpos: index {} outside the array of {} values",
+                        b + 3,
+                        q.len()
+                    ))
+                })
+        })?;
         let (roll, pitch) = roll_pitch(quat);
         Ok(roll.abs() > tilt_limit || pitch.abs() > tilt_limit)
     }
