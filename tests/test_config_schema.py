@@ -7,6 +7,7 @@ import dataclasses
 import json
 import math
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -234,8 +235,11 @@ def test_a_non_finite_sensor_reading_is_an_input_error_naming_the_index():
     c.reset([1.0, 0.0, 0.0, 0.0], q, [0.0, 0.0, 0.3])
     bad = q.copy()
     bad[5] = math.nan
+    state = SimpleNamespace(quaternion=[1, 0, 0, 0], gyroscope=np.zeros(3),
+                            accelerometer=[0, 0, 9.81], q=bad, dq=np.zeros(12),
+                            foot_force=np.zeros(4))  # the core reads the fields by attribute
     with pytest.raises(errors.InputError, match=r"low_state\.q\[5\]: value NaN"):
-        c.step([1, 0, 0, 0], np.zeros(3), [0, 0, 9.81], bad, np.zeros(12), np.zeros(4), Command())
+        c.step(state, Command())
 
 
 def test_wrong_kinds_are_config_errors_naming_the_key():
