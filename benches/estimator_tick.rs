@@ -13,7 +13,7 @@ use std::time::Instant;
 use nalgebra::{Vector2, Vector3};
 use proprio_safe::estimator::synthetic::{SyntheticWalk, WalkConfig};
 use proprio_safe::estimator::{EstimatorConfig, EstimatorInput, EstimatorMode, StateEstimator};
-use proprio_safe::terrain::hazard::{HazardMeasure, HazardPolicy};
+use proprio_safe::terrain::hazard::HazardPolicy;
 use proprio_safe::terrain::{
     find_hazard, find_hazard_with_drops, plane_fit, DropLayer, HazardConfig, MapConfig, MapMethod,
     TerrainConfig, TerrainEstimator, TerrainMap,
@@ -174,11 +174,7 @@ fn bench_plane_and_hazard() -> [Stats; 4] {
     // The measured preset's search: step-local measure (every known corridor cell looks back
     // over its window) and a drop layer holding one miss's strip beside the path, which the
     // scan reads for every cell.
-    let policy = HazardPolicy {
-        search: hcfg,
-        min_setback: 0.3,
-        measure: HazardMeasure::StepLocal,
-    };
+    let policy = HazardPolicy::measured(hcfg, 0.4);
     let mut drops = DropLayer::new(est.map());
     let side = base + Vector2::new(0.0, 0.6);
     drops.mark_ahead(

@@ -10,7 +10,7 @@ use crate::mpc::MpcConfig;
 use crate::robot::home_composite;
 use crate::swing::clearance::ClearanceParams;
 use crate::swing::{RaibertParams, DEFAULT_APEX_HEIGHT_M};
-use crate::terrain::hazard::{HazardMeasure, HazardPolicy};
+use crate::terrain::hazard::HazardPolicy;
 use crate::terrain::HazardConfig;
 
 use super::disturbance::DisturbanceConfig;
@@ -41,8 +41,9 @@ pub enum SafetyPreset {
     /// Table I as configured (`hazard.h_thr`, the paper's 0.5 m by default) with the paper's
     /// support-plane measure: reproduces the paper's experiment.
     Paper,
-    /// The default: the threshold of this controller's measured step capability
-    /// ([`crate::terrain::hazard::MEASURED_H_THR_M`]) on the step-local height measure
+    /// The default: the thresholds of this controller's measured step capability (up:
+    /// [`crate::terrain::hazard::MEASURED_H_THR_M`]; down: by the commanded speed,
+    /// [`crate::terrain::hazard::measured_step_down_thr`]) on the step-local height measure
     /// ([`crate::terrain::hazard::HazardMeasure::StepLocal`]: slopes and stairs the robot
     /// walks are not hazards) and a boundary at least the feet's reach
     /// ([`crate::terrain::drops::DROP_SETBACK_M`]) before a hazard, so that a low ledge (a
@@ -202,21 +203,14 @@ fn positive(field: &'static str, value: f64, max: f64) -> Result<()> {
 }
 
 impl ControllerConfig {
-    /// The hazard search in force: Table I as configured with the paper's support-plane
-    /// measure and theta_thr setback alone (`Paper`), or the measured capability's threshold on
-    /// the step-local measure with at least the feet's reach as setback (`Measured`,
-    /// docs/step_capability.md).
-    pub fn hazard_in_force(&self) -> HazardPolicy {
+    /// The hazard search in force at the commanded speed `speed` (m/s): Table I as configured
+    /// with the paper's support-plane measure and theta_thr setback alone (`Paper`), or the
+    /// measured capability's thresholds on the step-local measure with at least the feet's reach
+    /// as setback (`Measured`, docs/step_capability.md).
+    pub fn hazard_in_force(&self, speed: f64) -> HazardPolicy {
         match self.safety_preset {
             SafetyPreset::Paper => HazardPolicy::paper(self.hazard),
-            SafetyPreset::Measured => HazardPolicy {
-                search: HazardConfig {
-                    h_thr: crate::terrain::hazard::MEASURED_H_THR_M,
-                    ..self.hazard
-                },
-                min_setback: crate::terrain::drops::DROP_SETBACK_M,
-                measure: HazardMeasure::StepLocal,
-            },
+            SafetyPreset::Measured => HazardPolicy::measured(self.hazard, speed),
         }
     }
 

@@ -29,7 +29,7 @@ use crate::robot::{leg_gravity_compensation, Leg, NUM_LEGS, TORQUE_LIMITS};
 use crate::swing::cleared::ClearedSwings;
 use crate::swing::touchdown::{early_step, mark_step, TouchEvidence};
 use crate::swing::{BaseMotion, FootholdPlanner, SwingTrajectory};
-use crate::terrain::drops::{missed_ground, FootEvidence};
+use crate::terrain::drops::{lowest_known_near, missed_ground, FootEvidence};
 use crate::terrain::{find_hazard_with_drops, DropLayer};
 
 pub use config::{ControllerConfig, GaitTable, MpcExecution, StateSource};
@@ -402,12 +402,11 @@ impl Controller {
                 .estimator
                 .contact
                 .force_probability(sensors.foot_force[i]);
-            // Expected ground: the plane, or the map's known height under the foot where that
-            // is lower (a step down mapped from below is walked down, not taken for a drop).
+            // Expected ground: the plane, or the map's lowest known height near the foot where
+            // that is lower (a step down mapped from below is walked down, not taken for a drop).
             let plane_z = base.plane.height_at(foot.x, foot.y);
-            let lower = map
-                .height_at(foot.x, foot.y)
-                .map_or(0.0, |z| (plane_z - z).max(0.0));
+            let lower =
+                lowest_known_near(map, foot.x, foot.y).map_or(0.0, |z| (plane_z - z).max(0.0));
             let evidence = FootEvidence {
                 stance_time_s: self.stance_ticks[i] as f64 * self.cfg.dt,
                 sole_distance_m: base.plane.signed_distance(&foot) - r
@@ -659,7 +658,7 @@ impl Controller {
         } else {
             self.cfg.hazard.l_min
         };
-        let policy = self.cfg.hazard_in_force();
+        let policy = self.cfg.hazard_in_force(v_des.norm());
         let found = find_hazard_with_drops(
             self.proprio.estimator().map(),
             Some(&self.drops),

@@ -4,7 +4,8 @@
 //! see a sheer edge the robot walks towards on ground it is exploring. A foot that should have
 //! landed tells: a leg scheduled in stance for longer than [`MISS_AFTER_S`] whose foot sole is
 //! still more than [`MISS_DEPTH_M`] below the ground it expected (the support plane, or the
-//! map's lower known height under the foot: a mapped step down is not a miss) and whose force
+//! map's lowest known height near the foot, [`lowest_known_near`]: a mapped step down is not a
+//! miss) and whose force
 //! sensor reads less
 //! than half-contact (P_force < 0.5, eq. 6) has found no ground where the plane said it was.
 //! A foot that meets ground lower than the plane (a step down) is loaded and is not a miss.
@@ -28,8 +29,8 @@ use super::grid::{CellIndex, TerrainMap};
 /// (a trot swing is 0.17 s; touchdown jitter is a few ms, a late touchdown on a 5 cm lower
 /// step ~20 ms).
 pub const MISS_AFTER_S: f64 = 0.03;
-/// Depth of the foot sole below the expected ground (the support plane, or the map's known
-/// height under the foot where that is lower: a mapped step down) from which a foot without
+/// Depth of the foot sole below the expected ground (the support plane, or the map's lowest
+/// known height near the foot where that is lower: a mapped step down) from which a foot without
 /// force has missed, m (plane errors are a few mm; the swing overshoots by ~1 cm).
 pub const MISS_DEPTH_M: f64 = 0.03;
 /// Length marked ahead of the missing foot along the walking direction, m.
@@ -183,6 +184,31 @@ impl DropLayer {
     }
 }
 
+/// Radius around a stance foot within which a lower known cell makes lower ground expected, m:
+/// a ledge mapped from below is known only where the collection's feet trod, 0.15-0.45 m past
+/// its edge, so a foot stepping down just past the edge lands on unknown cells (taking it for a
+/// miss there marked drops on a walkable 0.1 m ledge and the recovery fell). Less than a stride
+/// (0.2 m at 0.6 m/s): lower ground known only farther away does not excuse a miss.
+pub const LOWER_GROUND_RADIUS_M: f64 = 0.2;
+
+/// The lowest known map height within [`LOWER_GROUND_RADIUS_M`] of (x, y) (m, world), `None`
+/// when no cell there is known. Allocation-free.
+pub fn lowest_known_near(map: &TerrainMap, x: f64, y: f64) -> Option<f64> {
+    let r = LOWER_GROUND_RADIUS_M;
+    let rect = map.index_rect(x - r, y - r, x + r, y + r)?;
+    let mut lowest: Option<f64> = None;
+    for idx in rect.iter() {
+        let (cx, cy) = map.centre_of(idx);
+        if (cx - x).hypot(cy - y) > r {
+            continue;
+        }
+        if let Some(c) = map.get(idx).filter(|c| c.known) {
+            lowest = Some(lowest.map_or(c.height, |z| z.min(c.height)));
+        }
+    }
+    lowest
+}
+
 /// One leg's evidence for [`missed_ground`].
 #[derive(Debug, Clone, Copy)]
 pub struct FootEvidence {
@@ -228,6 +254,23 @@ mod tests {
         assert_eq!(out.iter().filter(|&&v| v).count(), n - 1);
         drops.clear();
         assert!(!drops.is_drop_at(&map, 1.2, 0.0));
+    }
+
+    #[test]
+    fn lower_ground_is_expected_from_known_cells_near_the_foot_only() {
+        let mut map = TerrainMap::new(&MapConfig::default()).unwrap();
+        assert_eq!(lowest_known_near(&map, 1.0, 0.0), None);
+        // Plateau at 0.1 up to x = 1.0, lower ground known from 1.15 m on (mapped from below).
+        for idx in map.index_rect(0.0, -0.5, 1.0, 0.5).unwrap().iter() {
+            map.set(idx, 0.1, 1.0);
+        }
+        for idx in map.index_rect(1.15, -0.5, 1.6, 0.5).unwrap().iter() {
+            map.set(idx, 0.0, 1.0);
+        }
+        // A foot just past the edge, over unknown cells, sees the lower ground.
+        assert_eq!(lowest_known_near(&map, 1.05, 0.0), Some(0.0));
+        // Farther back on the plateau it does not.
+        assert_eq!(lowest_known_near(&map, 0.8, 0.0), Some(0.1));
     }
 
     #[test]

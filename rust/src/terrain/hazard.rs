@@ -61,15 +61,41 @@ pub struct HazardConfig {
     pub half_width: f64,
 }
 
-/// Hazard threshold of the `measured` safety preset, m, from this controller's measured step
-/// capability (docs/step_capability.md): above the largest ledge (0.10 m) it crossed both up and
-/// down at every trot speed from 0.3 to 1.0 m/s, below the lowest it failed at (0.15 m up, at
-/// every speed; 0.15 m down fails at 1.0 m/s). Table I's 0.5 m (the `paper` preset,
-/// [`HazardConfig::default`]) is above what a trotting Go1 can step down (0.2 m at 0.3 m/s).
-/// The map and odometry err by a few cm on a ledge's height (a 0.10 m ledge mapped from below
-/// measured 0.127 m in the cliff experiment, and was stopped at; at 0.14 m it was walked off
-/// and the robot fell, seed 3 at +30 deg).
+/// Step-up threshold of the `measured` safety preset, m, from this controller's measured step
+/// capability (docs/step_capability.md): above the largest step (0.10 m) it climbed at every
+/// trot speed from 0.3 to 1.0 m/s, below the lowest it failed at (0.15 m, at every speed).
+/// Table I's 0.5 m (the `paper` preset, [`HazardConfig::default`]) is far above it.
 pub const MEASURED_H_THR_M: f64 = 0.12;
+
+/// Measured step-down capability per trot speed (docs/step_capability.md, seeds 0-2 per cell):
+/// (speed m/s, largest ledge walked down in every seed m, smallest ledge failed in some seed m).
+pub const STEP_DOWN_CAPABILITY: [(f64, f64, f64); 4] = [
+    (0.3, 0.125, 0.15),
+    (0.4, 0.125, 0.15),
+    (0.6, 0.125, 0.15),
+    (1.0, 0.10, 0.125),
+];
+
+/// Step-down threshold of the `measured` preset at the commanded speed `speed` (m/s), m: midway
+/// between the largest ledge walked down and the smallest one failed at that speed
+/// ([`STEP_DOWN_CAPABILITY`], linear between its speeds, held beyond them): 0.1375 m up to
+/// 0.6 m/s, 0.1125 m at 1.0 m/s. Table I's 0.5 m is far above what a trotting Go1 can step
+/// down.
+pub fn measured_step_down_thr(speed: f64) -> f64 {
+    let mid = |(_, ok, fail): (f64, f64, f64)| 0.5 * (ok + fail);
+    let table = &STEP_DOWN_CAPABILITY;
+    if !(speed > table[0].0) {
+        return mid(table[0]);
+    }
+    for w in table.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        if speed <= b.0 {
+            let t = (speed - a.0) / (b.0 - a.0);
+            return mid(a) + t * (mid(b) - mid(a));
+        }
+    }
+    mid(table[table.len() - 1])
+}
 
 /// Horizontal window of the step-local measure, m: one cell short of a stair run (0.30 m), so
 /// that it spans at most one riser of a stair, and wide enough to bridge a strip of unknown
@@ -102,8 +128,11 @@ pub enum HazardMeasure {
 /// The hazard search in force (`ControllerConfig::hazard_in_force`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HazardPolicy {
-    /// Table I's parameters (h_thr possibly replaced by a preset's).
+    /// Table I's parameters (h_thr possibly replaced by a preset's; with the step-local
+    /// measure it is the threshold of a step up).
     pub search: HazardConfig,
+    /// Threshold of a step down (S below its reference), m; the paper's h_thr in both ways.
+    pub h_down: f64,
     /// Smallest distance from a mapped hazard S back to S', m (0 = the paper's theta_thr line).
     pub min_setback: f64,
     /// What height difference qualifies a cell.
@@ -115,8 +144,24 @@ impl HazardPolicy {
     pub fn paper(cfg: HazardConfig) -> Self {
         Self {
             search: cfg,
+            h_down: cfg.h_thr,
             min_setback: 0.0,
             measure: HazardMeasure::SupportPlane,
+        }
+    }
+
+    /// The `measured` preset's search for a commanded speed `speed` (m/s): `cfg` with
+    /// [`MEASURED_H_THR_M`] up and [`measured_step_down_thr`] down on the step-local measure,
+    /// S' at least [`DROP_SETBACK_M`] before S.
+    pub fn measured(cfg: HazardConfig, speed: f64) -> Self {
+        Self {
+            search: HazardConfig {
+                h_thr: MEASURED_H_THR_M,
+                ..cfg
+            },
+            h_down: measured_step_down_thr(speed),
+            min_setback: DROP_SETBACK_M,
+            measure: HazardMeasure::StepLocal,
         }
     }
 }
@@ -228,6 +273,7 @@ pub fn find_hazard_with_drops(
     let cfg = &policy.search;
     let min_setback = policy.min_setback;
     check_finite("hazard.l_near", l_near)?;
+    check_finite("hazard.h_down", policy.h_down)?;
     check_finite("hazard.min_setback", min_setback)?;
     if !(0.0..=cfg.l_max).contains(&l_near) {
         return Err(Error::OutOfRange {
@@ -266,8 +312,8 @@ pub fn find_hazard_with_drops(
     let Some(rect) = map.index_rect(lo.x, lo.y, hi.x, hi.y) else {
         return Ok(None);
     };
-    // (distance, S, is a drop cell)
-    let mut best: Option<(f64, Vector3<f64>, bool)> = None;
+    // (distance, S, is a drop cell, unknown run before S)
+    let mut best: Option<(f64, Vector3<f64>, bool, f64)> = None;
     for idx in rect.iter() {
         let drop = drops.and_then(|dl| dl.get(map, idx));
         let Some(height) = drop.or_else(|| map.get(idx).filter(|c| c.known).map(|c| c.height))
@@ -281,38 +327,50 @@ pub fn find_hazard_with_drops(
             continue;
         }
         let l = rel.norm();
-        let qualifies = match drop {
-            Some(_) => l <= cfg.l_max,
-            None => {
-                l >= l_near
-                    && l <= cfg.l_max
-                    && match policy.measure {
-                        HazardMeasure::SupportPlane => (pz - height).abs() > cfg.h_thr,
-                        // Without a known cell in the window (a ledge mapped from below: the
-                        // top near its edge is unknown until the feet get there) the jump is
-                        // taken against the support plane at S.
-                        HazardMeasure::StepLocal => {
-                            step_jump(map, cx, cy, height, -rel / l.max(1e-9))
-                                .unwrap_or_else(|| (height - plane.height_at(cx, cy)).abs())
-                                > cfg.h_thr
-                        }
+        if best.is_some_and(|(bl, ..)| l >= bl) {
+            continue;
+        }
+        // (qualifies, unknown run before S)
+        let (qualifies, gap) = match drop {
+            Some(_) => (l <= cfg.l_max, 0.0),
+            None if l < l_near || l > cfg.l_max => (false, 0.0),
+            None => match policy.measure {
+                HazardMeasure::SupportPlane => {
+                    (excess(height - pz, cfg.h_thr, policy.h_down) > 0.0, 0.0)
+                }
+                // Without a known cell in the window (a ledge mapped from below: the top near
+                // its edge is unknown until the feet get there) the jump is taken against the
+                // support plane at S, and the edge may lie anywhere in the window.
+                HazardMeasure::StepLocal => {
+                    let back = -rel / l.max(1e-9);
+                    match step_jump(map, cx, cy, height, back, cfg.h_thr, policy.h_down) {
+                        Some(j) => (j.excess > 0.0, j.gap),
+                        None => (
+                            excess(height - plane.height_at(cx, cy), cfg.h_thr, policy.h_down)
+                                > 0.0,
+                            STEP_WINDOW_M,
+                        ),
                     }
-            }
+                }
+            },
         };
-        if qualifies && best.is_none_or(|(bl, _, _)| l < bl) {
-            best = Some((l, Vector3::new(cx, cy, height), drop.is_some()));
+        if qualifies {
+            best = Some((l, Vector3::new(cx, cy, height), drop.is_some(), gap));
         }
     }
-    Ok(best.map(|(l, s, drop)| {
+    Ok(best.map(|(l, s, drop, gap)| {
         // A drop cell may lie beside the robot's own feet: its boundary is set back along the
         // command direction, not along the (then ill-defined) ray from P.
         let (u, setback) = if drop {
             (d, DROP_SETBACK_M)
         } else {
+            // The edge lies somewhere in the unknown run before S (a ledge mapped from below is
+            // known from where the feet trod, 0.15-0.45 m past its edge): the setback is
+            // counted from the run's near end.
             let dz = (s.z - plane.height_at(s.x, s.y)).abs();
             (
                 (s.xy() - base_xy) / l,
-                (dz / cfg.theta_thr.tan()).max(min_setback),
+                (dz / cfg.theta_thr.tan()).max(min_setback + gap),
             )
         };
         let sp = s.xy() - u * setback;
@@ -324,15 +382,39 @@ pub fn find_hazard_with_drops(
     }))
 }
 
-/// The step-local jump at the cell centre (x, y) of height `z`: the largest
-/// `|z - N_z| - tan(WALKABLE_SLOPE_DEG) dist` over the known cells N at one to
-/// [`STEP_WINDOW_M`] / resolution cells from it along the unit vector `back` (towards the
-/// robot), m; `None` with no such cell.
-fn step_jump(map: &TerrainMap, x: f64, y: f64, z: f64, back: Vector2<f64>) -> Option<f64> {
+/// How far a height difference `dz` = S_z - reference (m) exceeds its threshold: `up` for a
+/// step up (dz >= 0), `down` for a step down, m.
+fn excess(dz: f64, up: f64, down: f64) -> f64 {
+    dz.abs() - if dz >= 0.0 { up } else { down }
+}
+
+/// A step-local jump at S ([`step_jump`]).
+#[derive(Debug, Clone, Copy)]
+struct StepJump {
+    /// The largest jump over the window less its threshold, m (> 0: a hazard).
+    excess: f64,
+    /// Horizontal distance from S back to the nearest known cell before it, less a cell: the
+    /// unknown run in which the edge may lie, m.
+    gap: f64,
+}
+
+/// The step-local jump at the cell centre (x, y) of height `z`, against its threshold: the
+/// largest `|z - N_z| - tan(WALKABLE_SLOPE_DEG) dist - thr` (thr = `up` where S is above N,
+/// `down` where below) over the known cells N at one to [`STEP_WINDOW_M`] / resolution cells
+/// from it along the unit vector `back` (towards the robot), m; `None` with no such cell.
+fn step_jump(
+    map: &TerrainMap,
+    x: f64,
+    y: f64,
+    z: f64,
+    back: Vector2<f64>,
+    up: f64,
+    down: f64,
+) -> Option<StepJump> {
     let res = map.resolution();
     let slope = WALKABLE_SLOPE_DEG.to_radians().tan();
     let steps = (STEP_WINDOW_M / res).round().max(1.0) as usize;
-    let mut worst: Option<f64> = None;
+    let mut worst: Option<StepJump> = None;
     let mut last = None;
     for k in 1..=steps {
         let dist = k as f64 * res;
@@ -348,8 +430,17 @@ fn step_jump(map: &TerrainMap, x: f64, y: f64, z: f64, back: Vector2<f64>) -> Op
         if let Some(c) = map.get(idx).filter(|c| c.known) {
             let (cx, cy) = map.centre_of(idx);
             let run = (cx - x).hypot(cy - y);
-            let jump = (z - c.height).abs() - slope * run;
-            worst = Some(worst.map_or(jump, |w| w.max(jump)));
+            let jump = excess(z - c.height, up, down) - slope * run;
+            worst = Some(match worst {
+                None => StepJump {
+                    excess: jump,
+                    gap: (run - res).max(0.0),
+                },
+                Some(w) => StepJump {
+                    excess: w.excess.max(jump),
+                    ..w
+                },
+            });
         }
     }
     worst
@@ -497,11 +588,16 @@ mod tests {
     }
 
     fn step_local(m: &TerrainMap, base: (f64, f64), plane: &Plane) -> Option<Hazard> {
-        let policy = HazardPolicy {
-            search: HazardConfig::measured(),
-            min_setback: DROP_SETBACK_M,
-            measure: HazardMeasure::StepLocal,
-        };
+        step_local_at(m, base, plane, 0.4)
+    }
+
+    fn step_local_at(
+        m: &TerrainMap,
+        base: (f64, f64),
+        plane: &Plane,
+        speed: f64,
+    ) -> Option<Hazard> {
+        let policy = HazardPolicy::measured(HazardConfig::default(), speed);
         find_hazard_with_drops(
             m,
             None,
@@ -593,10 +689,48 @@ mod tests {
         for idx in below.index_rect(0.3, -1.0, 0.8, 1.0).unwrap().iter() {
             below.get_mut(idx).unwrap().known = false;
         }
-        assert!(step_local(&below, (0.0, 0.0), &Plane::flat(0.0)).is_some());
+        let h = step_local(&below, (0.0, 0.0), &Plane::flat(0.0)).expect("ledge from below");
+        // The edge may lie anywhere in the unknown window before S: S' is set back from its
+        // near end.
+        let setback = (h.s.xy() - h.s_prime.xy()).norm();
+        assert!(
+            (setback - DROP_SETBACK_M - STEP_WINDOW_M).abs() < 1e-9,
+            "{h:?}"
+        );
+        // A known cell next to S (the edge mapped from both sides): the drop setback alone.
+        let h = step_local(&m, (0.0, 0.0), &Plane::flat(0.0)).unwrap();
+        assert!(((h.s.xy() - h.s_prime.xy()).norm() - DROP_SETBACK_M).abs() < 1e-9);
         // A 0.10 m ledge is walked down: not a hazard.
         let low = cliff_map(0.05, 0.8, 0.1, 1.0);
         assert!(step_local(&low, (0.0, 0.0), &Plane::flat(0.0)).is_none());
+    }
+
+    #[test]
+    fn step_down_threshold_follows_the_measured_capability_by_speed() {
+        assert!((measured_step_down_thr(0.1) - 0.1375).abs() < 1e-12);
+        assert!((measured_step_down_thr(0.4) - 0.1375).abs() < 1e-12);
+        assert!((measured_step_down_thr(0.8) - 0.125).abs() < 1e-12);
+        assert!((measured_step_down_thr(1.0) - 0.1125).abs() < 1e-12);
+        assert!((measured_step_down_thr(2.0) - 0.1125).abs() < 1e-12);
+        assert!((measured_step_down_thr(f64::NAN) - 0.1375).abs() < 1e-12);
+    }
+
+    #[test]
+    fn step_local_thresholds_depend_on_the_direction_and_the_speed() {
+        // 0.13 m: walked down at 0.4 m/s (capability 0.125 m), not at 1.0 m/s (0.10 m) ...
+        let down = cliff_map(0.05, 0.8, 0.13, 1.0);
+        assert!(step_local_at(&down, (0.0, 0.0), &Plane::flat(0.0), 0.4).is_none());
+        assert!(step_local_at(&down, (0.0, 0.0), &Plane::flat(0.0), 1.0).is_some());
+        // ... and above the step-up capability (0.10 m) at any speed.
+        let up = cliff_map(0.05, 0.8, -0.13, 1.0);
+        assert!(step_local_at(&up, (0.0, 0.0), &Plane::flat(0.0), 0.4).is_some());
+        // The top unknown before the edge (mapped from below): against the plane, the same.
+        let mut below = cliff_map(0.05, 0.8, 0.13, 1.0);
+        for idx in below.index_rect(0.3, -1.0, 0.8, 1.0).unwrap().iter() {
+            below.get_mut(idx).unwrap().known = false;
+        }
+        assert!(step_local_at(&below, (0.0, 0.0), &Plane::flat(0.0), 0.4).is_none());
+        assert!(step_local_at(&below, (0.0, 0.0), &Plane::flat(0.0), 1.0).is_some());
     }
 
     #[test]
