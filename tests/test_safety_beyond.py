@@ -62,30 +62,38 @@ def test_the_measured_preset_is_the_default_and_the_paper_experiments_run_the_pa
     assert paper_config().replace(safety=ControllerConfig().safety) == ControllerConfig()
 
 
-def test_a_0_1_m_ledge_at_30_deg_is_approached_without_a_fall_and_a_stop_keeps_the_feet_back():
-    # Below the step-down capability, but mapped from below it measures 0.127 m, above h_thr:
-    # the robot stops (issue 12 asks it to walk down; docs/step_capability.md). Either way no
-    # fall, and a stop keeps the feet 5 cm from the edge.
+def test_a_0_1_m_ledge_mapped_from_below_is_walked_down_without_a_fall_at_30_deg():
+    # Below the step-down capability (0.125 m at 0.4 m/s); mapped from below it measures up to
+    # ~0.13 m, under the step-down threshold (0.1375 m). The feet stepping down just past the
+    # edge land on unknown cells near known lower ones: not a miss (it was, and the recovery
+    # fell).
     from proprio_safe.experiments.safety import run_cliff
 
     result = run_cliff(3, cbf=True, heading_deg=30.0, config=ControllerConfig(),
                        scene=cliff_scene(0.1))
     assert not result["fell"], result["cliff"]["fell_phase"]
     approach = result["cliff"]["approach"]
-    if approach["hazard_fraction"] > 0.0:
-        assert approach["min_foot_margin_front_m"] >= 0.05, approach
+    assert approach["hazard_fraction"] == 0.0, approach
+    assert approach["min_foot_margin_front_m"] < -0.1, approach  # the front feet stepped down
 
 
-def test_a_0_4_m_ledge_stops_the_robot_with_its_feet_5_cm_from_the_edge_at_minus_30_deg():
+@pytest.mark.parametrize("seed, height_m, heading_deg", [(0, 0.4, 30.0), (0, 0.3, 0.0)])
+def test_a_ledge_above_the_capability_stops_the_robot_with_its_feet_5_cm_from_both_edges(
+    seed, height_m, heading_deg
+):
+    # Mapped from below the lower ground is known from 0.15-0.45 m past the edges, the top
+    # near them not at all: S' is set back from the unknown run's near end. Before, the feet
+    # came within 3.8-4.2 cm of an edge in the walk towards the left edge in these two runs.
     from proprio_safe.experiments.safety import run_cliff
 
-    result = run_cliff(4, cbf=True, heading_deg=-30.0, config=ControllerConfig(),
-                       scene=cliff_scene(0.4))
+    result = run_cliff(seed, cbf=True, heading_deg=heading_deg, config=ControllerConfig(),
+                       scene=cliff_scene(height_m))
     assert not result["fell"], result["cliff"]["fell_phase"]
     approach, left = result["cliff"]["approach"], result["cliff"]["left"]
     assert approach["min_foot_margin_front_m"] >= 0.05, approach
     assert approach["final_speed_mps"] < 0.15, approach
     assert min(left["min_foot_margin_front_m"], left["min_foot_margin_left_m"]) >= 0.05, left
+    assert left["final_speed_mps"] < 0.15, left
 
 
 def test_unmapped_drop_and_ledge_scenes_have_their_edges_where_documented():
@@ -162,8 +170,8 @@ def test_a_1_0_m_cliff_runs_its_collection_route_and_the_paper_preset_stops_befo
 
 
 def test_the_measured_preset_stops_before_a_0_2_m_ledge_the_paper_preset_would_walk_off():
-    # 0.2 m is above the measured step capability (0.15 m down at 0.6 m/s, 0.10 m up) and far
-    # below Table I's 0.5 m.
+    # 0.2 m is above the measured step-down capability (0.125 m at 0.4 m/s) and far below
+    # Table I's 0.5 m.
     from proprio_safe.experiments.safety import run_cliff
 
     cfg = ControllerConfig()
