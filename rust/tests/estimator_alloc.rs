@@ -92,3 +92,45 @@ fn hazard_search_makes_no_allocation() {
     assert_eq!(info.count_total, 0, "{info:?}");
     assert!(found > 0);
 }
+
+#[test]
+fn measured_step_local_search_and_the_lower_ground_lookup_make_no_allocation() {
+    use proprio_safe::terrain::drops::lowest_known_near;
+    use proprio_safe::terrain::hazard::HazardPolicy;
+    use proprio_safe::terrain::{find_hazard_with_drops, DropLayer};
+
+    let (walk, inputs) = inputs(3000);
+    let mut est = StateEstimator::new(EstimatorConfig::default()).unwrap();
+    let (p, q, feet) = walk.reset_args();
+    est.reset(p, q, &feet).unwrap();
+    for input in &inputs {
+        est.step(input).unwrap();
+    }
+    let out = *est.output();
+    // Thresholds low enough that the 10 deg slope's cells qualify: the scan does real work.
+    let mut policy = HazardPolicy::measured(HazardConfig::default(), 0.4);
+    policy.search.h_thr = 0.0;
+    policy.h_down = 0.0;
+    let drops = DropLayer::new(est.map());
+    let base = Vector2::new(out.position.x - 1.0, out.position.y);
+    let (mut found, mut lower) = (0, 0);
+    let info = allocation_counter::measure(|| {
+        for k in 0..100 {
+            let dir = Vector2::new(1.0, 0.01 * k as f64);
+            let h = find_hazard_with_drops(
+                est.map(),
+                Some(&drops),
+                base,
+                dir,
+                &out.plane,
+                &policy,
+                0.0,
+            );
+            found += usize::from(h.unwrap().is_some());
+            let x = out.position.x - 0.01 * k as f64;
+            lower += usize::from(lowest_known_near(est.map(), x, out.position.y).is_some());
+        }
+    });
+    assert_eq!(info.count_total, 0, "{info:?}");
+    assert!(found > 0 && lower > 0, "{found} {lower}");
+}

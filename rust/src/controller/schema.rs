@@ -444,7 +444,7 @@ pub static FIELDS: &[FieldSpec] = &[
         "half-width of the hazard search corridor around the commanded direction",
         |c| c.hazard.half_width),
     choice!("safety.preset", SAFETY_PRESETS, [SafetyPreset::Paper, SafetyPreset::Measured],
-        "\"measured\" (default): the threshold of this controller's measured step capability on a step-local height measure (walkable slopes and stairs are not hazards) and a CBF boundary at least the feet's reach before a hazard, h_thr unused; \"paper\": the hazard threshold is h_thr against the support plane (Table I; reproduces the paper's experiment) (docs/step_capability.md)",
+        "\"measured\" (default): thresholds from this controller's measured step capability (step down by the commanded speed, step up) on a step-local height measure (walkable slopes and stairs are not hazards) and a CBF boundary at least the feet's reach before a hazard, h_thr unused; \"paper\": the hazard threshold is h_thr against the support plane (Table I; reproduces the paper's experiment) (docs/step_capability.md)",
         |c| c.safety_preset),
     // mpc: convex single-rigid-body MPC over ground reaction forces
     field!("mpc.horizon", Kind::Int, closed(1.0, MAX_HORIZON as f64), "-",

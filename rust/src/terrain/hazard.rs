@@ -17,12 +17,16 @@
 //! The `measured` preset replaces `|P_z - S_z| > h_thr` by a step-local measure
 //! ([`HazardMeasure::StepLocal`]): S qualifies when, against a known cell N up to
 //! [`STEP_WINDOW_M`] before it on the ray back towards P, the height difference is more than a
-//! walkable slope of [`WALKABLE_SLOPE_DEG`] explains by more than h_thr:
-//! `|S_z - N_z| - tan(WALKABLE_SLOPE_DEG) |S_xy - N_xy| > h_thr`. A ramp of up to 20 deg or stairs
-//! of 0.10 m rise never do, whatever the robot's own plane; a ledge does, where it is, whether
-//! the robot stands above it, below it or on a slope leading to it. With no known cell in the
-//! window (a ledge mapped from below: the top near its edge is unknown until the feet reach
-//! it) S is measured against the support plane at S.
+//! walkable slope of [`WALKABLE_SLOPE_DEG`] explains by more than the threshold of its
+//! direction: `|S_z - N_z| - tan(WALKABLE_SLOPE_DEG) |S_xy - N_xy| > h`, h = [`MEASURED_H_THR_M`]
+//! for a step up, [`measured_step_down_thr`] at the commanded speed for a step down (the
+//! measured capability, docs/step_capability.md). A ramp of up to 20 deg or stairs of 0.10 m
+//! rise never do, whatever the robot's own plane; a ledge does, where it is, whether the robot
+//! stands above it, below it or on a slope leading to it. With no known cell in the window (a
+//! ledge mapped from below: the top near its edge is unknown until the feet reach it) S is
+//! measured against the support plane at S. The edge lies somewhere in the unknown run before
+//! S, so the boundary is set back from that run's near end (at least
+//! [`HazardPolicy::min_setback`] before it).
 //!
 //! S' moves S towards the robot onto the support plane by the traversable-slope line of angle
 //! theta_thr (side view, drop below the plane; a step up is the mirror image):
@@ -416,6 +420,10 @@ fn step_jump(
     let steps = (STEP_WINDOW_M / res).round().max(1.0) as usize;
     let mut worst: Option<StepJump> = None;
     let mut last = None;
+    // Unknown cells passed so far: a slope is credited over known ground only (within the
+    // window a 20 deg ramp rises 0.09 m, under both thresholds, however much of it is
+    // unknown), so an unknown strip along an edge does not hide the edge's height.
+    let mut unknown = 0.0;
     for k in 1..=steps {
         let dist = k as f64 * res;
         let (nx, ny) = (x + back.x * dist, y + back.y * dist);
@@ -427,21 +435,23 @@ fn step_jump(
             continue;
         }
         last = Some(idx);
-        if let Some(c) = map.get(idx).filter(|c| c.known) {
-            let (cx, cy) = map.centre_of(idx);
-            let run = (cx - x).hypot(cy - y);
-            let jump = excess(z - c.height, up, down) - slope * run;
-            worst = Some(match worst {
-                None => StepJump {
-                    excess: jump,
-                    gap: (run - res).max(0.0),
-                },
-                Some(w) => StepJump {
-                    excess: w.excess.max(jump),
-                    ..w
-                },
-            });
-        }
+        let Some(c) = map.get(idx).filter(|c| c.known) else {
+            unknown += res;
+            continue;
+        };
+        let (cx, cy) = map.centre_of(idx);
+        let run = (cx - x).hypot(cy - y);
+        let jump = excess(z - c.height, up, down) - slope * (run - unknown).max(0.0);
+        worst = Some(match worst {
+            None => StepJump {
+                excess: jump,
+                gap: (run - res).max(0.0),
+            },
+            Some(w) => StepJump {
+                excess: w.excess.max(jump),
+                ..w
+            },
+        });
     }
     worst
 }
@@ -717,14 +727,16 @@ mod tests {
 
     #[test]
     fn step_local_thresholds_depend_on_the_direction_and_the_speed() {
-        // 0.13 m: walked down at 0.4 m/s (capability 0.125 m), not at 1.0 m/s (0.10 m) ...
-        let down = cliff_map(0.05, 0.8, 0.13, 1.0);
+        // 0.14 m (0.122 m less the slope credit over the 5 cm to the last upper cell): walked
+        // down at 0.4 m/s (threshold 0.1375 m), not at 1.0 m/s (0.1125 m) ...
+        let down = cliff_map(0.05, 0.8, 0.14, 1.0);
         assert!(step_local_at(&down, (0.0, 0.0), &Plane::flat(0.0), 0.4).is_none());
         assert!(step_local_at(&down, (0.0, 0.0), &Plane::flat(0.0), 1.0).is_some());
         // ... and above the step-up capability (0.10 m) at any speed.
-        let up = cliff_map(0.05, 0.8, -0.13, 1.0);
+        let up = cliff_map(0.05, 0.8, -0.14, 1.0);
         assert!(step_local_at(&up, (0.0, 0.0), &Plane::flat(0.0), 0.4).is_some());
-        // The top unknown before the edge (mapped from below): against the plane, the same.
+        // The top unknown before the edge (mapped from below): 0.13 m against the plane (no
+        // slope credit), the same.
         let mut below = cliff_map(0.05, 0.8, 0.13, 1.0);
         for idx in below.index_rect(0.3, -1.0, 0.8, 1.0).unwrap().iter() {
             below.get_mut(idx).unwrap().known = false;
