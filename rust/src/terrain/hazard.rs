@@ -88,7 +88,7 @@ pub const STEP_DOWN_CAPABILITY: [(f64, f64, f64); 4] = [
 pub fn measured_step_down_thr(speed: f64) -> f64 {
     let mid = |(_, ok, fail): (f64, f64, f64)| 0.5 * (ok + fail);
     let table = &STEP_DOWN_CAPABILITY;
-    if !(speed > table[0].0) {
+    if speed.is_nan() || speed <= table[0].0 {
         return mid(table[0]);
     }
     for w in table.windows(2) {
