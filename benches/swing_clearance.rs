@@ -1,9 +1,13 @@
 //! Benchmark: the swing clearance (rust/src/swing/clearance.rs).
-//! - one `clear_swing` call on three maps: flat ground (nominal swing kept), a 0.10 m step the
-//!   swing must be raised over (bisection), and a 0.5 m wall (the safe action);
-//! - the controller tick without an MPC solve (standing-robot readings, trot) with the default
-//!   clearance, with the widest one (0.1 m: the flat map enters every sweep) and with the check
-//!   off, run in interleaved blocks so that the machine's load affects all three alike.
+//! - one `clear_swing` call (margin 0.03 m, the stairs experiment's) on three maps: flat ground
+//!   (nominal swing kept), a 0.10 m step the swing must be raised over (bisection), and a 0.5 m
+//!   wall (the safe action);
+//! - one `off_edges` call on the 0.10 m step: a touchdown 2 cm past the nose (moved onto the
+//!   tread) and one on the middle of the tread (kept);
+//! - the controller tick without an MPC solve (standing-robot readings, trot) with the stairs
+//!   walks' clearance (0.03 m), with the widest one (0.1 m: the flat map enters every sweep) and
+//!   with the check off (the default), run in interleaved blocks so that the machine's load
+//!   affects all three alike.
 //!
 //! Prints a table and writes JSON (default target/bench/swing_clearance.json, or `--json PATH`).
 //! Options: `--calls K` (clear_swing calls per map, default 2000), `--ticks K` (counted ticks per
@@ -14,9 +18,10 @@ mod standing_robot;
 
 use std::time::Instant;
 
-use nalgebra::Vector3;
+use nalgebra::{Vector2, Vector3};
 use proprio_safe::controller::{Controller, ControllerConfig};
 use proprio_safe::swing::clearance::{clear_swing, ClearanceParams};
+use proprio_safe::swing::edges::off_edges;
 use proprio_safe::swing::{SwingTrajectory, DEFAULT_APEX_HEIGHT_M};
 use proprio_safe::terrain::{CellIndex, MapConfig, TerrainMap};
 
@@ -67,7 +72,8 @@ fn json_row(r: &Row) -> String {
 }
 
 fn bench_calls(calls: usize) -> Vec<Row> {
-    let params = ClearanceParams::default();
+    // The key's default (0) turns the check off: measure the margin the stairs walks use.
+    let params = ClearanceParams { margin_m: 0.03 };
     let cases: [(&'static str, TerrainMap, f64, f64); 3] = [
         ("clear_swing: flat (kept)", map_of(|_| 0.0), 0.0, 0.25),
         (
@@ -105,6 +111,25 @@ fn bench_calls(calls: usize) -> Vec<Row> {
             name,
             us,
             casts: casts as f64 / calls as f64,
+        });
+    }
+    let step = map_of(|x| if x < 0.1 { 0.0 } else { 0.10 });
+    for (name, x) in [
+        ("off_edges: on the nose (moved)", 0.12),
+        ("off_edges: mid-tread (kept)", 0.3),
+    ] {
+        let target = Vector3::new(x, 0.1, 0.12);
+        let mut us = Vec::with_capacity(calls);
+        for _ in 0..calls {
+            let t0 = Instant::now();
+            std::hint::black_box(off_edges(&step, target, &Vector2::x()));
+            us.push(t0.elapsed().as_secs_f64() * 1e6);
+        }
+        us.sort_by(f64::total_cmp);
+        rows.push(Row {
+            name,
+            us,
+            casts: 0.0,
         });
     }
     rows

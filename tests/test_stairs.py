@@ -1,5 +1,6 @@
 """Stairs, blind: a short flight of 0.10 m steps climbed up and down at 0.3 m/s on the
-controller's estimates (swing clearance over the map, steps found by early touchdowns).
+controller's estimates (swing clearance over the map, steps found by early touchdowns,
+footholds off the mapped edges), with the CBFs off, and the descent with the default safety.
 
 Each walk runs once per session (about 10 s simulated each) and is scored several ways."""
 
@@ -11,7 +12,13 @@ import numpy as np
 import pytest
 
 from proprio_safe.config import ControllerConfig
-from proprio_safe.experiments.stairs import APPROACH_M, run_stairs, stairs_scene, stairs_table
+from proprio_safe.experiments.stairs import (
+    APPROACH_M,
+    format_table,
+    run_stairs,
+    stairs_scene,
+    stairs_table,
+)
 
 #: Steps of the test flight (the acceptance runs in docs/stairs.md use 8).
 STEPS = 4
@@ -48,6 +55,15 @@ def test_swing_feet_rarely_strike_the_stairs(walks: dict[str, dict[str, Any]],
     assert r["scuffs"] <= 2 * STEPS, r
 
 
+def test_with_the_default_safety_the_unmapped_step_down_stops_the_robot_on_the_landing() -> None:
+    # Blind, the first step down is a ground the map never held: the foot misses it, the cells
+    # ahead become drops and the global CBF stops the trunk before the top nose (docs/stairs.md).
+    r = run_stairs("down", 0.10, SEED, steps=STEPS, cbf=True)
+    assert not r["fell"], r
+    assert r["ground_misses"] >= 1, r
+    assert r["final_position"][0] < APPROACH_M, r
+
+
 def test_the_stair_scene_is_parameterised_by_its_rise() -> None:
     for rise in (0.10, 0.15):
         up = stairs_scene(rise, "up", steps=STEPS)
@@ -68,6 +84,15 @@ def test_the_table_counts_falls_and_scuffs_per_rise_and_direction() -> None:
              "scuffs": s} for s in (1, 2, 3)]
     (row,) = stairs_table(runs)
     assert (row["fell"], row["reached"], row["max_scuffs"], row["seeds"]) == (1, 2, 3, [1, 2, 3])
+
+
+def test_the_experiment_table_names_each_row_and_check() -> None:
+    runs = [{"rise_m": 0.1, "direction": d, "seed": 1, "fell": d == "down", "reached": d == "up",
+             "scuffs": 2, "ground_misses": 3} for d in ("up", "down")]
+    text = format_table({"cbf": True, "table": stairs_table(runs), "acceptance": {
+        "no_fall_0.10": {"value": 1, "target": 0, "op": "==", "passed": False}}})
+    assert "CBFs on" in text and "no_fall_0.10: 1 (target == 0) FAILED" in text
+    assert [ln.split()[1] for ln in text.splitlines()[2:4]] == ["down", "up"]
 
 
 def test_the_clearance_margin_is_a_configuration_key() -> None:

@@ -6,10 +6,12 @@
 //! the sample expressed in the trunk frame so that a command never becomes NaN.
 //!
 //! Over mapped terrain the apex is raised where the swing would hit the map ([`clearance`]),
-//! and a foot that touches a step early writes it into the map ([`touchdown`]).
+//! a foot that touches a step early writes it into the map ([`touchdown`]), and a touchdown is
+//! kept off the mapped step edges ([`edges`]).
 
 pub mod clearance;
 pub mod cleared;
+pub mod edges;
 pub mod touchdown;
 
 use nalgebra::{Matrix3, Rotation3, Vector2, Vector3};

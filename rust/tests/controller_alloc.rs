@@ -4,7 +4,7 @@
 #[path = "../../benches/common/standing_robot.rs"]
 mod standing_robot;
 
-use nalgebra::Vector3;
+use nalgebra::{Vector2, Vector3};
 use proprio_safe::controller::{Controller, ControllerConfig, MpcExecution};
 use proprio_safe::swing::clearance::ClearanceParams;
 use proprio_safe::swing::cleared::ClearedSwings;
@@ -98,7 +98,7 @@ fn swing_clearance_over_a_step_and_its_map_write_do_not_allocate() {
             std::hint::black_box(traj.sample(k as f64 / 100.0, 0.2).unwrap());
         }
         let foot = Vector3::new(0.5, 0.1, 0.14);
-        std::hint::black_box(mark_step(&mut map, &foot, 0.12, 50.0));
+        std::hint::black_box(mark_step(&mut map, &foot, &Vector2::x(), 0.12, 50.0));
     });
     assert_eq!(info.count_total, 0);
     assert!(casts > 50, "only {casts} casts");

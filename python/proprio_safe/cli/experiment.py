@@ -5,9 +5,11 @@ long-walk and sensor reports of issue 11.
 :func:`~proprio_safe.experiments.terrain_estimation.run_terrain_experiment`,
 :func:`~proprio_safe.experiments.state_estimation.run_state_experiment` or
 :func:`~proprio_safe.experiments.contact_estimation.run_contact_experiment`;
-``experiment revisit [--seconds S] [--sensors NAME]`` the long walk over its own tracks
-(:mod:`~proprio_safe.experiments.revisit`); ``experiment sensors [--seconds S] [--foreign-model
-PATH] [--jobs N]`` the own-vs-foreign model, ideal-vs-realistic sensor report
+``experiment stairs [--cbf on|off]`` the blind stairs of issue 12
+(:mod:`~proprio_safe.experiments.stairs`); ``experiment revisit [--seconds S] [--sensors
+NAME]`` the long walk over its own tracks (:mod:`~proprio_safe.experiments.revisit`);
+``experiment sensors [--seconds S] [--foreign-model PATH] [--jobs N]`` the own-vs-foreign
+model, ideal-vs-realistic sensor report
 (:mod:`~proprio_safe.experiments.sensors_report`). Each prints its table and, with ``--out``,
 writes ``<name>.json`` (and the figures) there. The exit code is 0 when every acceptance check
 passed and 1 otherwise.
@@ -92,8 +94,15 @@ def _cmd_sensors(args: argparse.Namespace) -> int:
     return _finish("sensors", results, exp.format_table(results), args.out)
 
 
+def _cmd_stairs(args: argparse.Namespace) -> int:
+    from ..experiments import stairs as exp
+
+    results = exp.run_stairs_experiment(cbf=args.cbf == "on")
+    return _finish("stairs", results, exp.format_table(results), args.out)
+
+
 def register(subparsers: Any) -> None:
-    """Adds ``experiment terrain|state|contact|revisit|sensors`` to the top-level sub-parsers
+    """Adds ``experiment terrain|state|contact|revisit|sensors|stairs`` to the top-level sub-parsers
     (the object returned by ``ArgumentParser.add_subparsers``); each sets ``func``."""
     exp = subparsers.add_parser("experiment",
                                 help="the paper's estimation experiments (Sec. V-A/B/C)")
@@ -106,12 +115,20 @@ def register(subparsers: Any) -> None:
          "false hazards, drift, memory", _cmd_revisit),
         ("sensors", "own vs foreign soft-foot model, ideal vs realistic sensors, on flat and "
          "paper_slopes", _cmd_sensors),
+        ("stairs", "8 x 0.10 m stairs up and down blind, seeds 1-5, and steeper rises "
+         "(issue 12, docs/stairs.md)", _cmd_stairs),
     ]
     for name, text, func in commands:
         p = exp_sub.add_parser(name, help=text, description=f"{text}. Exit code 0 when every "
                                "acceptance check passed, 1 otherwise.")
         p.add_argument("--out", default=None,
                        help=f"folder for {name}.json and the figures (default: table only)")
+        if name == "stairs":
+            # fixed seeds and walks (docs/stairs.md)
+            p.add_argument("--cbf", choices=("on", "off"), default="on",
+                           help="the default safety (on, default) or both CBFs off")
+            p.set_defaults(func=func)
+            continue
         p.add_argument("--seconds", type=positive_seconds, default=None,
                        help="simulated time of each walk, s (default: the experiment's)")
         if name == "state":

@@ -132,7 +132,8 @@ class StairsLog:
                 self.scuffs_per_leg[i] += 1
         self.status = {"swing_raises": st.swing_raises,
                        "swing_clearance_fallbacks": st.swing_clearance_fallbacks,
-                       "step_touchdowns": st.step_touchdowns}
+                       "step_touchdowns": st.step_touchdowns,
+                       "ground_misses": st.ground_misses}
 
 
 def stairs_config() -> ControllerConfig:
@@ -157,7 +158,7 @@ def run_stairs(
         above the top), ``final_position`` (truth, m), ``scuffs`` (swing feet that touched the
         terrain within :data:`SCUFF_PHASE` of their swing, count over the walk) and
         ``scuffs_per_leg`` (FR, FL, RR, RL), the status counters ``swing_raises``,
-        ``swing_clearance_fallbacks`` and ``step_touchdowns`` at the end, and
+        ``swing_clearance_fallbacks``, ``step_touchdowns`` and ``ground_misses`` at the end, and
         ``realtime_factor``.
     """
     if not 0.0 < speed <= 1.0:
@@ -186,7 +187,8 @@ def run_stairs(
 
 
 def stairs_table(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Rows (rise, direction) of :func:`run_stairs` results: seeds, falls, reached, max scuffs."""
+    """Rows (rise, direction) of :func:`run_stairs` results: seeds, falls, reached, max scuffs
+    (and the ground misses summed, when the runs report them)."""
     rows: dict[tuple[float, str], list[dict[str, Any]]] = {}
     for r in runs:
         rows.setdefault((r["rise_m"], r["direction"]), []).append(r)
@@ -194,5 +196,60 @@ def stairs_table(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
     for (rise, direction), rs in sorted(rows.items()):
         out.append({"rise_m": rise, "direction": direction, "seeds": [r["seed"] for r in rs],
                     "fell": sum(r["fell"] for r in rs), "reached": sum(r["reached"] for r in rs),
-                    "max_scuffs": int(np.max([r["scuffs"] for r in rs]))})
+                    "max_scuffs": int(np.max([r["scuffs"] for r in rs])),
+                    "ground_misses": sum(r.get("ground_misses", 0) for r in rs)})
     return out
+
+
+#: Seeds of the acceptance walks (8 x 0.10 m, each direction) and of the steeper stairs.
+SEEDS = (1, 2, 3, 4, 5)
+STEEP_RISES_M = (0.13, 0.15)
+STEEP_SEEDS = (1, 2)
+
+
+def run_stairs_experiment(
+    *, cbf: bool = True, seeds: tuple[int, ...] = SEEDS,
+    steep_rises_m: tuple[float, ...] = STEEP_RISES_M, steep_seeds: tuple[int, ...] = STEEP_SEEDS,
+    config: Optional[ControllerConfig] = None,
+) -> dict[str, Any]:
+    """The stairs acceptance (issue 12): :func:`run_stairs` up and down 8 x 0.10 m for each of
+    ``seeds``, and each of ``steep_rises_m`` (m) for ``steep_seeds``, at 0.3 m/s, with the CBFs of
+    ``config`` (default :func:`stairs_config`: the default safety, ``measured`` preset) when
+    ``cbf`` is true, without them otherwise.
+
+    Returns:
+        ``cbf``, ``runs`` (the :func:`run_stairs` results), ``table`` (:func:`stairs_table`) and
+        ``acceptance``: ``no_fall_0.10`` (no fall in any 0.10 m walk) and ``reached_0.10``
+        (every 0.10 m walk ended on the far level), each {value, target, op, passed}.
+    """
+    runs = [run_stairs(d, 0.10, s, cbf=cbf, config=config)
+            for d in ("up", "down") for s in seeds]
+    runs += [run_stairs(d, rise, s, cbf=cbf, config=config)
+             for rise in steep_rises_m for d in ("up", "down") for s in steep_seeds]
+    base = [r for r in runs if r["rise_m"] == 0.10]
+    falls = sum(r["fell"] for r in base)
+    reached = sum(r["reached"] for r in base)
+    return {
+        "cbf": cbf, "runs": runs, "table": stairs_table(runs),
+        "acceptance": {
+            "no_fall_0.10": {"value": falls, "target": 0, "op": "==", "passed": falls == 0},
+            "reached_0.10": {"value": reached, "target": len(base), "op": "==",
+                             "passed": reached == len(base)},
+        },
+    }
+
+
+def format_table(results: dict[str, Any]) -> str:
+    """A text table of :func:`run_stairs_experiment`: one row per rise and direction."""
+    lines = [f"stairs, 8 steps at 0.3 m/s, CBFs {'on' if results['cbf'] else 'off'}",
+             f"{'rise m':>7s} {'dir':>5s} {'seeds':>10s} {'fell':>5s} {'reached':>8s} "
+             f"{'scuffs':>7s} {'misses':>7s}"]
+    for row in results["table"]:
+        seeds = ",".join(str(s) for s in row["seeds"])
+        lines.append(f"{row['rise_m']:7.2f} {row['direction']:>5s} {seeds:>10s} "
+                     f"{row['fell']:5d} {row['reached']:8d} {row['max_scuffs']:7d} "
+                     f"{row['ground_misses']:7d}")
+    for key, a in results["acceptance"].items():
+        lines.append(f"{key}: {a['value']} (target {a['op']} {a['target']}) "
+                     f"{'passed' if a['passed'] else 'FAILED'}")
+    return "\n".join(lines)

@@ -375,6 +375,27 @@ impl Controller {
         let map = self.proprio.estimator().map();
         // Legs that missed this tick: (foot, recovery duration).
         let mut new_miss: [Option<(Vector3<f64>, f64)>; NUM_LEGS] = [None; NUM_LEGS];
+        // Lowest sole of the other legs in scheduled, estimated and force-confirmed contact,
+        // per leg (m; +inf: none).
+        let soles = Leg::ALL.map(|leg| {
+            let j = leg.index();
+            let p_force = self
+                .cfg
+                .estimator
+                .contact
+                .force_probability(sensors.foot_force[j]);
+            if contacts[j] && self.status.contact_estimate[j] && p_force >= 0.5 {
+                (base.position + base.rotation * self.legs[j].p_body).z - r
+            } else {
+                f64::INFINITY
+            }
+        });
+        let standing: [f64; NUM_LEGS] = core::array::from_fn(|i| {
+            (0..NUM_LEGS)
+                .filter(|&j| j != i)
+                .map(|j| soles[j])
+                .fold(f64::INFINITY, f64::min)
+        });
         for (i, &down) in contacts.iter().enumerate() {
             // A recovery ends on known ground: the leg then supports the body, in its
             // scheduled stance or put down early.
@@ -403,11 +424,17 @@ impl Controller {
                 .contact
                 .force_probability(sensors.foot_force[i]);
             // Expected ground: the plane, or the map's known height under the foot where that
-            // is lower (a step down mapped from below is walked down, not taken for a drop).
+            // is lower (a step down mapped from below is walked down, not taken for a drop), or
+            // the lowest sole of the other feet standing firmly where that is lower: on stairs
+            // climbed the plane runs across the risers, up to half a rise above the front of a
+            // tread, and a foot no lower than one the robot stands on has not missed the ground
+            // (docs/stairs.md). On a plateau the standing feet are on the plane, so a drop is
+            // found as before.
             let plane_z = base.plane.height_at(foot.x, foot.y);
             let lower = map
                 .height_at(foot.x, foot.y)
-                .map_or(0.0, |z| (plane_z - z).max(0.0));
+                .map_or(0.0, |z| (plane_z - z).max(0.0))
+                .max(plane_z - standing[i]);
             let evidence = FootEvidence {
                 stance_time_s: self.stance_ticks[i] as f64 * self.cfg.dt,
                 sole_distance_m: base.plane.signed_distance(&foot) - r
@@ -498,8 +525,9 @@ impl Controller {
             let Some(sole) = early_step(&evidence, r) else {
                 continue;
             };
+            let ahead = (traj.target() - traj.start()).xy();
             if let Some(map) = self.proprio.estimator_mut().map_mut() {
-                if mark_step(map, &evidence.foot, sole, cap) > 0 {
+                if mark_step(map, &evidence.foot, &ahead, sole, cap) > 0 {
                     self.status.step_touchdowns += 1;
                     self.stepped[i] = true;
                     self.cleared.recheck_all();

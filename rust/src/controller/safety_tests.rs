@@ -75,13 +75,19 @@ fn a_trunk_below_the_support_plane_steps_in_place_and_is_counted_not_raised() {
 fn a_stance_foot_without_ground_marks_drops_ahead_and_the_hazard_search_finds_them() {
     let mut c = truth_controller();
     let mut s = sensors(0);
-    // The trunk 0.1 m lower than the standing height above the plane: every foot sole is ~0.1 m
-    // below the plane; the front feet (FR, FL) read no force, the rear ones carry the robot.
+    // The trunk 0.1 m lower than its standing height and pitched 0.2 rad nose down: the rear
+    // feet carry the robot on the plane, the front feet (FR, FL) read no force ~7 cm below it
+    // and below the ground the rear feet stand on.
     s.foot_force = [0.0, 0.0, 32.0, 32.0];
+    let pitch = 0.2_f64;
+    let rot = Rotation3::from_axis_angle(&Vector3::y_axis(), pitch);
+    let mut base = base_at(0.185, Plane::flat(0.0));
+    base.quaternion = [(0.5 * pitch).cos(), 0.0, (0.5 * pitch).sin(), 0.0];
+    let rear = base.position + rot * crate::robot::foot_position(Leg::RR, &s.leg_q(2));
+    base.plane = Plane::flat(rear.z - crate::robot::FOOT_RADIUS);
     let mut recovered = [false; NUM_LEGS];
     for _ in 0..200 {
-        c.step(&s, &trot(), Some(&base_at(0.185, Plane::flat(0.0))))
-            .unwrap();
+        c.step(&s, &trot(), Some(&base)).unwrap();
         for (i, r) in recovered.iter_mut().enumerate() {
             // A missed leg leaves the stance: it swings back onto known ground.
             *r |= c.recovery[i].is_some() && c.gait.contacts()[i] && !c.stance_legs()[i];

@@ -14,6 +14,7 @@ use crate::robot::NUM_LEGS;
 use crate::terrain::TerrainMap;
 
 use super::clearance::{clear_swing, target_on_map, ClearanceOutcome, ClearanceParams};
+use super::edges::off_edges;
 use super::SwingTrajectory;
 
 /// Ticks between two sweeps of the same swing.
@@ -77,7 +78,8 @@ impl ClearedSwings {
     }
 
     /// One tick of leg `i`'s swing `traj` towards the planned `target` (world, m): the target
-    /// lifted onto the mapped ground, a sweep when due, and the apex moved towards its result.
+    /// moved off the mapped step edges ([`off_edges`]) and lifted onto the mapped ground, a
+    /// sweep when due, and the apex moved towards its result.
     /// With the check off the target is set unchanged and the apex stays nominal.
     pub fn update(
         &mut self,
@@ -91,6 +93,8 @@ impl ClearedSwings {
             traj.set_target(target)?;
             return Ok(out);
         }
+        let ahead = (target - traj.start()).xy();
+        let target = off_edges(map, target, &ahead);
         traj.set_target(target_on_map(map, target, self.foot_radius))?;
         if self.age[i] >= RECHECK_TICKS {
             self.age[i] = 0;

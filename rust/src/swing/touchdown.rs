@@ -5,11 +5,15 @@
 //! feet behind it sees the step.
 //!
 //! The write only raises cells (the touch proves ground at least this high there) within
-//! [`STEP_MARK_RADIUS_M`] of the foot, with the fusion's confidence cap, so the support-triangle
-//! fusion (paper Algorithm 1) blends the cells again once the foot becomes a vertex of its
-//! triangles.
+//! [`STEP_MARK_RADIUS_M`] of the foot and not behind it along the swing (the half disc ahead),
+//! with the fusion's confidence cap, so the support-triangle fusion (paper Algorithm 1) blends
+//! the cells again once the foot becomes a vertex of its triangles. A toe that meets a nose
+//! touches it with the front of the ball: the cells behind the foot are the lower tread. Raising
+//! them (a full disc) moved the mapped edge up to a cell towards the robot; a foot that then
+//! slid off the nose stood 3-4 cm below the map and the ground-miss detection took the riser
+//! for a drop (docs/stairs.md, "With the CBFs on").
 
-use nalgebra::Vector3;
+use nalgebra::{Vector2, Vector3};
 
 use crate::terrain::{CellIndex, TerrainMap};
 
@@ -47,9 +51,17 @@ pub fn early_step(e: &TouchEvidence, foot_radius: f64) -> Option<f64> {
     (sole.is_finite() && rise.is_finite() && rise >= STEP_MIN_RISE_M).then_some(sole)
 }
 
-/// Raises the cells within [`STEP_MARK_RADIUS_M`] of `foot` (xy) to at least `sole` (m), known,
-/// with `confidence`. Returns the cells written. Allocation-free.
-pub fn mark_step(map: &mut TerrainMap, foot: &Vector3<f64>, sole: f64, confidence: f64) -> usize {
+/// Raises the cells within [`STEP_MARK_RADIUS_M`] of `foot` (xy) whose centre is not behind it
+/// along `ahead` (the swing's horizontal direction, world; a zero vector writes the whole disc)
+/// to at least `sole` (m), known, with `confidence`. Returns the cells written. Allocation-free.
+pub fn mark_step(
+    map: &mut TerrainMap,
+    foot: &Vector3<f64>,
+    ahead: &Vector2<f64>,
+    sole: f64,
+    confidence: f64,
+) -> usize {
+    let u = ahead.try_normalize(1e-9).unwrap_or_else(Vector2::zeros);
     let Some(centre) = map.index_of(foot.x, foot.y) else {
         return 0;
     };
@@ -60,7 +72,8 @@ pub fn mark_step(map: &mut TerrainMap, foot: &Vector3<f64>, sole: f64, confidenc
         for ix in centre.ix - reach..=centre.ix + reach {
             let idx = CellIndex { ix, iy };
             let (cx, cy) = map.centre_of(idx);
-            if (cx - foot.x).hypot(cy - foot.y) > STEP_MARK_RADIUS_M {
+            let (dx, dy) = (cx - foot.x, cy - foot.y);
+            if dx.hypot(dy) > STEP_MARK_RADIUS_M || dx * u.x + dy * u.y < 0.0 {
                 continue;
             }
             let lower = map
@@ -110,14 +123,29 @@ mod tests {
             iy: under.iy,
         };
         m.set(higher, 0.3, 1.0);
-        let n = mark_step(&mut m, &foot, 0.10, 50.0);
+        let n = mark_step(&mut m, &foot, &Vector2::zeros(), 0.10, 50.0);
         assert!((4..=13).contains(&n), "{n} cells");
         assert_eq!(m.height_at(foot.x, foot.y), Some(0.10));
         assert_eq!(m.get(higher).unwrap().height, 0.3, "never lowered");
         assert_eq!(m.height_at(foot.x + 0.2, foot.y), None, "beyond the radius");
         let info = allocation_counter::measure(|| {
-            std::hint::black_box(mark_step(&mut m, &foot, 0.11, 50.0));
+            std::hint::black_box(mark_step(&mut m, &foot, &Vector2::x(), 0.11, 50.0));
         });
         assert_eq!(info.count_total, 0);
+    }
+
+    #[test]
+    fn a_toe_on_a_nose_raises_the_tread_ahead_not_the_ground_behind() {
+        // Nose at x = 0.60 (a cell boundary), the ball touching it from the lower tread.
+        let mut m = TerrainMap::new(&MapConfig::default()).unwrap();
+        let foot = Vector3::new(0.586, 0.0, 0.088);
+        let n = mark_step(&mut m, &foot, &Vector2::x(), 0.068, 50.0);
+        assert!(n > 0);
+        assert_eq!(m.height_at(0.61, 0.0), Some(0.068));
+        assert_eq!(
+            m.height_at(0.58, 0.0),
+            None,
+            "the lower tread stays as it was"
+        );
     }
 }
