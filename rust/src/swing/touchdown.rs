@@ -11,7 +11,7 @@
 //! touches it with the front of the ball: the cells behind the foot are the lower tread. Raising
 //! them (a full disc) moved the mapped edge up to a cell towards the robot; a foot that then
 //! slid off the nose stood 3-4 cm below the map and the ground-miss detection took the riser
-//! for a drop (docs/stairs.md, "With the CBFs on").
+//! for a drop (docs/stairs.md, "With the CBFs on: why the climbs fall and the descents stop").
 
 use nalgebra::{Vector2, Vector3};
 
