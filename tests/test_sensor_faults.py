@@ -63,8 +63,13 @@ def test_fault_config_loads_from_toml_with_preset_and_override(tmp_path):
     with pytest.raises(ConfigError, match="preset"):
         SensorFaults.from_dict({"preset": "broken"})
     p.write_text("[faults\n")
-    with pytest.raises(ConfigError, match="s.toml: not TOML"):
+    with pytest.raises(ConfigError, match="s.toml: not valid TOML"):
         SensorFaults.from_toml(p)
+    # the one TOML reader of the package (config.read_toml_file) names a missing file
+    with pytest.raises(ConfigError, match="none.toml: no such sensor faults file"):
+        SensorFaults.from_toml(tmp_path / "none.toml")
+    with pytest.raises(ConfigError, match="none.toml: no such sensors file"):
+        SensorConfig.from_toml(tmp_path / "none.toml")
 
 
 def test_sensors_table_takes_a_preset_noise_overrides_and_fault_overrides(tmp_path):

@@ -20,17 +20,12 @@ from __future__ import annotations
 
 import math
 import os
-import sys
 from dataclasses import dataclass, fields
 from typing import Any, Optional, Union
 
 import numpy as np
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - exercised on Python < 3.11 only
-    import tomli as tomllib
-
+from ..config import read_toml_file
 from ..errors import ConfigError
 from ..lowlevel import NUM_LEGS, LowState
 
@@ -132,21 +127,11 @@ class SensorFaults:
         Raises:
             ConfigError: a malformed file or a bad key, naming the file and the key.
         """
-        data = _read_toml(path)
+        data = read_toml_file(path, "sensor faults")
         try:
             return cls.from_dict(data.get("faults", data))
         except ConfigError as e:
             raise ConfigError(f"{os.fspath(path)}: {e}") from None
-
-
-def _read_toml(path: Union[str, os.PathLike]) -> dict[str, Any]:
-    try:
-        with open(path, "rb") as f:
-            return tomllib.load(f)
-    except OSError as e:
-        raise ConfigError(f"{os.fspath(path)}: cannot read ({e.strerror})") from None
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"{os.fspath(path)}: not TOML ({e})") from None
 
 
 class FaultInjector:

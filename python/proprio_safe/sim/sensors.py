@@ -28,9 +28,10 @@ from typing import Any, Optional, Sequence, Tuple, Union
 import numpy as np
 
 from .. import _core
+from ..config import read_toml_file
 from ..errors import ConfigError
 from ..lowlevel import NUM_LEGS, NUM_MOTORS, LowState
-from .faults import FaultInjector, SensorFaults, _read_toml
+from .faults import FaultInjector, SensorFaults
 
 #: Layout of the raw reading vector the simulator hands to :meth:`SensorModel.observe`.
 RAW_QUAT = slice(0, 4)
@@ -200,7 +201,7 @@ class SensorConfig:
         Raises:
             ConfigError: a malformed file or a bad key, naming the file and the key.
         """
-        data = _read_toml(path)
+        data = read_toml_file(path, "sensors")
         try:
             return cls.from_dict(data.get("sensors", {}))
         except ConfigError as e:
