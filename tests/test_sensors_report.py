@@ -6,9 +6,15 @@ from __future__ import annotations
 import json
 
 from proprio_safe.cli import main
-from proprio_safe.experiments.sensors_report import MODELS, SCENARIOS, run_sensors_report
+from proprio_safe.experiments.sensors_report import (
+    LOCOMOTION_SCENARIOS,
+    MODELS,
+    SCENARIOS,
+    run_sensors_report,
+)
 from proprio_safe.sim import SENSOR_PRESETS
 from proprio_safe.sim.foreign_model import write_menagerie_like_mjcf
+from test_locomotion import FLAT_COMMANDS
 
 
 def test_sensors_command_runs_every_model_sensor_and_scenario_walk(tmp_path, capsys):
@@ -36,6 +42,23 @@ def test_foreign_model_path_and_jobs_run_the_same_walks(tmp_path):
     a, b = serial["rows"][0], parallel["rows"][0]
     # a run is a function of its seed: the same walk in another process
     assert a["height_mae_m"] == b["height_mae_m"] and a["counters"] == b["counters"]
+
+
+def test_locomotion_walks_are_those_of_the_locomotion_tests_and_scored_for_the_fall_only(
+        tmp_path):
+    flat = {(sc.vx, sc.vy, sc.yaw_rate) for sc in LOCOMOTION_SCENARIOS if sc.scene == "flat"}
+    assert flat == set(FLAT_COMMANDS.values())
+    assert {sc.scene for sc in LOCOMOTION_SCENARIOS} == {
+        "flat", "ramp10", "ramp15", "ramp20", "paper_slopes", "unstructured"}
+    code = main(["experiment", "sensors", "--walks", "locomotion", "--models", "foreign",
+                 "--seconds", "0.2", "--out", str(tmp_path)])
+    data = json.loads((tmp_path / "sensors.json").read_text())
+    assert data["walks"] == "locomotion"
+    assert {(r["model"], r["sensors"]) for r in data["rows"]} == {("foreign", "realistic")}
+    assert len(data["rows"]) == len(LOCOMOTION_SCENARIOS)
+    # no estimation bound on these walks: 0.2 s without a fall passes
+    assert all(set(r["acceptance"]) == {"no_fall"} for r in data["rows"])
+    assert code == 0
 
 
 def test_sensors_command_rejects_a_missing_foreign_model(tmp_path, capsys):

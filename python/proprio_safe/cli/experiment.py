@@ -7,10 +7,11 @@ long-walk and sensor reports of issue 11.
 :func:`~proprio_safe.experiments.contact_estimation.run_contact_experiment`;
 ``experiment revisit [--seconds S] [--sensors NAME]`` the long walk over its own tracks
 (:mod:`~proprio_safe.experiments.revisit`); ``experiment sensors [--seconds S] [--foreign-model
-PATH] [--jobs N]`` the own-vs-foreign model, ideal-vs-realistic sensor report
-(:mod:`~proprio_safe.experiments.sensors_report`). Each prints its table and, with ``--out``,
-writes ``<name>.json`` (and the figures) there. The exit code is 0 when every acceptance check
-passed and 1 otherwise.
+PATH] [--jobs N] [--walks report|locomotion] [--models both|own|foreign]`` the own-vs-foreign
+model, ideal-vs-realistic sensor report, or the locomotion walks of issue 3 with the realistic
+sensors (:mod:`~proprio_safe.experiments.sensors_report`). Each prints its table and, with
+``--out``, writes ``<name>.json`` (and the figures) there. The exit code is 0 when every
+acceptance check passed and 1 otherwise.
 """
 
 from __future__ import annotations
@@ -87,8 +88,15 @@ def _cmd_revisit(args: argparse.Namespace) -> int:
 def _cmd_sensors(args: argparse.Namespace) -> int:
     from ..experiments import sensors_report as exp
 
+    kwargs: dict[str, Any] = {}
+    if args.walks == "locomotion":
+        # issue 11 asks the walks of issue 3 not to fall with the realistic sensors
+        kwargs = {"scenarios": exp.LOCOMOTION_SCENARIOS, "sensors": ("realistic",)}
+    models = exp.MODELS if args.models == "both" else (args.models,)
     results = exp.run_sensors_report(seconds=args.seconds, seed=args.seed,
-                                     foreign_model=args.foreign_model, jobs=args.jobs)
+                                     foreign_model=args.foreign_model, jobs=args.jobs,
+                                     models=models, **kwargs)
+    results["walks"] = args.walks
     return _finish("sensors", results, exp.format_table(results), args.out)
 
 
@@ -132,4 +140,10 @@ def register(subparsers: Any) -> None:
                            "soft-foot model)")
             p.add_argument("--jobs", type=positive_int, default=1,
                            help="walks run in parallel processes (default 1)")
+            p.add_argument("--walks", choices=("report", "locomotion"), default="report",
+                           help="report: flat 0.5 / 1.0 m/s and paper_slopes, ideal and "
+                           "realistic sensors (default); locomotion: the locomotion acceptance "
+                           "walks of issue 3 with the realistic sensors, scored for the fall")
+            p.add_argument("--models", choices=("both", "own", "foreign"), default="both",
+                           help="which Go1 models walk (default both)")
         p.set_defaults(func=func)

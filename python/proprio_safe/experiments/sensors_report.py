@@ -14,6 +14,10 @@ menagerie-style Go1 with soft feet, :mod:`proprio_safe.sim.foreign_model`), sens
 - fell; the status's counters (:func:`~proprio_safe.experiments.counters.status_counters`).
 
 The acceptance bounds are issue 11's (:data:`BOUNDS`), 1.5 times wider with ``realistic``.
+
+:data:`LOCOMOTION_SCENARIOS` are the locomotion acceptance walks of issue 3 (the commands, scenes
+and durations of ``tests/test_locomotion.py``); issue 11 asks only that they do not fall with the
+``realistic`` sensors, so their rows are scored for the fall alone (the other figures are shown).
 """
 
 from __future__ import annotations
@@ -43,21 +47,49 @@ REALISTIC_FACTOR = 1.5
 
 @dataclass(frozen=True)
 class Scenario:
-    """One walk of the report: ``scene`` at forward speed ``vx`` (m/s) for ``seconds`` (s);
-    ``map_scored``: whether the map RMSE bound applies (issue 11 bounds it on paper_slopes)."""
+    """One walk of the report: ``scene`` at forward speed ``vx``, lateral speed ``vy`` (m/s)
+    and yaw rate ``yaw_rate`` (rad/s) for ``seconds`` (s); ``map_scored``: whether the map RMSE
+    bound applies (issue 11 bounds it on paper_slopes); ``bounded``: whether issue 11's
+    estimation bounds apply (False: a locomotion walk, scored for the fall only)."""
 
     name: str
     scene: str
     vx: float
     seconds: float
     map_scored: bool
+    vy: float = 0.0
+    yaw_rate: float = 0.0
+    bounded: bool = True
 
 
 SCENARIOS = (
     Scenario("flat_0.5", "flat", 0.5, 60.0, False),
     Scenario("flat_1.0", "flat", 1.0, 60.0, False),
-    # the course is about 8.6 m long: 22 s at 0.4 m/s cover it
-    Scenario("slopes_0.4", "paper_slopes", 0.4, 25.0, True),
+    # the course is about 8.6 m long: 22 s at 0.4 m/s cover it, then flat ground
+    Scenario("slopes_0.4", "paper_slopes", 0.4, 30.0, True),
+)
+
+
+def _walk3(name: str, scene: str, seconds: float, vx: float = 0.0, vy: float = 0.0,
+           yaw_rate: float = 0.0) -> Scenario:
+    return Scenario(name, scene, vx, seconds, False, vy, yaw_rate, bounded=False)
+
+
+#: The locomotion acceptance walks of issue 3 (``tests/test_locomotion.py``): flat ground 20 s
+#: at each command, the ramps 27 s at 0.4 m/s (up, plateau, down), paper_slopes 22 s and
+#: unstructured 20 s at 0.4 m/s.
+LOCOMOTION_SCENARIOS = (
+    _walk3("walk_in_place", "flat", 20.0),
+    _walk3("walk_fwd_0.5", "flat", 20.0, vx=0.5),
+    _walk3("walk_fwd_1.0", "flat", 20.0, vx=1.0),
+    _walk3("walk_back_0.3", "flat", 20.0, vx=-0.3),
+    _walk3("walk_lat_0.3", "flat", 20.0, vy=0.3),
+    _walk3("walk_yaw_1.0", "flat", 20.0, yaw_rate=1.0),
+    _walk3("walk_ramp10", "ramp10", 27.0, vx=0.4),
+    _walk3("walk_ramp15", "ramp15", 27.0, vx=0.4),
+    _walk3("walk_ramp20", "ramp20", 27.0, vx=0.4),
+    _walk3("walk_slopes", "paper_slopes", 22.0, vx=0.4),
+    _walk3("walk_unstruct", "unstructured", 20.0, vx=0.4),
 )
 
 
@@ -74,7 +106,8 @@ def run_case(model: str, sensors: str, scenario: Scenario, *, seconds: Optional[
     def keep(_sim: Any, controller: Any) -> None:
         held["controller"] = controller
 
-    result = run_walk(scenario.scene, command=Command(vx=scenario.vx), seconds=duration,
+    command = Command(vx=scenario.vx, vy=scenario.vy, yaw_rate=scenario.yaw_rate)
+    result = run_walk(scenario.scene, command=command, seconds=duration,
                       model_path=model_path, seed=seed, recorder=recorder,
                       sensors=sensor_preset(sensors), frame_callback=keep,
                       frame_every=2**31 - 1)
@@ -97,7 +130,10 @@ def run_case(model: str, sensors: str, scenario: Scenario, *, seconds: Optional[
         "horizontal_error_pct": 100.0 * final_err / distance if distance > 0 else math.nan,
         "map_rmse_m": est["map_rmse_m"],
         "map_scored": scenario.map_scored,
+        "bounded": scenario.bounded,
         "mean_vx": result["mean_velocity"]["vx"],
+        "mean_velocity": result["mean_velocity"],
+        "final_position": result["final_position"],
         "counters": status_counters(held["controller"].status()),
     }
 
@@ -108,10 +144,13 @@ def _run_case_args(args: tuple) -> dict[str, Any]:
 
 
 def _checks(row: dict[str, Any]) -> dict[str, dict[str, Any]]:
-    """The issue's bounds on one row (``realistic``: :data:`REALISTIC_FACTOR` x)."""
+    """The issue's bounds on one row (``realistic``: :data:`REALISTIC_FACTOR` x); a
+    locomotion walk's row (not ``bounded``) only the fall."""
     factor = REALISTIC_FACTOR if row["sensors"] == "realistic" else 1.0
     out = {"no_fall": {"value": row["fell"], "target": False, "op": "==",
                        "passed": not row["fell"]}}
+    if not row.get("bounded", True):
+        return out
     for key, bound in BOUNDS.items():
         if key == "map_rmse_m" and not row["map_scored"]:
             continue
@@ -139,8 +178,9 @@ def run_sensors_report(
         foreign_model: the foreign Go1 MJCF (default: the package's menagerie-style soft-foot
             model, written to a temporary file).
         jobs: walks run in parallel processes (1: in this process).
-        models, sensors, scenarios: subsets of :data:`MODELS`, the presets and
-            :data:`SCENARIOS`.
+        models, sensors: subsets of :data:`MODELS` and the presets.
+        scenarios: the walks, e.g. :data:`SCENARIOS` (the default) or
+            :data:`LOCOMOTION_SCENARIOS`.
 
     Returns:
         ``rows`` (one per walk: the metrics of :func:`run_case` and its ``acceptance``),
@@ -152,6 +192,8 @@ def run_sensors_report(
         raise ValueError(f"models: {unknown[0]!r} (expected {' or '.join(MODELS)})")
     for name in sensors:
         sensor_preset(name)  # a ConfigError naming the valid presets
+    if not scenarios:
+        raise ValueError("scenarios: empty (expected at least one walk)")
     if jobs < 1:
         raise ValueError(f"jobs: {jobs!r} (expected an integer >= 1)")
     with tempfile.TemporaryDirectory() as tmp:
@@ -197,8 +239,9 @@ def format_table(results: dict[str, Any]) -> str:
         f"own vs foreign ({results['foreign_model']}) model, ideal vs realistic sensors "
         f"(seed {results['seed']}); * = outside issue 11's bound (realistic: "
         f"{results['realistic_factor']}x)",
-        f"{'model':8s} {'sensors':9s} {'scenario':10s} {'s':>4s} {'fell':>5s} "
-        f"{'z MAE cm':>9s} {'trunk cm':>9s} {'xy err %':>9s} {'map cm':>7s} {'vx':>5s}  "
+        f"{'model':8s} {'sensors':9s} {'scenario':13s} {'s':>4s} {'fell':>5s} "
+        f"{'z MAE cm':>9s} {'trunk cm':>9s} {'xy err %':>9s} {'map cm':>7s} {'vx':>5s} "
+        f"{'x end':>6s}  "
         "counters",
     ]
     for r in results["rows"]:
@@ -207,13 +250,13 @@ def format_table(results: dict[str, Any]) -> str:
 
         counters = ", ".join(f"{k} {v}" for k, v in r["counters"].items() if v)
         lines.append(
-            f"{r['model']:8s} {r['sensors']:9s} {r['scenario']:10s} {r['seconds']:4.0f} "
+            f"{r['model']:8s} {r['sensors']:9s} {r['scenario']:13s} {r['seconds']:4.0f} "
             f"{str(r['fell']):>5s}{mark('no_fall')}"
             f"{_f(r['height_mae_m'], 100):>8s}{mark('height_mae_m')} "
             f"{_f(r['trunk_height_m'], 100, 1):>8s}{mark('trunk_height_error_m')} "
             f"{_f(r['horizontal_error_pct']):>8s}{mark('horizontal_error_pct')} "
             f"{_f(r['map_rmse_m'], 100):>6s}{mark('map_rmse_m')} "
-            f"{_f(r['mean_vx']):>5s}  {counters or '-'}"
+            f"{_f(r['mean_vx']):>5s} {_f(r['final_position'][0]):>6s}  {counters or '-'}"
         )
     failed = sum(not c["passed"] for c in results["acceptance"].values())
     lines.append(f"{len(results['acceptance']) - failed}/{len(results['acceptance'])} checks "
