@@ -13,6 +13,8 @@ import pytest
 from proprio_safe.cli import main
 from proprio_safe.experiments.map_revisits import RevisitTracker
 from proprio_safe.experiments.revisit import (
+    TARGET_RSS_GROWTH_MB,
+    TARGET_SELF_CONSISTENCY_M,
     eight_period_s,
     figure_eight_route,
     score_memory,
@@ -97,14 +99,19 @@ def test_sixty_second_figure_eight_does_not_fall_and_finds_no_false_hazard(walk)
     fh = r["false_hazards"]
     assert not fh["scene_has_hazards"]
     assert (fh["hazard_samples"], fh["cbf_active_solves"], fh["max_drop_cells"]) == (0, 0, 0)
+    # the 10-minute experiment's own checks (its memory check starts after the first minute,
+    # past this walk's end: the memory test below scores it after the first lap)
+    acc = r["acceptance"]
+    assert all(acc[k]["passed"] for k in ("no_fall", "no_false_hazard",
+                                          "self_consistency_rmse_m")), acc
 
 
 def test_revisited_cells_agree_with_their_first_mapping_within_two_cm(walk):
     for gap in (10.0, 30.0):
         c = score_revisit_walk(walk, min_gap_s=gap)["self_consistency"]
         assert c["revisits"] > 500, c
-        assert c["rmse_m"] <= 0.02, c
-        assert c["rmse_m_aligned"] <= 0.02, c
+        assert c["rmse_m"] <= TARGET_SELF_CONSISTENCY_M, c
+        assert c["rmse_m_aligned"] <= TARGET_SELF_CONSISTENCY_M, c
 
 
 def test_most_mapped_cells_are_walked_over_again_on_the_second_lap(walk):
@@ -131,7 +138,7 @@ def test_memory_and_map_sizes_do_not_grow_after_the_first_lap(walk):
     # after the first lap the eight is mapped: the area archived hardly grows
     assert m["archive_cells"]["max_rise"] <= 0.05 * m["archive_cells"]["last"], m
     if math.isfinite(m["rss_mb"]["max_rise"]):  # Linux /proc
-        assert m["rss_mb"]["max_rise"] <= 5.0, m
+        assert m["rss_mb"]["max_rise"] <= TARGET_RSS_GROWTH_MB, m
 
 
 # ---- the command ------------------------------------------------------------------------------
