@@ -6,33 +6,39 @@ Every walk is seeded; assertions are physical outcomes scored against the simula
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
 from foreign_go1 import menagerie_like_mjcf
 from proprio_safe.config import ControllerConfig
 from proprio_safe.controller import Command
+from proprio_safe.experiments.acceptance import (
+    BODY_HEIGHT_M,
+    FLAT_COMMANDS,
+    FLAT_SECONDS,
+    FLAT_SEED,
+    FOREIGN_SECONDS,
+    FOREIGN_SEED,
+    FOREIGN_SPEED_MPS,
+    HEIGHT_TOL_M,
+    RAMP_EXPECTED_VX_MPS,
+    RAMP_MIN_FINAL_X_M,
+    RAMP_SCENES,
+    RAMP_SECONDS,
+    RAMP_SEED,
+    RAMP_SPEED_MPS,
+    ROUGH_MIN_FINAL_X_M,
+    ROUGH_SECONDS,
+    ROUGH_SEED,
+    ROUGH_SPEED_MPS,
+    close,
+)
 from proprio_safe.experiments.walk import run_walk
 from proprio_safe.lowlevel import TORQUE_LIMITS
 from proprio_safe.route import Route, Segment
 
-BODY_HEIGHT = 0.28
-
-FLAT_COMMANDS = {
-    "in_place": (0.0, 0.0, 0.0),
-    "forward_0.5": (0.5, 0.0, 0.0),
-    "forward_1.0": (1.0, 0.0, 0.0),
-    "backward_0.3": (-0.3, 0.0, 0.0),
-    "lateral_0.3": (0.0, 0.3, 0.0),
-    "yaw_1.0": (0.0, 0.0, 1.0),
-}
-
-
-def _close(measured: float, commanded: float) -> bool:
-    """Within 10 % of the command or 0.05 (m/s or rad/s), whichever is larger."""
-    return abs(measured - commanded) <= max(0.1 * abs(commanded), 0.05)
+BODY_HEIGHT = BODY_HEIGHT_M
+_close = close
 
 
 def _assert_tracked(result: dict, cmd: tuple[float, float, float]) -> None:
@@ -40,7 +46,8 @@ def _assert_tracked(result: dict, cmd: tuple[float, float, float]) -> None:
     v = result["mean_velocity"]
     for key, want in zip(("vx", "vy", "wz"), cmd):
         assert _close(v[key], want), f"{key}: {v[key]:.3f} vs command {want}"
-    assert abs(result["base_height_mean_m"] - BODY_HEIGHT) <= 0.02, result["base_height_mean_m"]
+    assert abs(result["base_height_mean_m"] - BODY_HEIGHT) <= HEIGHT_TOL_M, (
+        result["base_height_mean_m"])
     assert result["max_abs_torque_nm"] <= float(np.max(TORQUE_LIMITS)) + 1e-9
 
 
@@ -48,7 +55,8 @@ def _assert_tracked(result: dict, cmd: tuple[float, float, float]) -> None:
 def test_trots_20s_on_flat_ground_tracking_the_command_on_estimates(name):
     cmd = FLAT_COMMANDS[name]
     result = run_walk(
-        "flat", command=Command(vx=cmd[0], vy=cmd[1], yaw_rate=cmd[2]), seconds=20.0, seed=1
+        "flat", command=Command(vx=cmd[0], vy=cmd[1], yaw_rate=cmd[2]), seconds=FLAT_SECONDS,
+        seed=FLAT_SEED,
     )
     assert result["state_source"] == "estimate"
     _assert_tracked(result, cmd)
@@ -68,34 +76,37 @@ def test_trots_on_flat_ground_with_the_state_supplied_from_truth(name):
     _assert_tracked(result, cmd)
 
 
-@pytest.mark.parametrize("scene", ["ramp10", "ramp15", "ramp20"])
+@pytest.mark.parametrize("scene", RAMP_SCENES)
 def test_walks_up_and_down_a_ramp_at_0_4_mps(scene):
     # The ramp rises from x = 1.5 m, has a plateau, and is back at the floor from x = 9.5 m.
-    result = run_walk(scene, command=Command(vx=0.4), seconds=27.0, seed=3)
+    result = run_walk(scene, command=Command(vx=RAMP_SPEED_MPS), seconds=RAMP_SECONDS,
+                      seed=RAMP_SEED)
     assert not result["fell"], f"fell at {result['fell_at_s']} s"
-    assert result["final_position"][0] > 9.8, result["final_position"]
-    assert _close(result["mean_velocity"]["vx"], 0.4 * math.cos(math.radians(10)))
+    assert result["final_position"][0] > RAMP_MIN_FINAL_X_M, result["final_position"]
+    assert _close(result["mean_velocity"]["vx"], RAMP_EXPECTED_VX_MPS)
 
 
 def test_crosses_paper_slopes_at_0_4_mps(paper_slopes_walk):
     # the session's 22 s walk (seed 4); its first 20 s are this test's 20 s walk, tick for tick
     result = paper_slopes_walk
     assert not result["fell"], f"fell at {result['fell_at_s']} s"
-    assert result["x_after_20_s"] > 6.0, result["x_after_20_s"]
+    assert result["x_after_20_s"] > ROUGH_MIN_FINAL_X_M, result["x_after_20_s"]
 
 
 def test_crosses_unstructured_terrain_at_0_4_mps():
-    result = run_walk("unstructured", command=Command(vx=0.4), seconds=20.0, seed=4)
+    result = run_walk("unstructured", command=Command(vx=ROUGH_SPEED_MPS),
+                      seconds=ROUGH_SECONDS, seed=ROUGH_SEED)
     assert not result["fell"], f"fell at {result['fell_at_s']} s"
-    assert result["final_position"][0] > 6.0, result["final_position"]
+    assert result["final_position"][0] > ROUGH_MIN_FINAL_X_M, result["final_position"]
 
 
 def test_same_controller_walks_a_foreign_go1_model(tmp_path):
     path = tmp_path / "go1_menagerie_like.xml"
     path.write_text(menagerie_like_mjcf())
-    result = run_walk("flat", command=Command(vx=0.4), seconds=12.0, model_path=str(path), seed=5)
+    result = run_walk("flat", command=Command(vx=FOREIGN_SPEED_MPS), seconds=FOREIGN_SECONDS,
+                      model_path=str(path), seed=FOREIGN_SEED)
     assert not result["fell"], f"fell at {result['fell_at_s']} s"
-    assert _close(result["mean_velocity"]["vx"], 0.4)
+    assert _close(result["mean_velocity"]["vx"], FOREIGN_SPEED_MPS)
 
 
 def test_switches_gaits_stand_trot_walk_stand_while_moving():

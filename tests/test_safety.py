@@ -18,6 +18,7 @@ import pytest
 
 from proprio_safe.config import ControllerConfig, MpcConfig, SafetyConfig
 from proprio_safe.controller import Command
+from proprio_safe.experiments.acceptance import CLIFF_RUNS as ACCEPTANCE_CLIFF_RUNS
 from proprio_safe.experiments.safety import (
     LOCAL_TOLERANCE_DEG,
     LOCAL_UNBOUNDED_EXCESS_DEG,
@@ -34,7 +35,7 @@ from proprio_safe.experiments.walk import run_walk
 from proprio_safe.lowlevel import TORQUE_LIMITS
 
 #: Ten seeded cliff runs, the approach headings (deg from the edge normal) cycling -30, 0, +30.
-CLIFF_RUNS = [(seed, (-30.0, 0.0, 30.0)[seed % 3]) for seed in range(10)]
+CLIFF_RUNS = ACCEPTANCE_CLIFF_RUNS
 
 
 def test_without_cbfs_the_robot_walks_over_the_front_edge_and_falls():

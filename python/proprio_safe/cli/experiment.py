@@ -8,9 +8,11 @@ long-walk and sensor reports of issue 11.
 ``experiment revisit [--seconds S] [--sensors NAME]`` the long walk over its own tracks
 (:mod:`~proprio_safe.experiments.revisit`); ``experiment sensors [--seconds S] [--foreign-model
 PATH] [--jobs N]`` the own-vs-foreign model, ideal-vs-realistic sensor report
-(:mod:`~proprio_safe.experiments.sensors_report`). Each prints its table and, with ``--out``,
-writes ``<name>.json`` (and the figures) there. The exit code is 0 when every acceptance check
-passed and 1 otherwise.
+(:mod:`~proprio_safe.experiments.sensors_report`); ``experiment latency [--latency-ticks D]
+[--jobs N]`` every locomotion and cliff acceptance walk with the async MPC at the measured
+latency (:mod:`~proprio_safe.experiments.latency`, issue 9). Each prints its table and, with
+``--out``, writes ``<name>.json`` (and the figures) there. The exit code is 0 when every
+acceptance check passed and 1 otherwise.
 """
 
 from __future__ import annotations
@@ -92,9 +94,51 @@ def _cmd_sensors(args: argparse.Namespace) -> int:
     return _finish("sensors", results, exp.format_table(results), args.out)
 
 
+def _cmd_latency(args: argparse.Namespace) -> int:
+    from ..experiments import latency as exp
+
+    kwargs = {} if args.measure_seconds is None else {"measure_seconds": args.measure_seconds}
+    results = exp.run_latency_experiment(
+        latency_ticks=args.latency_ticks, statistic=args.statistic, jobs=args.jobs,
+        foreign_model=args.foreign_model, **kwargs)
+    return _finish("latency", results, exp.format_table(results), args.out)
+
+
+def _ticks(text: str) -> int:
+    """A latency in control ticks: an integer >= 0."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer >= 0")
+    return value
+
+
+def _add_latency(exp_sub: Any) -> None:
+    text = ("every locomotion walk of issue 3 and the cliff runs of issue 5 with the async MPC "
+            "at the latency of this machine's measured solve time")
+    p = exp_sub.add_parser("latency", help=text, description=f"{text}. Exit code 0 when every "
+                           "walk passed, 1 otherwise.")
+    p.add_argument("--out", default=None, help="folder for latency.json (default: table only)")
+    p.add_argument("--latency-ticks", type=_ticks, default=None, metavar="D",
+                   help="MPC latency in control ticks (default: measured, see --statistic)")
+    p.add_argument("--statistic", choices=("p99", "median"), default="p99",
+                   help="solve-time statistic of the measuring walk that sets D (default p99)")
+    p.add_argument("--measure-seconds", type=positive_seconds, default=None,
+                   help="simulated time of the sync measuring walk, s (default: the "
+                   "experiment's)")
+    p.add_argument("--jobs", type=positive_int, default=2,
+                   help="walks run in parallel processes (default 2)")
+    p.add_argument("--foreign-model", default=None, metavar="PATH",
+                   help="the foreign Go1 MJCF (default: the package's menagerie-style "
+                   "soft-foot model)")
+    p.set_defaults(func=_cmd_latency)
+
+
 def register(subparsers: Any) -> None:
-    """Adds ``experiment terrain|state|contact|revisit|sensors`` to the top-level sub-parsers
-    (the object returned by ``ArgumentParser.add_subparsers``); each sets ``func``."""
+    """Adds ``experiment terrain|state|contact|revisit|sensors|latency`` to the top-level
+    sub-parsers (the object returned by ``ArgumentParser.add_subparsers``); each sets ``func``."""
     exp = subparsers.add_parser("experiment",
                                 help="the paper's estimation experiments (Sec. V-A/B/C)")
     exp_sub = exp.add_subparsers(dest="experiment_command", metavar="NAME")
@@ -133,3 +177,4 @@ def register(subparsers: Any) -> None:
             p.add_argument("--jobs", type=positive_int, default=1,
                            help="walks run in parallel processes (default 1)")
         p.set_defaults(func=func)
+    _add_latency(exp_sub)
