@@ -5,18 +5,26 @@ Backends, all on the same seeded instances (N = 10, hazard and slope rows active
   ``formulation`` (QP updated in place, clarabel, default settings, tol 1e-7; the reduced
   formulations build one solver per contact pattern during the warm-up);
 - ``ref clarabel``: ``mpc_reference`` QP via qpsolvers + clarabel (new problem per call, tol 1e-7);
-- ``ref osqp``: the same QP via qpsolvers + osqp (eps 1e-5, polishing off).
+- ``ref osqp``: the same QP via qpsolvers + osqp (eps 1e-5, polishing off);
+- ``--baseline NAME=PYTHONPATH`` (repeatable): another build's core (e.g. the d103821 checkout),
+  loaded beside today's (``benches/common/baseline.py``) with today's QP parameters, in the same
+  instance-by-instance rotation as the Rust formulations, on its own solve clock. Its forces
+  must agree with ``rust full`` (:data:`AGREE_N`); the instances of each support (trot, pace,
+  bound, stand) it fails or disagrees on are reported and left out of its ratio. The ratio
+  ``rust sparse / NAME`` of the solve medians is the acceptance figure of issue 9 (<= 1/3,
+  :data:`BASELINE_TARGET`).
 
 For the references the QP assembly in NumPy ("build") and the qpsolvers call ("solve") are timed
 separately. Prints a table with the ratios to the Rust time and writes JSON
 (default target/bench/bench_mpc.json).
 
-Usage: python benches/bench_mpc.py [--instances K] [--json PATH]
+Usage: python benches/bench_mpc.py [--instances K] [--json PATH] [--baseline NAME=PYTHONPATH]
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 import warnings
 from pathlib import Path
@@ -26,6 +34,9 @@ import numpy as np
 from proprio_safe import _core
 from proprio_safe.jsonio import write_json
 from proprio_safe.mpc_reference import MpcParams, build_qp, random_problem, solve_qp
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common.baseline import baseline_mpc, load_baseline, parse_baseline  # noqa: E402
 
 RUST_FORMULATIONS = ("full", "sparse", "condensed")
 """Rust formulations benchmarked (``_core.Mpc({"mpc": {"formulation": ...}})``); ratios are to
@@ -37,6 +48,26 @@ BACKENDS = {
 }
 
 
+AGREE_N = 0.5
+"""A baseline agrees on an instance when its forces are within this of ``rust full``'s, N (max
+over the 12 components; as benches/bench_qp_peers.py's FORCE_ATOL)."""
+BASELINE_TARGET = 1.0 / 3.0
+"""Issue 9: today's MPC solve median at most this fraction of the baseline formulation's."""
+LEG_PAIRS = {"pace": ((0, 2), (1, 3)), "bound": ((0, 1), (2, 3))}
+"""Stance pairs (legs FR, FL, RR, RL) of the line supports: one side, or one end."""
+
+
+def support(contact: np.ndarray) -> str:
+    """The support an instance's contact schedule (N, 4) uses: stand, pace, bound or trot."""
+    c = np.asarray(contact, dtype=bool)
+    if c.all():
+        return "stand"
+    for name, pairs in LEG_PAIRS.items():
+        if any(tuple(np.flatnonzero(row)) in pairs for row in c):
+            return name
+    return "trot"
+
+
 def percentiles(samples_s: list[float]) -> dict[str, float]:
     a = np.asarray(samples_s) * 1e3
     return {
@@ -46,10 +77,51 @@ def percentiles(samples_s: list[float]) -> dict[str, float]:
     }
 
 
+def side_by_side(rows: dict[str, dict], baseline: str) -> dict:
+    """Solve-time medians of today's formulations and of ``baseline`` over the instances where
+    both agree with ``rust full``, their ratios, and the issue's acceptance check."""
+    b = rows[baseline]
+    out: dict = {"agreeing_per_support": b["agreeing_per_support"], "ratio_solve": {},
+                 "median_solve_ms": {}}
+    for name in (f"rust {f}" for f in RUST_FORMULATIONS):
+        r = rows[name]
+        both = [(t, u) for t, u, a, c in zip(r["_solve"], b["_solve"], r["_agree"], b["_agree"])
+                if a and c]
+        if not both:
+            continue
+        mine, theirs = (float(np.median([x[i] for x in both])) * 1e3 for i in (0, 1))
+        out["median_solve_ms"][name] = mine
+        out["median_solve_ms"][baseline] = theirs
+        out["ratio_solve"][name] = mine / theirs
+        out["instances_compared"] = len(both)
+    ratio = out["ratio_solve"].get("rust sparse", np.nan)
+    out["acceptance"] = {"sparse_solve_median_ratio": {
+        "value": ratio, "target": BASELINE_TARGET, "op": "<=",
+        "passed": bool(np.isfinite(ratio) and ratio <= BASELINE_TARGET)}}
+    return out
+
+
+def print_baseline(name: str, info: dict, instances: int) -> None:
+    per = ", ".join(f"{k} {a}/{n}" for k, (a, n) in info["agreeing_per_support"].items())
+    print(f"side by side with {name} ({info['core']}): agrees with rust full on {per}; "
+          f"{info.get('instances_compared', 0)} of {instances} instances compared")
+    if info["parameters_not_taken"]:
+        print(f"  {name} did not take: {', '.join(info['parameters_not_taken'])}")
+    for f, ratio in info["ratio_solve"].items():
+        print(f"  {f:<15} solve median {info['median_solve_ms'][f]:7.3f} ms vs "
+              f"{info['median_solve_ms'][name]:7.3f} ms: x {ratio:.3f}")
+    check = info["acceptance"]["sparse_solve_median_ratio"]
+    print(f"  acceptance (issue 9): rust sparse <= {BASELINE_TARGET:.3f} x {name}: "
+          f"{'pass' if check['passed'] else 'FAIL'} ({check['value']:.3f})")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--instances", type=int, default=200)
     parser.add_argument("--json", type=Path, default=Path("target/bench/bench_mpc.json"))
+    parser.add_argument("--baseline", type=parse_baseline, action="append", default=[],
+                        metavar="NAME=PYTHONPATH",
+                        help="another build's core solving the same instances side by side")
     args = parser.parse_args()
 
     params = MpcParams.of(_core.Mpc())
@@ -60,33 +132,58 @@ def main() -> None:
     # "call" is the Python call (conversions + update + solve); "solve" is the update + solve
     # time the Rust core measures itself. The formulations alternate instance by instance.
     mpcs = {f"rust {f}": _core.Mpc({"mpc": {"formulation": f}}) for f in RUST_FORMULATIONS}
+    solver_cfg = mpcs["rust full"].config()["mpc"]
+    baselines: dict[str, dict] = {}
+    for name, so in args.baseline:
+        b = load_baseline(name, so)
+        mpcs[name], not_taken = baseline_mpc(
+            b.core, params, {"tol": solver_cfg["tol"], "max_iter": solver_cfg["max_iter"]})
+        baselines[name] = {"core": str(so), "parameters_not_taken": not_taken}
+    supports = [support(p.contact) for p in problems]
+
+    def timed_solve(mpc, p) -> tuple[float, dict | None]:
+        t0 = time.perf_counter()
+        try:
+            out = mpc.solve(**p.solve_kwargs())
+        except (ValueError, TypeError, RuntimeError):  # a baseline that cannot take it
+            out = None
+        return time.perf_counter() - t0, out
+
     for p in warm + problems[:40]:  # warm-up, and every pattern's solver built
         for mpc in mpcs.values():
-            mpc.solve(**p.solve_kwargs())
+            timed_solve(mpc, p)
     samples: dict[str, dict[str, list]] = {
         name: {"call": [], "solve": [], "iters": [], "forces": []} for name in mpcs
     }
     for p in problems:
         for name, mpc in mpcs.items():
-            t0 = time.perf_counter()
-            out = mpc.solve(**p.solve_kwargs())
+            call, out = timed_solve(mpc, p)
             s = samples[name]
-            s["call"].append(time.perf_counter() - t0)
-            s["solve"].append(out["solve_time_s"])
-            s["iters"].append(out["iterations"])
-            s["forces"].append(out["forces"])
+            ok = out is not None and str(out["status"]) == "Solved"
+            s["call"].append(call)
+            s["solve"].append(out["solve_time_s"] if ok else np.nan)
+            s["iters"].append(out["iterations"] if ok else np.nan)
+            s["forces"].append(np.asarray(out["forces"]) if ok else None)
     rust_forces = samples["rust full"]["forces"]
     rows: dict[str, dict] = {}
     for name, s in samples.items():
+        agree = [f is not None and g is not None and float(np.max(np.abs(f - g))) <= AGREE_N
+                 for f, g in zip(s["forces"], rust_forces)]
         diffs = [
             np.linalg.norm(f - g) / max(np.linalg.norm(g), 1)
-            for f, g in zip(s["forces"], rust_forces)
+            for f, g in zip(s["forces"], rust_forces) if f is not None and g is not None
         ]
+        kept = [t for t, a in zip(s["solve"], agree) if a]
         rows[name] = {
             "call": percentiles(s["call"]),
-            "solve": percentiles(s["solve"]),
-            "mean_iterations": float(np.mean(s["iters"])),
-            "max_force_diff_to_rust": float(max(diffs)),
+            "solve": percentiles(kept) if kept else percentiles([np.nan]),
+            "mean_iterations": float(np.nanmean(s["iters"])),
+            "max_force_diff_to_rust": float(max(diffs)) if diffs else None,
+            "failed": sum(f is None for f in s["forces"]),
+            "agreeing_per_support": {
+                k: [sum(a for a, sk in zip(agree, supports) if sk == k), supports.count(k)]
+                for k in sorted(set(supports))},
+            "_solve": s["solve"], "_agree": agree,
         }
 
     for name, (solver, opts) in BACKENDS.items():
@@ -103,6 +200,8 @@ def main() -> None:
             solve.append(t2 - t1)
             if sol is None:
                 failed += 1
+                continue
+            if f_rust is None:
                 continue
             diffs.append(np.linalg.norm(sol.forces - f_rust) / max(np.linalg.norm(sol.forces), 1))
         rows[name] = {
@@ -132,8 +231,14 @@ def main() -> None:
     for name in rows:
         rows[name]["ratio_call_to_rust"] = rows[name]["call"]["median_ms"] / base
         rows[name]["ratio_solve_to_rust"] = rows[name]["solve"]["median_ms"] / base_solve
-    write_json(args.json, {"benchmark": "bench_mpc", "instances": args.instances, "rows": rows},
-               non_finite="null")
+    for name, info in baselines.items():
+        info.update(side_by_side(rows, name))
+        print_baseline(name, info, args.instances)
+    for r in rows.values():
+        r.pop("_solve", None)
+        r.pop("_agree", None)
+    write_json(args.json, {"benchmark": "bench_mpc", "instances": args.instances, "rows": rows,
+                           "baselines": baselines}, non_finite="null")
     print(f"wrote {args.json}")
 
 

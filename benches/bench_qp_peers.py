@@ -57,6 +57,9 @@ from proprio_safe import _core
 from proprio_safe.jsonio import write_json
 from proprio_safe.mpc_reference import MpcParams, MpcProblem, random_problem
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common.baseline import baseline_mpc, load_baseline, parse_baseline  # noqa: E402
+
 TOL = 1e-7
 """Solver tolerance shared by the peers that take one (the Rust core's clarabel tol)."""
 OBJ_RTOL = 1e-5
@@ -164,21 +167,38 @@ class PeerQp:
 
     def forces(self, z: np.ndarray) -> Optional[np.ndarray]:
         """u_0 of solution z as (4, 3) world N, or None when the layout is unknown."""
-        return None if self.force_index is None else z[self.force_index].reshape(4, 3)
+        if self.force_index is None:
+            return None
+        f = np.where(self.force_index >= 0, z[np.maximum(self.force_index, 0)], 0.0)
+        return f.reshape(4, 3)
 
 
-def force_indices(n_var: int, horizon: int) -> Optional[np.ndarray]:
-    """Where u_0 sits in z for the QP layouts of the Rust core known to this benchmark."""
-    if n_var == 29 * horizon:  # sparse layout [x_1..x_N, u_0..u_{N-1}, 5 slacks per step]
-        return np.arange(12 * horizon, 12 * horizon + 12)
-    return None
+def force_indices(n_var: int, horizon: int, stance0: Optional[np.ndarray] = None
+                  ) -> Optional[np.ndarray]:
+    """Where u_0 sits in z for the QP layouts of the Rust core known to this benchmark: the full
+    QP (``stance0`` None), or the reduced QP of the sparse formulation, whose u_0 holds only the
+    legs in stance at step 0 (``stance0``, (4,) bool): their indices, and -1 for a leg in swing
+    (its force is 0)."""
+    if stance0 is None:
+        if n_var == 29 * horizon:  # full layout [x_1..x_N, u_0..u_{N-1}, 5 slacks per step]
+            return np.arange(12 * horizon, 12 * horizon + 12)
+        return None
+    # reduced layout [x_1..x_N, u_0 of the stance legs, ...]
+    out = np.full(12, -1)
+    start = 12 * horizon
+    for leg in np.flatnonzero(stance0):
+        out[3 * leg : 3 * leg + 3] = np.arange(start, start + 3)
+        start += 3
+    return out
 
 
-def convert_qp(qp: dict, horizon: int) -> PeerQp:
+def convert_qp(qp: dict, horizon: int, stance0: Optional[np.ndarray] = None) -> PeerQp:
     """Converts ``_core.Mpc.qp_data()`` (P upper triangular, A z + s = b with s in the zero cone
     for the first ``zero_cone`` rows and in the non-negative cone for the rest) to a
     :class:`PeerQp`. Inequality rows with one coefficient become bounds (the tightest per
-    variable); empty rows are dropped. Raises ValueError for an empty row that is infeasible."""
+    variable); empty rows are dropped. ``stance0``: the step-0 stance legs of a reduced QP
+    (sparse formulation; None for the full QP). Raises ValueError for an empty row that is
+    infeasible."""
     P_upper = _csc(qp["P"])
     P = (P_upper + P_upper.T - sp.diags(P_upper.diagonal())).tocsc()
     q = np.asarray(qp["q"], dtype=float)
@@ -218,7 +238,7 @@ def convert_qp(qp: dict, horizon: int) -> PeerQp:
         h=b[general],
         lb=lb,
         ub=ub,
-        force_index=force_indices(q.size, horizon),
+        force_index=force_indices(q.size, horizon, stance0),
     )
 
 
@@ -442,16 +462,99 @@ def stats_ms(samples_s: list[float]) -> dict[str, Optional[float]]:
     return {"median_ms": float(np.median(a)), "p90_ms": float(np.percentile(a, 90))}
 
 
-def run(instances: list[Instance], peers: list[Peer], warmup: int = 3) -> dict:
-    """Solves every instance with the Rust core, then (interleaved, so load drifts hit all
-    alike) with each available peer; returns the per-solver rows and the per-instance records."""
-    mpc = _core.Mpc({"mpc": {"formulation": "full"}})  # the exported QP is the full one
+OK_STATUS = ("Solved", "AlmostSolved")
+REDUCED = " (reduced)"
+"""Suffix of a peer's row on the reduced QP (the sparse formulation's, of the same instance)."""
+
+
+def solve_peer(p: Peer, qp: PeerQp, obj_ref: Optional[float], forces: np.ndarray) -> dict:
+    """One peer solve of ``qp``, checked against the reference objective ``obj_ref`` (None: the
+    Rust solve of this QP was not confirmed, so the peer is not judged) and the Rust u_0."""
+    try:
+        res = p.solve(qp)
+    except Exception as e:  # a peer's crash is its failure, not the benchmark's
+        return {"status": "failed", "error": repr(e)}
+    entry: dict[str, Any] = {"solve_s": res.solve_s, "total_s": res.total_s}
+    if res.z is None:
+        entry["status"] = "failed"
+    elif obj_ref is None:
+        entry["status"] = "unchecked"
+    else:
+        entry.update(check(qp, res.z, obj_ref, forces))
+        entry["status"] = "agrees" if entry["agrees"] else "disagrees"
+    return entry
+
+
+def _rust_entry(out: dict, f_ref: Optional[np.ndarray]) -> dict:
+    """A Rust solve's clock, status and u_0 error to the reference forces ``f_ref`` (N)."""
+    f_err = None if f_ref is None else float(np.max(np.abs(np.asarray(out["forces"]) - f_ref)))
+    return {"solve_s": out["solve_time_s"], "status": str(out["status"]),
+            "iterations": out["iterations"], "force_err": f_err,
+            "agrees": str(out["status"]) in OK_STATUS and f_err is not None
+            and f_err <= FORCE_ATOL}
+
+
+def _rust_row(clock: str, entries: list[dict], rust_t: np.ndarray) -> dict:
+    errs = [e["force_err"] for e in entries if e.get("force_err") is not None]
+    ok = [e for e in entries if "solve_s" in e]
+    return {
+        "clock": clock,
+        **stats_ms([e["solve_s"] for e in ok]),
+        "ratio_to_rust": float(np.median([e["solve_s"] / rt for e, rt in zip(entries, rust_t)
+                                          if "solve_s" in e])) if ok else None,
+        "agree": sum(e["agrees"] for e in entries),
+        "disagree": sum(not e["agrees"] and e["status"] in OK_STATUS for e in entries),
+        "failed": sum(e["status"] not in OK_STATUS for e in entries),
+        "max_force_err_N": max(errs) if errs else None,
+        "mean_iterations": float(np.mean([e["iterations"] for e in ok])) if ok else None,
+    }
+
+
+def _peer_row(p: Peer, entries: list[dict], base_t: np.ndarray) -> dict:
+    solved = [(e, rt) for e, rt in zip(entries, base_t) if e["status"] != "failed"]
+    total = [e["total_s"] for e, _ in solved if e.get("total_s") is not None]
+    ratios = [e["solve_s"] / rt for e, rt in solved]
+    obj_errs = [e["obj_err"] for e in entries if "obj_err" in e]
+    f_errs = [e["force_err"] for e in entries if e.get("force_err") is not None]
+    viols = [e["violation"] for e in entries if "violation" in e]
+    return {
+        "clock": p.clock,
+        **stats_ms([e["solve_s"] for e, _ in solved]),
+        "setup_plus_solve": stats_ms(total),
+        "ratio_to_rust": float(np.median(ratios)) if ratios else None,
+        "agree": sum(e["status"] == "agrees" for e in entries),
+        "disagree": sum(e["status"] == "disagrees" for e in entries),
+        "failed": sum(e["status"] == "failed" for e in entries),
+        "max_obj_err": max(obj_errs) if obj_errs else None,
+        "max_force_err_N": max(f_errs) if f_errs else None,
+        "max_violation": max(viols) if viols else None,
+    }
+
+
+def _fastest(rows: dict[str, dict], names: list[str], n: int) -> Optional[str]:
+    """The fastest of ``names`` that agreed on all ``n`` instances and never failed."""
+    eligible = {k: rows[k]["median_ms"] for k in names
+                if rows[k].get("median_ms") is not None and rows[k]["agree"] == n
+                and rows[k]["failed"] == 0}
+    return min(eligible, key=eligible.get) if eligible else None
+
+
+def run(instances: list[Instance], peers: list[Peer], warmup: int = 3,
+        baselines: Optional[dict[str, Any]] = None) -> dict:
+    """Solves every instance with the Rust core (full and sparse formulations) and the
+    ``baselines`` (name -> another build's ``Mpc``), then, interleaved so that load drifts hit
+    all alike, each available peer on the exported full QP and on the sparse formulation's
+    reduced QP; returns the per-solver rows and the per-instance records."""
+    baselines = baselines or {}
+    mpc = _core.Mpc({"mpc": {"formulation": "full"}})  # qp_data(): the full QP
     horizon = int(mpc.config()["mpc"]["horizon"])
     for inst in instances[:warmup]:
         mpc.solve(**inst.problem.solve_kwargs())
-    reduced = _core.Mpc({"mpc": {"formulation": "sparse"}})
+    reduced = _core.Mpc({"mpc": {"formulation": "sparse"}})  # qp_data(): the reduced QP
     for inst in instances:  # builds every pattern's solver outside the timed pass
         reduced.solve(**inst.problem.solve_kwargs())
+        for b in baselines.values():
+            b.solve(**inst.problem.solve_kwargs())
     unavailable = {p.name: availability(p) for p in peers}
     active = [p for p in peers if unavailable[p.name] is None]
     for p in active:  # warm-up: imports, first-call costs
@@ -460,131 +563,93 @@ def run(instances: list[Instance], peers: list[Peer], warmup: int = 3) -> dict:
 
     records = []
     for inst in instances:
-        out = mpc.solve(**inst.problem.solve_kwargs())
+        kw = inst.problem.solve_kwargs()
+        out = mpc.solve(**kw)
         qp = convert_qp(mpc.qp_data(), horizon)
+        out_r = reduced.solve(**kw)
+        qp_r = convert_qp(reduced.qp_data(), horizon, np.asarray(inst.problem.contact[0]))
+        base_out = {}
+        for name, b in baselines.items():
+            try:
+                base_out[name] = b.solve(**kw)
+            except (ValueError, TypeError, RuntimeError) as e:  # cannot take the instance
+                base_out[name] = {"status": f"error: {e}", "forces": None}
         z_ref = reference_solution(qp)
-        rec: dict[str, Any] = {
-            "label": inst.label,
-            "rust": {
-                "solve_s": out["solve_time_s"],
-                "status": out["status"],
-                "iterations": out["iterations"],
-            },
-            "peers": {},
-        }
-        rust_ok = z_ref is not None and out["status"] in ("Solved", "AlmostSolved")
-        if rust_ok:
+        z_ref_r = reference_solution(qp_r)
+        rec: dict[str, Any] = {"label": inst.label, "peers": {}, "peers_reduced": {}}
+        f_ref = None if z_ref is None else qp.forces(z_ref)
+        rec["rust"] = _rust_entry(out, f_ref)
+        obj_ref = None
+        if rec["rust"]["agrees"]:
             obj_ref = qp.objective(z_ref)
             rec["reference"] = check(qp, z_ref, obj_ref, out["forces"])
-            rust_ok = rec["reference"]["agrees"]
-        rec["rust"]["agrees"] = bool(rust_ok)
-        out_r = reduced.solve(**inst.problem.solve_kwargs())
-        f_ref = None if z_ref is None else qp.forces(z_ref)
-        f_err = None if f_ref is None else float(np.max(np.abs(out_r["forces"] - f_ref)))
-        rec["rust sparse"] = {
-            "solve_s": out_r["solve_time_s"],
-            "status": out_r["status"],
-            "iterations": out_r["iterations"],
-            "force_err": f_err,
-            "agrees": out_r["status"] in ("Solved", "AlmostSolved")
-            and f_err is not None
-            and f_err <= FORCE_ATOL,
-        }
-        for p in active:
-            try:
-                res = p.solve(qp)
-            except Exception as e:  # a peer's crash is its failure, not the benchmark's
-                rec["peers"][p.name] = {"status": "failed", "error": repr(e)}
-                continue
-            entry: dict[str, Any] = {"solve_s": res.solve_s, "total_s": res.total_s}
-            if res.z is None:
-                entry["status"] = "failed"
-            elif not rust_ok:
-                entry["status"] = "unchecked"
+            rec["rust"]["agrees"] = rec["reference"]["agrees"]
+            obj_ref = obj_ref if rec["rust"]["agrees"] else None
+        # the sparse formulation: u_0 against the full QP's reference (the same answer), and
+        # its own reduced QP's reference confirms that QP for the reduced-QP peers
+        rec["rust sparse"] = _rust_entry(out_r, f_ref)
+        f_ref_r = None if z_ref_r is None else qp_r.forces(z_ref_r)
+        red_ok = f_ref_r is not None and _rust_entry(out_r, f_ref_r)["agrees"]
+        obj_ref_r = qp_r.objective(z_ref_r) if red_ok else None
+        for name, o in base_out.items():
+            if o.get("forces") is None:
+                rec[name] = {"status": o["status"], "agrees": False}
             else:
-                entry.update(check(qp, res.z, obj_ref, out["forces"]))
-                entry["status"] = "agrees" if entry["agrees"] else "disagrees"
-            rec["peers"][p.name] = entry
+                rec[name] = _rust_entry(o, np.asarray(out["forces"]))
+        for p in active:
+            rec["peers"][p.name] = solve_peer(p, qp, obj_ref, out["forces"])
+            rec["peers_reduced"][p.name] = solve_peer(p, qp_r, obj_ref_r, out_r["forces"])
         records.append(rec)
 
+    n = len(records)
     rust_t = np.array([r["rust"]["solve_s"] for r in records])
+    sparse_t = np.array([r["rust sparse"]["solve_s"] for r in records])
     rows: dict[str, dict] = {
-        "rust": {
-            "clock": "MpcOutput.solve_time_s (update + solve)",
-            **stats_ms(list(rust_t)),
-            "ratio_to_rust": 1.0,
-            "agree": sum(r["rust"]["agrees"] for r in records),
-            "disagree": sum(not r["rust"]["agrees"] for r in records),
-            "failed": sum(r["rust"]["status"] not in ("Solved", "AlmostSolved") for r in records),
-        }
+        "rust": _rust_row("MpcOutput.solve_time_s (update + solve), formulation full",
+                          [r["rust"] for r in records], rust_t),
+        "rust sparse": _rust_row("MpcOutput.solve_time_s (update + solve), formulation sparse",
+                                 [r["rust sparse"] for r in records], rust_t),
     }
-    red = [r["rust sparse"] for r in records]
-    red_errs = [e["force_err"] for e in red if e["force_err"] is not None]
-    rows["rust sparse"] = {
-        "clock": "MpcOutput.solve_time_s (update + solve), formulation sparse",
-        **stats_ms([e["solve_s"] for e in red]),
-        "ratio_to_rust": float(np.median([e["solve_s"] / rt for e, rt in zip(red, rust_t)])),
-        "agree": sum(e["agrees"] for e in red),
-        "disagree": sum(not e["agrees"] for e in red),
-        "failed": sum(e["status"] not in ("Solved", "AlmostSolved") for e in red),
-        "max_force_err_N": max(red_errs) if red_errs else None,
-        "mean_iterations": float(np.mean([e["iterations"] for e in red])),
-    }
-    rows["rust"]["mean_iterations"] = float(np.mean([r["rust"]["iterations"] for r in records]))
+    for name in baselines:
+        rows[name] = _rust_row(f"{name} MpcOutput.solve_time_s (update + solve)",
+                               [r[name] for r in records], rust_t)
     for p in peers:
-        if unavailable[p.name] is not None:
-            rows[p.name] = {"clock": p.clock, "not_available": unavailable[p.name]}
-            continue
-        entries = [r["peers"][p.name] for r in records]
-        solved = [(e, rt) for e, rt in zip(entries, rust_t) if e["status"] != "failed"]
-        total = [e["total_s"] for e, _ in solved if e.get("total_s") is not None]
-        ratios = [e["solve_s"] / rt for e, rt in solved]
-        obj_errs = [e["obj_err"] for e in entries if "obj_err" in e]
-        f_errs = [e["force_err"] for e in entries if e.get("force_err") is not None]
-        viols = [e["violation"] for e in entries if "violation" in e]
-        rows[p.name] = {
-            "clock": p.clock,
-            **stats_ms([e["solve_s"] for e, _ in solved]),
-            "setup_plus_solve": stats_ms(total),
-            "ratio_to_rust": float(np.median(ratios)) if ratios else None,
-            "agree": sum(e["status"] == "agrees" for e in entries),
-            "disagree": sum(e["status"] == "disagrees" for e in entries),
-            "failed": sum(e["status"] == "failed" for e in entries),
-            "max_obj_err": max(obj_errs) if obj_errs else None,
-            "max_force_err_N": max(f_errs) if f_errs else None,
-            "max_violation": max(viols) if viols else None,
-        }
-    eligible = {
-        name: r["median_ms"]
-        for name, r in rows.items()
-        if not name.startswith("rust")
-        and r.get("median_ms") is not None
-        and r["agree"] == len(records)
-        and r["failed"] == 0
-    }
-    fastest = min(eligible, key=eligible.get) if eligible else None
-    verdict = None
+        for suffix, key, base_t in (("", "peers", rust_t), (REDUCED, "peers_reduced", sparse_t)):
+            if unavailable[p.name] is not None:
+                rows[p.name + suffix] = {"clock": p.clock, "not_available": unavailable[p.name]}
+            else:
+                rows[p.name + suffix] = _peer_row(p, [r[key][p.name] for r in records], base_t)
+    full_peers = [p.name for p in active]
+    fastest = _fastest(rows, full_peers, n)
+    fastest_r = _fastest(rows, [f + REDUCED for f in full_peers], n)
+    verdict: dict[str, Any] = {"fastest_peer": fastest, "fastest_peer_reduced": fastest_r}
+    rust_med, sparse_med = rows["rust"]["median_ms"], rows["rust sparse"]["median_ms"]
     if fastest is not None:
-        ratio = rows["rust"]["median_ms"] / eligible[fastest]
-        ratio_r = rows["rust sparse"]["median_ms"] / eligible[fastest]
-        verdict = {
-            "fastest_peer": fastest,
-            "rust_over_fastest": ratio,
-            "within_1_5x": ratio <= 1.5,
-            "rust_sparse_over_fastest": ratio_r,
-            "rust_sparse_within_1_5x": ratio_r <= 1.5,
-        }
+        verdict["rust_over_fastest"] = rust_med / rows[fastest]["median_ms"]
+        verdict["within_1_5x"] = verdict["rust_over_fastest"] <= 1.5
+        verdict["rust_sparse_over_fastest"] = sparse_med / rows[fastest]["median_ms"]
+        verdict["rust_sparse_within_1_5x"] = verdict["rust_sparse_over_fastest"] <= 1.5
+    if fastest_r is not None:
+        verdict["rust_sparse_over_fastest_reduced"] = sparse_med / rows[fastest_r]["median_ms"]
+        verdict["rust_sparse_within_1_5x_reduced"] = (
+            verdict["rust_sparse_over_fastest_reduced"] <= 1.5)
+    verdict["baselines"] = {
+        name: {"rust_over_baseline": rust_med / rows[name]["median_ms"],
+               "rust_sparse_over_baseline": sparse_med / rows[name]["median_ms"],
+               "baseline_agree": rows[name]["agree"]}
+        for name in baselines if rows[name].get("median_ms")}
     by_label: dict[str, dict[str, Optional[float]]] = {}
     for label in dict.fromkeys(r["label"] for r in records):
         recs = [r for r in records if r["label"] == label]
         cell = {
-            name: stats_ms([r[name]["solve_s"] for r in recs])["median_ms"]
-            for name in ("rust", "rust sparse")
+            name: stats_ms([r[name]["solve_s"] for r in recs if "solve_s" in r[name]])["median_ms"]
+            for name in ("rust", "rust sparse", *baselines)
         }
         for p in active:
-            times = [r["peers"][p.name]["solve_s"] for r in recs]
-            ok = [t for r, t in zip(recs, times) if r["peers"][p.name]["status"] != "failed"]
-            cell[p.name] = stats_ms(ok)["median_ms"]
+            for suffix, key in (("", "peers"), (REDUCED, "peers_reduced")):
+                ok = [r[key][p.name]["solve_s"] for r in recs
+                      if r[key][p.name]["status"] != "failed"]
+                cell[p.name + suffix] = stats_ms(ok)["median_ms"]
         by_label[label] = cell
     return {"rows": rows, "fastest": verdict, "median_ms_by_class": by_label, "records": records}
 
@@ -603,7 +668,7 @@ def print_table(result: dict, n_instances: int, seed: int) -> None:
         "median",
         "p90",
         "setup+solve med",
-        "x rust (med)",
+        "x rust same QP",
         "agreement",
         "failed",
         "max obj err",
@@ -648,16 +713,28 @@ def print_table(result: dict, n_instances: int, seed: int) -> None:
         classes.add_row(label, *[num(cell[name], ".2f") for name in solvers])
     console.print(classes)
     v = result["fastest"]
-    if v is None:
-        console.print("no peer agreed on every instance: no fastest-peer comparison")
+
+    def within(ratio: float) -> str:
+        return f"{ratio:.2f} -> {'within' if ratio <= 1.5 else 'NOT within'} 1.5x"
+
+    if v["fastest_peer"] is None:
+        console.print("full QP: no peer agreed on every instance: no fastest-peer comparison")
     else:
         console.print(
-            f"fastest agreeing peer: {v['fastest_peer']}; Rust median / its median = "
-            f"{v['rust_over_fastest']:.2f} -> "
-            f"{'within' if v['within_1_5x'] else 'NOT within'} 1.5x; rust sparse / it = "
-            f"{v['rust_sparse_over_fastest']:.2f} -> "
-            f"{'within' if v['rust_sparse_within_1_5x'] else 'NOT within'} 1.5x"
-        )
+            f"full QP: fastest agreeing peer {v['fastest_peer']}; rust (full) median / its "
+            f"median = {within(v['rust_over_fastest'])}; rust sparse / it = "
+            f"{within(v['rust_sparse_over_fastest'])}")
+    if v["fastest_peer_reduced"] is None:
+        console.print("reduced QP: no peer agreed on every instance: no fastest-peer comparison")
+    else:
+        console.print(
+            f"reduced QP: fastest agreeing peer {v['fastest_peer_reduced']}; rust sparse median "
+            f"/ its median = {within(v['rust_sparse_over_fastest_reduced'])}")
+    for name, b in v["baselines"].items():
+        console.print(
+            f"baseline {name} (agrees with rust full on {b['baseline_agree']}/{n_instances}): "
+            f"rust full / {name} = {b['rust_over_baseline']:.3f}, rust sparse / {name} = "
+            f"{b['rust_sparse_over_baseline']:.3f} (issue 9: <= 0.333)")
     console.print(
         f"agreement: objective within {OBJ_RTOL:g} x max(1, |obj|) of a clarabel tol-1e-9 "
         f"reference, u_0 within {FORCE_ATOL:g} N of the Rust forces"
@@ -675,6 +752,10 @@ def main() -> None:
         help=f"comma-separated peers among {', '.join(PEERS)}",
     )
     parser.add_argument("--json", type=Path, default=Path("target/bench/bench_qp_peers.json"))
+    parser.add_argument("--baseline", type=parse_baseline, action="append", default=[],
+                        metavar="NAME=PYTHONPATH",
+                        help="another build's core (e.g. the d103821 checkout) solving the "
+                        "same instances, on its own solve clock")
     args = parser.parse_args()
     names = [s.strip() for s in args.solvers.split(",") if s.strip()]
     unknown = [s for s in names if s not in PEERS]
@@ -685,8 +766,16 @@ def main() -> None:
 
     params = MpcParams.of(_core.Mpc())
     instances = make_instances(args.instances, args.seed, params)
+    solver_cfg = _core.Mpc().config()["mpc"]
+    baselines = {}
+    for name, so in args.baseline:
+        baselines[name], not_taken = baseline_mpc(
+            load_baseline(name, so).core, params,
+            {"tol": solver_cfg["tol"], "max_iter": solver_cfg["max_iter"]})
+        if not_taken:
+            print(f"baseline {name} did not take: {', '.join(not_taken)}")
     t0 = time.perf_counter()
-    result = run(instances, [PEERS[s] for s in names])
+    result = run(instances, [PEERS[s] for s in names], baselines=baselines)
     print_table(result, args.instances, args.seed)
     print(f"benchmark wall time {time.perf_counter() - t0:.1f} s")
     args.json.parent.mkdir(parents=True, exist_ok=True)
