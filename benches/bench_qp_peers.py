@@ -9,6 +9,13 @@ checked against the same reference. The full QP (``qp_data()``) is converted onc
 (:func:`convert_qp`) to ``1/2 z'Pz + q'z`` s.t. ``A_eq z = b_eq``, ``G z <= h``,
 ``lb <= z <= ub`` (inequality rows with a single coefficient become variable bounds, empty rows
 are dropped: the same problem) and every peer solves it cold (new problem, no warm start).
+Every peer also solves the reduced QP of the same instance (the sparse formulation's
+``qp_data()``: no force variables for legs in swing; rows ``<peer> (reduced)``, checked against
+its own tol-1e-9 clarabel reference and the ``rust sparse`` u_0), so ``rust sparse`` is compared
+with the peers on its own QP as well as on the full one. ``--baseline NAME=PYTHONPATH``
+(repeatable) adds another build's core (e.g. the d103821 checkout, ``benches/common/baseline.py``)
+solving the same instances on today's parameters, on its own solve clock, its u_0 checked against
+``rust`` (full).
 Peers and the clock each reports:
 
 - ``daqp`` (direct call; dense): DAQP's ``info["solve_time"]`` (its own setup is separate);
@@ -28,11 +35,11 @@ clarabel at tol 1e-9 (untimed reference); the reference's u_0 must match the Rus
 the instance is flagged for Rust), and a peer agrees when its objective is within
 ``OBJ_RTOL * max(1, |obj_ref|)`` of the reference's and its u_0 within ``FORCE_ATOL`` N of the
 Rust forces. A solver with any failed or disagreeing instance is flagged and left out of the
-fastest-peer comparison. Prints a table and writes JSON (default
+fastest-peer comparison (one per QP: full and reduced). Prints a table and writes JSON (default
 target/bench/bench_qp_peers.json).
 
 Usage: python benches/bench_qp_peers.py [--instances N] [--seed S] [--solvers a,b,...]
-       [--json PATH]
+       [--json PATH] [--baseline NAME=PYTHONPATH]
 """
 
 from __future__ import annotations
