@@ -93,6 +93,8 @@ def side_by_side(rows: dict[str, dict], baseline: str) -> dict:
         out["median_solve_ms"][name] = mine
         out["median_solve_ms"][baseline] = theirs
         out["ratio_solve"][name] = mine / theirs
+        # the same instance back to back: robust to load that shifts between instances
+        out.setdefault("paired_ratio_median", {})[name] = float(np.median([t / u for t, u in both]))
         out["instances_compared"] = len(both)
     ratio = out["ratio_solve"].get("rust sparse", np.nan)
     out["acceptance"] = {"sparse_solve_median_ratio": {
@@ -109,7 +111,8 @@ def print_baseline(name: str, info: dict, instances: int) -> None:
         print(f"  {name} did not take: {', '.join(info['parameters_not_taken'])}")
     for f, ratio in info["ratio_solve"].items():
         print(f"  {f:<15} solve median {info['median_solve_ms'][f]:7.3f} ms vs "
-              f"{info['median_solve_ms'][name]:7.3f} ms: x {ratio:.3f}")
+              f"{info['median_solve_ms'][name]:7.3f} ms: x {ratio:.3f} (median of the "
+              f"per-instance ratios x {info['paired_ratio_median'][f]:.3f})")
     check = info["acceptance"]["sparse_solve_median_ratio"]
     print(f"  acceptance (issue 9): rust sparse <= {BASELINE_TARGET:.3f} x {name}: "
           f"{'pass' if check['passed'] else 'FAIL'} ({check['value']:.3f})")
@@ -235,8 +238,9 @@ def main() -> None:
         info.update(side_by_side(rows, name))
         print_baseline(name, info, args.instances)
     for r in rows.values():
-        r.pop("_solve", None)
-        r.pop("_agree", None)
+        if "_solve" in r:  # per instance, ms (null: failed or disagreeing)
+            r["solve_ms"] = [t * 1e3 if a else None for t, a in zip(r.pop("_solve"),
+                                                                     r.pop("_agree"))]
     write_json(args.json, {"benchmark": "bench_mpc", "instances": args.instances, "rows": rows,
                            "baselines": baselines}, non_finite="null")
     print(f"wrote {args.json}")
