@@ -318,8 +318,13 @@ def _solve_proxqp(qp: PeerQp, backend: str) -> PeerResult:
     return PeerResult(_found(sol), info.solve_time * 1e-6, info.run_time * 1e-6)  # us -> s
 
 
+HIGHS_TIME_LIMIT_S = 10.0
+"""HiGHS's own time limit per solve, s: a solve that hits it counts as failed (a 60-instance run
+on the loaded 2-core machine once sat in HiGHS for over 40 minutes)."""
+
+
 def solve_highs(qp: PeerQp) -> PeerResult:
-    sol = _qpsolvers_solution(qp, "highs")
+    sol = _qpsolvers_solution(qp, "highs", time_limit=HIGHS_TIME_LIMIT_S)
     return PeerResult(_found(sol), sol.solve_time)
 
 
