@@ -1,9 +1,15 @@
 """Benchmark: the same MPC QP through the Rust binding and through the Python reference.
 
-Backends, all on the same seeded instances (N = 10, hazard and slope rows active):
+Backends, all on the same instances (N = 10): ``--sequence random`` (default) unrelated seeded
+instances with hazard and slope rows; ``--sequence receding`` the receding-horizon sequence of a
+trot re-solved every 16 ms (``mpc_reference.receding_problem``, slope rows), solved in order as
+the controller does:
 - ``rust full`` / ``rust sparse`` / ``rust condensed``: ``_core.Mpc.solve`` with that
-  ``formulation`` (QP updated in place, clarabel, default settings, tol 1e-7; the reduced
-  formulations build one solver per contact pattern during the warm-up);
+  ``formulation`` and the interior-point method only (``active_set`` off; QP updated in place,
+  clarabel, default settings, tol 1e-7; the reduced formulations build one solver per contact
+  pattern during the warm-up); ``rust full`` is d103821's formulation;
+- ``rust default``: the controller's MPC (sparse, solved first from the predicted active set of
+  the last solve, docs/mpc_qp.md);
 - ``ref clarabel``: ``mpc_reference`` QP via qpsolvers + clarabel (new problem per call, tol 1e-7);
 - ``ref osqp``: the same QP via qpsolvers + osqp (eps 1e-5, polishing off);
 - ``--baseline NAME=PYTHONPATH`` (repeatable): another build's core (e.g. the d103821 checkout),
@@ -18,7 +24,8 @@ For the references the QP assembly in NumPy ("build") and the qpsolvers call ("s
 separately. Prints a table with the ratios to the Rust time and writes JSON
 (default target/bench/bench_mpc.json).
 
-Usage: python benches/bench_mpc.py [--instances K] [--json PATH] [--baseline NAME=PYTHONPATH]
+Usage: python benches/bench_mpc.py [--instances K] [--sequence random|receding]
+       [--baseline NAME=PYTHONPATH] [--json PATH] [--baseline NAME=PYTHONPATH]
 """
 
 from __future__ import annotations
@@ -33,14 +40,26 @@ import numpy as np
 
 from proprio_safe import _core
 from proprio_safe.jsonio import write_json
-from proprio_safe.mpc_reference import MpcParams, build_qp, random_problem, solve_qp
+from proprio_safe.mpc_reference import (
+    MpcParams,
+    build_qp,
+    random_problem,
+    receding_problem,
+    solve_qp,
+)
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common.baseline import baseline_mpc, load_baseline, parse_baseline  # noqa: E402
 
-RUST_FORMULATIONS = ("full", "sparse", "condensed")
-"""Rust formulations benchmarked (``_core.Mpc({"mpc": {"formulation": ...}})``); ratios are to
-"rust full"."""
+RUST_CASES = {
+    "rust full": {"formulation": "full", "active_set": False},
+    "rust sparse": {"formulation": "sparse", "active_set": False},
+    "rust condensed": {"formulation": "condensed", "active_set": False},
+    "rust default": {},
+}
+"""Rust cases benchmarked (``_core.Mpc({"mpc": ...})``): the three interior-point formulations
+(``full`` is d103821's) and the default (sparse, solved first from the predicted active set,
+``mpc.active_set``); ratios are to "rust full"."""
 
 BACKENDS = {
     "ref clarabel": ("clarabel", {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "tol_feas": 1e-7}),
@@ -83,7 +102,7 @@ def side_by_side(rows: dict[str, dict], baseline: str) -> dict:
     b = rows[baseline]
     out: dict = {"agreeing_per_support": b["agreeing_per_support"], "ratio_solve": {},
                  "median_solve_ms": {}}
-    for name in (f"rust {f}" for f in RUST_FORMULATIONS):
+    for name in RUST_CASES:
         r = rows[name]
         both = [(t, u) for t, u, a, c in zip(r["_solve"], b["_solve"], r["_agree"], b["_agree"])
                 if a and c]
@@ -96,7 +115,7 @@ def side_by_side(rows: dict[str, dict], baseline: str) -> dict:
         # the same instance back to back: robust to load that shifts between instances
         out.setdefault("paired_ratio_median", {})[name] = float(np.median([t / u for t, u in both]))
         out["instances_compared"] = len(both)
-    ratio = out["ratio_solve"].get("rust sparse", np.nan)
+    ratio = out["ratio_solve"].get("rust default", np.nan)
     out["acceptance"] = {"sparse_solve_median_ratio": {
         "value": ratio, "target": BASELINE_TARGET, "op": "<=",
         "passed": bool(np.isfinite(ratio) and ratio <= BASELINE_TARGET)}}
@@ -114,13 +133,17 @@ def print_baseline(name: str, info: dict, instances: int) -> None:
               f"{info['median_solve_ms'][name]:7.3f} ms: x {ratio:.3f} (median of the "
               f"per-instance ratios x {info['paired_ratio_median'][f]:.3f})")
     check = info["acceptance"]["sparse_solve_median_ratio"]
-    print(f"  acceptance (issue 9): rust sparse <= {BASELINE_TARGET:.3f} x {name}: "
+    print(f"  acceptance (issue 9): rust default <= {BASELINE_TARGET:.3f} x {name}: "
           f"{'pass' if check['passed'] else 'FAIL'} ({check['value']:.3f})")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--instances", type=int, default=200)
+    parser.add_argument("--sequence", choices=("random", "receding"), default="random",
+                        help="random: unrelated seeded instances (default); receding: the "
+                        "receding-horizon sequence of a trot re-solved every 16 ms, solved in "
+                        "order as the controller does (mpc_reference.receding_problem)")
     parser.add_argument("--json", type=Path, default=Path("target/bench/bench_mpc.json"))
     parser.add_argument("--baseline", type=parse_baseline, action="append", default=[],
                         metavar="NAME=PYTHONPATH",
@@ -128,13 +151,18 @@ def main() -> None:
     args = parser.parse_args()
 
     params = MpcParams.of(_core.Mpc())
-    rng = np.random.default_rng(0)
-    problems = [random_problem(rng, params) for _ in range(args.instances)]
-    warm = [random_problem(np.random.default_rng(1), params) for _ in range(40)]
+    if args.sequence == "receding":
+        # 1000 warm-up steps build every pattern; the measured steps continue the sequence.
+        warm = [receding_problem(s, params) for s in range(1000)]
+        problems = [receding_problem(1000 + s, params) for s in range(args.instances)]
+    else:
+        rng = np.random.default_rng(0)
+        problems = [random_problem(rng, params) for _ in range(args.instances)]
+        warm = [random_problem(np.random.default_rng(1), params) for _ in range(40)]
 
     # "call" is the Python call (conversions + update + solve); "solve" is the update + solve
     # time the Rust core measures itself. The formulations alternate instance by instance.
-    mpcs = {f"rust {f}": _core.Mpc({"mpc": {"formulation": f}}) for f in RUST_FORMULATIONS}
+    mpcs = {name: _core.Mpc({"mpc": cfg}) for name, cfg in RUST_CASES.items()}
     solver_cfg = mpcs["rust full"].config()["mpc"]
     baselines: dict[str, dict] = {}
     for name, so in args.baseline:
@@ -152,11 +180,12 @@ def main() -> None:
             out = None
         return time.perf_counter() - t0, out
 
-    for p in warm + problems[:40]:  # warm-up, and every pattern's solver built
+    warm_up = warm if args.sequence == "receding" else warm + problems[:40]
+    for p in warm_up:  # warm-up, and every pattern's solver built
         for mpc in mpcs.values():
             timed_solve(mpc, p)
     samples: dict[str, dict[str, list]] = {
-        name: {"call": [], "solve": [], "iters": [], "forces": []} for name in mpcs
+        name: {"call": [], "solve": [], "iters": [], "forces": [], "warm": []} for name in mpcs
     }
     for p in problems:
         for name, mpc in mpcs.items():
@@ -166,6 +195,7 @@ def main() -> None:
             s["call"].append(call)
             s["solve"].append(out["solve_time_s"] if ok else np.nan)
             s["iters"].append(out["iterations"] if ok else np.nan)
+            s["warm"].append(bool(ok and out.get("from_active_set", False)))
             s["forces"].append(np.asarray(out["forces"]) if ok else None)
     rust_forces = samples["rust full"]["forces"]
     rows: dict[str, dict] = {}
@@ -181,6 +211,7 @@ def main() -> None:
             "call": percentiles(s["call"]),
             "solve": percentiles(kept) if kept else percentiles([np.nan]),
             "mean_iterations": float(np.nanmean(s["iters"])),
+            "from_active_set": int(sum(s["warm"])),
             "max_force_diff_to_rust": float(max(diffs)) if diffs else None,
             "failed": sum(f is None for f in s["forces"]),
             "agreeing_per_support": {
@@ -217,9 +248,10 @@ def main() -> None:
 
     base = rows["rust full"]["call"]["median_ms"]
     base_solve = rows["rust full"]["solve"]["median_ms"]
-    print(f"MPC QP, N = 10, {args.instances} seeded instances; times in ms (median / p99 / max)")
+    print(f"MPC QP, N = 10, {args.instances} {args.sequence} instances; times in ms (median / "
+          "p99 / max); 'warm' = solves from the predicted active set")
     header = f"{'backend':<15} {'call (build+solve)':>24} {'solve only':>24} {'x full call':>11}"
-    print(header + f" {'x full solve':>12} {'failed':>6} {'max |df|':>9} {'iter':>6}")
+    print(header + f" {'x full solve':>12} {'failed':>6} {'max |df|':>9} {'iter':>6} {'warm':>5}")
     for name, r in rows.items():
         call, solve = r["call"], r["solve"]
         fmt = "{median_ms:7.3f} /{p99_ms:7.3f} /{max_ms:7.3f}"
@@ -229,7 +261,7 @@ def main() -> None:
             f"{name:<15} {fmt.format(**call):>24} {fmt.format(**solve):>24} "
             f"{call['median_ms'] / base:>11.2f} {solve['median_ms'] / base_solve:>12.2f} "
             f"{r.get('failed', 0):>6} {'' if diff is None else f'{diff:.1e}':>9} "
-            f"{'' if iters is None else f'{iters:.2f}':>6}"
+            f"{'' if iters is None else f'{iters:.2f}':>6} {r.get('from_active_set', ''):>5}"
         )
     for name in rows:
         rows[name]["ratio_call_to_rust"] = rows[name]["call"]["median_ms"] / base
@@ -241,7 +273,8 @@ def main() -> None:
         if "_solve" in r:  # per instance, ms (null: failed or disagreeing)
             r["solve_ms"] = [t * 1e3 if a else None for t, a in zip(r.pop("_solve"),
                                                                      r.pop("_agree"))]
-    write_json(args.json, {"benchmark": "bench_mpc", "instances": args.instances, "rows": rows,
+    write_json(args.json, {"benchmark": "bench_mpc", "instances": args.instances,
+                           "sequence": args.sequence, "rows": rows,
                            "baselines": baselines}, non_finite="null")
     print(f"wrote {args.json}")
 

@@ -62,7 +62,7 @@ import scipy.sparse as sp
 
 from proprio_safe import _core
 from proprio_safe.jsonio import write_json
-from proprio_safe.mpc_reference import MpcParams, MpcProblem, random_problem
+from proprio_safe.mpc_reference import MpcParams, MpcProblem, random_problem, receding_problem
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common.baseline import baseline_mpc, load_baseline, parse_baseline  # noqa: E402
@@ -117,9 +117,20 @@ class Instance:
         return f"{self.gait}/{'cbf' if self.cbf else 'no-cbf'}"
 
 
-def make_instances(count: int, seed: int, params: MpcParams) -> list[Instance]:
+RECEDING_START = 1000
+"""First measured step of the receding sequence; the steps before it build the patterns."""
+
+
+def make_instances(count: int, seed: int, params: MpcParams,
+                   sequence: str = "random") -> list[Instance]:
     """``count`` seeded instances from ``mpc_reference.random_problem`` (plane, state, commands,
-    hazard and slope), cycling through the gaits and through CBF rows given / not given."""
+    hazard and slope), cycling through the gaits and through CBF rows given / not given; or, for
+    ``sequence="receding"``, the steps ``RECEDING_START..`` of ``mpc_reference.receding_problem``
+    (a trot re-solved every 16 ms, slope rows), in order."""
+    if sequence == "receding":
+        return [Instance(gait="trot", cbf=True,
+                         problem=receding_problem(RECEDING_START + i, params))
+                for i in range(count)]
     rng = np.random.default_rng(seed)
     out = []
     for i in range(count):
@@ -552,19 +563,29 @@ def _fastest(rows: dict[str, dict], names: list[str], n: int) -> Optional[str]:
 
 
 def run(instances: list[Instance], peers: list[Peer], warmup: int = 3,
-        baselines: Optional[dict[str, Any]] = None) -> dict:
+        baselines: Optional[dict[str, Any]] = None, sequence: str = "random") -> dict:
     """Solves every instance with the Rust core (full and sparse formulations) and the
     ``baselines`` (name -> another build's ``Mpc``), then, interleaved so that load drifts hit
     all alike, each available peer on the exported full QP and on the sparse formulation's
     reduced QP; returns the per-solver rows and the per-instance records."""
     baselines = baselines or {}
-    mpc = _core.Mpc({"mpc": {"formulation": "full"}})  # qp_data(): the full QP
+    # qp_data(): the full QP; interior point only (d103821's formulation)
+    mpc = _core.Mpc({"mpc": {"formulation": "full", "active_set": False}})
     horizon = int(mpc.config()["mpc"]["horizon"])
     for inst in instances[:warmup]:
         mpc.solve(**inst.problem.solve_kwargs())
-    reduced = _core.Mpc({"mpc": {"formulation": "sparse"}})  # qp_data(): the reduced QP
+    # qp_data(): the reduced QP, interior point only
+    reduced = _core.Mpc({"mpc": {"formulation": "sparse", "active_set": False}})
+    default = _core.Mpc()  # the controller's MPC: sparse, from the predicted active set first
+    params = MpcParams.of(default)
+    warm = ([receding_problem(s, params) for s in range(0, RECEDING_START, 4)]
+            if sequence == "receding" else [])
+    for p in warm:
+        default.solve(**p.solve_kwargs())
+        reduced.solve(**p.solve_kwargs())
     for inst in instances:  # builds every pattern's solver outside the timed pass
         reduced.solve(**inst.problem.solve_kwargs())
+        default.solve(**inst.problem.solve_kwargs())
         for b in baselines.values():
             b.solve(**inst.problem.solve_kwargs())
     unavailable = {p.name: availability(p) for p in peers}
@@ -580,6 +601,7 @@ def run(instances: list[Instance], peers: list[Peer], warmup: int = 3,
         qp = convert_qp(mpc.qp_data(), horizon)
         out_r = reduced.solve(**kw)
         qp_r = convert_qp(reduced.qp_data(), horizon, np.asarray(inst.problem.contact[0]))
+        out_d = default.solve(**kw)
         base_out = {}
         for name, b in baselines.items():
             try:
@@ -600,6 +622,7 @@ def run(instances: list[Instance], peers: list[Peer], warmup: int = 3,
         # the sparse formulation: u_0 against the full QP's reference (the same answer), and
         # its own reduced QP's reference confirms that QP for the reduced-QP peers
         rec["rust sparse"] = _rust_entry(out_r, f_ref)
+        rec["rust default"] = _rust_entry(out_d, f_ref)
         f_ref_r = None if z_ref_r is None else qp_r.forces(z_ref_r)
         red_ok = f_ref_r is not None and _rust_entry(out_r, f_ref_r)["agrees"]
         obj_ref_r = qp_r.objective(z_ref_r) if red_ok else None
@@ -621,6 +644,9 @@ def run(instances: list[Instance], peers: list[Peer], warmup: int = 3,
                           [r["rust"] for r in records], rust_t),
         "rust sparse": _rust_row("MpcOutput.solve_time_s (update + solve), formulation sparse",
                                  [r["rust sparse"] for r in records], rust_t),
+        "rust default": _rust_row("MpcOutput.solve_time_s (update + solve), the controller's "
+                                  "MPC: sparse, from the predicted active set first",
+                                  [r["rust default"] for r in records], rust_t),
     }
     for name in baselines:
         rows[name] = _rust_row(f"{name} MpcOutput.solve_time_s (update + solve)",
@@ -636,15 +662,21 @@ def run(instances: list[Instance], peers: list[Peer], warmup: int = 3,
     fastest_r = _fastest(rows, [f + REDUCED for f in full_peers], n)
     verdict: dict[str, Any] = {"fastest_peer": fastest, "fastest_peer_reduced": fastest_r}
     rust_med, sparse_med = rows["rust"]["median_ms"], rows["rust sparse"]["median_ms"]
+    default_med = rows["rust default"]["median_ms"]
     if fastest is not None:
         verdict["rust_over_fastest"] = rust_med / rows[fastest]["median_ms"]
         verdict["within_1_5x"] = verdict["rust_over_fastest"] <= 1.5
         verdict["rust_sparse_over_fastest"] = sparse_med / rows[fastest]["median_ms"]
         verdict["rust_sparse_within_1_5x"] = verdict["rust_sparse_over_fastest"] <= 1.5
+        verdict["rust_default_over_fastest"] = default_med / rows[fastest]["median_ms"]
+        verdict["rust_default_within_1_5x"] = verdict["rust_default_over_fastest"] <= 1.5
     if fastest_r is not None:
         verdict["rust_sparse_over_fastest_reduced"] = sparse_med / rows[fastest_r]["median_ms"]
         verdict["rust_sparse_within_1_5x_reduced"] = (
             verdict["rust_sparse_over_fastest_reduced"] <= 1.5)
+        verdict["rust_default_over_fastest_reduced"] = default_med / rows[fastest_r]["median_ms"]
+        verdict["rust_default_within_1_5x_reduced"] = (
+            verdict["rust_default_over_fastest_reduced"] <= 1.5)
     verdict["baselines"] = {
         name: {"rust_over_baseline": rust_med / rows[name]["median_ms"],
                "rust_sparse_over_baseline": sparse_med / rows[name]["median_ms"],
@@ -655,7 +687,7 @@ def run(instances: list[Instance], peers: list[Peer], warmup: int = 3,
         recs = [r for r in records if r["label"] == label]
         cell = {
             name: stats_ms([r[name]["solve_s"] for r in recs if "solve_s" in r[name]])["median_ms"]
-            for name in ("rust", "rust sparse", *baselines)
+            for name in ("rust", "rust sparse", "rust default", *baselines)
         }
         for p in active:
             for suffix, key in (("", "peers"), (REDUCED, "peers_reduced")):
@@ -735,13 +767,15 @@ def print_table(result: dict, n_instances: int, seed: int) -> None:
         console.print(
             f"full QP: fastest agreeing peer {v['fastest_peer']}; rust (full) median / its "
             f"median = {within(v['rust_over_fastest'])}; rust sparse / it = "
-            f"{within(v['rust_sparse_over_fastest'])}")
+            f"{within(v['rust_sparse_over_fastest'])}; rust default (active set) / it = "
+            f"{within(v['rust_default_over_fastest'])}")
     if v["fastest_peer_reduced"] is None:
         console.print("reduced QP: no peer agreed on every instance: no fastest-peer comparison")
     else:
         console.print(
             f"reduced QP: fastest agreeing peer {v['fastest_peer_reduced']}; rust sparse median "
-            f"/ its median = {within(v['rust_sparse_over_fastest_reduced'])}")
+            f"/ its median = {within(v['rust_sparse_over_fastest_reduced'])}; rust default "
+            f"(active set) / it = {within(v['rust_default_over_fastest_reduced'])}")
     for name, b in v["baselines"].items():
         console.print(
             f"baseline {name} (agrees with rust full on {b['baseline_agree']}/{n_instances}): "
@@ -757,6 +791,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--instances", type=int, default=60)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--sequence", choices=("random", "receding"), default="random",
+                        help="random: unrelated seeded instances (default); receding: the "
+                        "receding-horizon sequence of a trot re-solved every 16 ms, in order "
+                        "(the peers still solve each instance cold, on their own clocks)")
     parser.add_argument(
         "--solvers",
         type=str,
@@ -777,7 +815,7 @@ def main() -> None:
         parser.error(f"--instances: got {args.instances}, expected >= 1")
 
     params = MpcParams.of(_core.Mpc())
-    instances = make_instances(args.instances, args.seed, params)
+    instances = make_instances(args.instances, args.seed, params, args.sequence)
     solver_cfg = _core.Mpc().config()["mpc"]
     baselines = {}
     for name, so in args.baseline:
@@ -787,7 +825,8 @@ def main() -> None:
         if not_taken:
             print(f"baseline {name} did not take: {', '.join(not_taken)}")
     t0 = time.perf_counter()
-    result = run(instances, [PEERS[s] for s in names], baselines=baselines)
+    result = run(instances, [PEERS[s] for s in names], baselines=baselines,
+                 sequence=args.sequence)
     print_table(result, args.instances, args.seed)
     print(f"benchmark wall time {time.perf_counter() - t0:.1f} s")
     args.json.parent.mkdir(parents=True, exist_ok=True)
@@ -795,6 +834,7 @@ def main() -> None:
         "benchmark": "bench_qp_peers",
         "instances": args.instances,
         "seed": args.seed,
+        "sequence": args.sequence,
         "tolerances": {"solver_tol": TOL, "obj_rtol": OBJ_RTOL, "force_atol_N": FORCE_ATOL},
         **result,
     }

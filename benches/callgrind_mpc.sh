@@ -2,8 +2,9 @@
 # Instructions of one MPC update + solve per formulation, counted by callgrind on the same seeded
 # instances (benches/mpc_solve.rs --callgrind: the patterns are built first, then only
 # `measured_solve` is counted), for the instances with hazard and slope rows and with slope rows
-# only. Prints instructions per solve and per interior-point iteration and the ratio to the full
-# formulation (the d103821 one).
+# only, and on a receding-horizon sequence with and without the predicted active set. Prints
+# instructions per solve and per interior-point iteration and the ratio to the full formulation
+# (the d103821 one).
 # Usage: benches/callgrind_mpc.sh [instances]   (default 20; needs valgrind)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -29,5 +30,22 @@ for rows in both slope; do
     awk -v a="${per_solve[full]}" -v b="${per_solve[$f]}" -v f="$f" -v r="$rows" \
       'BEGIN { printf "cbf=%s full / %s instruction ratio: %.2f\n", r, f, a / b }'
   done
+done
+# The receding-horizon sequence (slope rows), solved in order: d103821's formulation (full, no
+# active set) against the default (sparse with the predicted active set) and full with it.
+declare -A rec=()
+for c in "full off" "sparse off" "sparse on" "full on"; do
+  set -- $c
+  valgrind --tool=callgrind --callgrind-out-file="$out/rec_$1_$2.out" \
+    --toggle-collect='*measured_solve*' "$bin" --callgrind "$1" --cbf receding --active-set "$2" \
+    --instances "$instances" >"$out/rec_$1_$2.log" 2>&1
+  total=$(sed -n 's/^summary: //p; s/^totals: //p' "$out/rec_$1_$2.out" | head -1)
+  rec["$1 $2"]=$((total / instances))
+  echo "cbf=receding $1 active_set=$2: $(sed -n 's/^[a-z]*: //p' "$out/rec_$1_$2.log");" \
+    "$((total / instances)) instructions per solve"
+done
+for c in "sparse off" "sparse on" "full on"; do
+  awk -v a="${rec[full off]}" -v b="${rec[$c]}" -v c="$c" \
+    'BEGIN { printf "cbf=receding %s / full (d103821) instruction ratio: %.3f\n", c, b / a }'
 done
 rm -rf "$out"

@@ -1,13 +1,17 @@
 //! Benchmark: MPC update + solve (N = 10) of the full (the d103821 formulation), sparse and
-//! condensed formulations side by side on the same seeded instances (each instance is solved by
-//! every case in turn, so machine load hits all alike), for three instance sets: hazard and slope
-//! given, slope only (the controller always gives the slope) and neither. Prints tables and writes
-//! JSON (default target/bench/mpc_solve.json, or `--json PATH`).
+//! condensed formulations, with and without the predicted active set (`mpc.active_set`), side by
+//! side on the same seeded instances (each instance is solved by every case in turn, so machine
+//! load hits all alike), for four instance sets: hazard and slope given, slope only (the
+//! controller always gives the slope), neither, and a receding-horizon sequence (a trot re-solved
+//! every 16 ms, solved in order as the controller does, where the active set of the last solve is
+//! a good guess; on the unrelated random instances it rarely is). Prints tables and writes JSON
+//! (default target/bench/mpc_solve.json, or `--json PATH`).
 //!
 //! Options: `--instances K` (default 2000). `--callgrind FORMULATION` ("full", "sparse" or
-//! "condensed") with `--cbf both|slope|none` (default both): solve K instances once to build
-//! every pattern, then K more through `measured_solve` only (for `benches/callgrind_mpc.sh`,
-//! which counts the instructions of that function).
+//! "condensed") with `--cbf both|slope|none|receding` (default both) and `--active-set on|off`
+//! (default off): solve K instances once to build every pattern, then K more through
+//! `measured_solve` only (for `benches/callgrind_mpc.sh`, which counts the instructions of that
+//! function).
 
 #[path = "common/mpc_instances.rs"]
 mod mpc_instances;
@@ -124,7 +128,7 @@ impl Case {
     /// Solves the instance in `input`; the first solve of a new pattern is timed as setup.
     fn solve(&mut self, seed: u64, rows: CbfRows, record: bool) {
         let dt = self.cfg.dt;
-        mpc_instances::fill_instance(seed, self.mpc.input_mut(), dt);
+        rows.fill(seed, self.mpc.input_mut(), dt);
         if rows != CbfRows::Both {
             self.mpc.input_mut().hazard = None;
         }
@@ -167,6 +171,10 @@ enum CbfRows {
     SlopeOnly,
     /// Neither.
     None,
+    /// A receding-horizon sequence (slope rows): the problems of a trot re-solved every 16 ms
+    /// ([`mpc_instances::fill_receding`]), in order, so that each solve can start from the
+    /// previous one's active set as in the closed loop.
+    Receding,
 }
 
 impl CbfRows {
@@ -175,6 +183,15 @@ impl CbfRows {
             CbfRows::Both => "cbf",
             CbfRows::SlopeOnly => "slope_only",
             CbfRows::None => "no_cbf",
+            CbfRows::Receding => "receding",
+        }
+    }
+
+    /// Writes instance `seed` of this set (the receding set's hazard is already absent).
+    fn fill(self, seed: u64, input: &mut proprio_safe::mpc::MpcInput, dt: f64) {
+        match self {
+            CbfRows::Receding => mpc_instances::fill_receding(seed, input, dt),
+            _ => mpc_instances::fill_instance(seed, input, dt),
         }
     }
 }
@@ -212,15 +229,16 @@ fn run(cases: Vec<Case>, instances: usize, rows: CbfRows) -> Vec<Case> {
     cases
 }
 
-fn callgrind(formulation: MpcFormulation, rows: CbfRows, instances: usize) {
+fn callgrind(formulation: MpcFormulation, active_set: bool, rows: CbfRows, instances: usize) {
     let mut mpc = Mpc::new(MpcConfig {
         formulation,
+        active_set,
         ..MpcConfig::default()
     })
     .expect("valid config");
     let dt = mpc.config().dt;
     let fill = |mpc: &mut Mpc, seed: u64| {
-        mpc_instances::fill_instance(seed, mpc.input_mut(), dt);
+        rows.fill(seed, mpc.input_mut(), dt);
         if rows != CbfRows::Both {
             mpc.input_mut().hazard = None;
         }
@@ -228,17 +246,26 @@ fn callgrind(formulation: MpcFormulation, rows: CbfRows, instances: usize) {
             mpc.input_mut().slope = None;
         }
     };
+    // Warm-up: every pattern's solver is built (for the receding set, over the sequence's first
+    // steps; the measured steps continue the sequence).
     for seed in 0..instances as u64 {
         fill(&mut mpc, seed);
         mpc.solve().expect("valid instance");
     }
     let mut iterations = 0;
+    let mut from_active_set = 0;
     for seed in 0..instances as u64 {
-        fill(&mut mpc, seed);
+        let step = if rows == CbfRows::Receding {
+            instances as u64 + seed
+        } else {
+            seed
+        };
+        fill(&mut mpc, step);
         iterations += measured_solve(&mut mpc);
+        from_active_set += usize::from(mpc.output().from_active_set);
     }
     println!(
-        "{}: {instances} measured solves, {iterations} iterations",
+        "{}: {instances} measured solves, {from_active_set} from the active set, {iterations} iterations",
         formulation.name()
     );
 }
@@ -336,19 +363,26 @@ fn json_rows(set: &str, cases: &[Case]) -> Vec<String> {
         .collect()
 }
 
+/// The cases: the interior-point formulations (the first is d103821's: full, no active set),
+/// then the default (sparse with the predicted active set) and full with it.
 fn cases() -> Vec<Case> {
-    let with = |formulation: MpcFormulation, tol: f64| MpcConfig {
+    let with = |formulation: MpcFormulation, tol: f64, active_set: bool| MpcConfig {
         formulation,
         tol,
+        active_set,
         ..MpcConfig::default()
     };
     vec![
-        Case::new("full (d103821)", with(MpcFormulation::Full, 1e-7)),
-        Case::new("full tol 1e-6", with(MpcFormulation::Full, 1e-6)),
-        Case::new("sparse", with(MpcFormulation::Sparse, 1e-7)),
-        Case::new("sparse tol 1e-6", with(MpcFormulation::Sparse, 1e-6)),
-        Case::new("condensed", with(MpcFormulation::Condensed, 1e-7)),
-        Case::new("condensed tol 1e-6", with(MpcFormulation::Condensed, 1e-6)),
+        Case::new("full (d103821)", with(MpcFormulation::Full, 1e-7, false)),
+        Case::new("full tol 1e-6", with(MpcFormulation::Full, 1e-6, false)),
+        Case::new("sparse", with(MpcFormulation::Sparse, 1e-7, false)),
+        Case::new("sparse tol 1e-6", with(MpcFormulation::Sparse, 1e-6, false)),
+        Case::new("condensed", with(MpcFormulation::Condensed, 1e-7, false)),
+        Case::new(
+            "sparse + active set (default)",
+            with(MpcFormulation::Sparse, 1e-7, true),
+        ),
+        Case::new("full + active set", with(MpcFormulation::Full, 1e-7, true)),
     ]
 }
 
@@ -366,9 +400,15 @@ fn main() {
             None | Some("both") => CbfRows::Both,
             Some("slope") => CbfRows::SlopeOnly,
             Some("none") => CbfRows::None,
-            Some(other) => panic!("--cbf both|slope|none, not {other}"),
+            Some("receding") => CbfRows::Receding,
+            Some(other) => panic!("--cbf both|slope|none|receding, not {other}"),
         };
-        callgrind(formulation, rows, instances);
+        let active_set = match arg("--active-set").as_deref() {
+            None | Some("off") => false,
+            Some("on") => true,
+            Some(other) => panic!("--active-set on|off, not {other}"),
+        };
+        callgrind(formulation, active_set, rows, instances);
         return;
     }
     let json_path = arg("--json").unwrap_or_else(|| "target/bench/mpc_solve.json".to_string());
@@ -380,6 +420,11 @@ fn main() {
             "slope rows only (no hazard)",
         ),
         (CbfRows::None, instances / 2, "no hazard and no slope"),
+        (
+            CbfRows::Receding,
+            instances / 2,
+            "a receding-horizon sequence (trot re-solved every 16 ms, slope rows), in order",
+        ),
     ];
     println!(
         "MPC update + solve, N = 10, the formulations side by side on the same seeded instances"

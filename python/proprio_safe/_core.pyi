@@ -336,7 +336,8 @@ class Mpc:
 
         Returns {"forces" (4, 3) u_0 in N, "status" str ("Solved", "AlmostSolved" or
         "Failed(<clarabel status>; fallback=last_good|equal_load)"), "relaxed" bool (some CBF
-        slack > 1e-6), "max_slack" float, "iterations" int, "solve_time_s" float,
+        slack > 1e-6), "max_slack" float, "iterations" int (0 from the predicted active set),
+        "from_active_set" bool, "solve_time_s" float,
         "predicted" (N, 12) x_1..x_N, "force_plan" (N, 4, 3) the forces of every step of the
         last usable solve, zero for swing legs}. Forces are always finite. Raises ValueError
         naming the field (e.g. "mpc.x_ref[3][5]") for bad input.

@@ -454,3 +454,68 @@ def random_problem(rng: np.random.Generator, params: MpcParams) -> MpcProblem:
         hazard=hazard,
         slope=(slope_pitch, slope_roll),
     )
+
+
+RESOLVE_S = 8 * 0.002
+"""Time between two re-solves of the controller (``mpc.solve_every_ticks`` x 0.002 s), s: the
+step of :func:`receding_problem`."""
+
+TROT_PERIOD_S = 0.34
+"""Trot period of :func:`receding_problem`, s (the controller's default gait)."""
+
+
+def receding_problem(step: int, params: MpcParams) -> MpcProblem:
+    """Instance ``step`` of a receding-horizon sequence, the same as the Rust benchmarks'
+    ``fill_receding`` (benches/common/mpc_instances.rs): a trotting Go1 re-solved every 16 ms
+    while it walks at 0.5 m/s up a 10 deg plane turning at 0.2 rad/s, the trunk rocking at the
+    gait frequency; consecutive instances differ as the closed loop's do. Slope rows, no hazard.
+    Solved in order, each can start from the previous one's active set (``mpc.active_set``)."""
+    N, dt = params.horizon, params.dt
+    t0 = step * RESOLVE_S
+    tilt = np.deg2rad(10.0)
+    normal = np.array([-np.sin(tilt), 0.0, np.cos(tilt)])
+    speed, yaw_rate, height = 0.5, 0.2, 0.28
+
+    def ground(x: float, y: float) -> float:
+        return -(normal[0] * x + normal[1] * y) / normal[2]
+
+    def pose(t: float) -> tuple[float, np.ndarray, np.ndarray]:
+        yaw = yaw_rate * t
+        r = speed / yaw_rate
+        return (yaw, np.array([r * np.sin(yaw), r * (1.0 - np.cos(yaw))]),
+                np.array([speed * np.cos(yaw), speed * np.sin(yaw)]))
+
+    yaw, p, v = pose(t0)
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    nb = np.array([cy * normal[0] + sy * normal[1], -sy * normal[0] + cy * normal[1]])
+    slope_pitch = float(np.arctan2(nb[0], normal[2]))
+    slope_roll = float(np.arcsin(np.clip(-nb[1], -1, 1)))
+    w = np.sin(2.0 * np.pi * t0 / TROT_PERIOD_S)
+    x0 = np.zeros(12)
+    x0[0:3] = [slope_roll + 0.03 * w, slope_pitch - 0.03 * w, yaw]
+    x0[3:6] = [p[0], p[1], ground(*p) + height + 0.005 * w]
+    x0[6:9] = [0.1 * w, -0.1 * w, yaw_rate]
+    x0[9:11] = [v[0] + 0.05 * w, v[1]]
+    x_ref = np.zeros((N, 12))
+    levers = np.zeros((N, 4, 3))
+    contact = np.ones((N, 4), dtype=bool)
+    for k in range(N):
+        t = t0 + dt * (k + 1)
+        yaw_k, p_k, v_k = pose(t)
+        x_ref[k, 0:3] = [slope_roll, slope_pitch, yaw_k]
+        x_ref[k, 3:6] = [p_k[0], p_k[1], ground(*p_k) + height]
+        x_ref[k, 8] = yaw_rate
+        x_ref[k, 9:11] = v_k
+        ts = t0 + dt * k
+        phase = (ts / TROT_PERIOD_S) % 1.0
+        first = phase < 0.5
+        contact[k] = [first, not first, not first, first]
+        into_stance = (phase % 0.5) * TROT_PERIOD_S
+        rz = _rz(pose(ts)[0])
+        for leg in range(4):
+            shift = np.array([0.04 - speed * into_stance, 0.0])
+            b = np.array([0.19, 0.13]) * LEVER_SIGNS[leg] + shift
+            levers[k, leg] = np.append(rz[:2, :2] @ b, -height)
+    return MpcProblem(x0=x0, x_ref=x_ref, foot_lever=levers, contact=contact,
+                      plane_normal=normal, plane_d=0.0, hazard=None,
+                      slope=(slope_pitch, slope_roll))

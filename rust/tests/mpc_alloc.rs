@@ -158,3 +158,51 @@ fn a_solve_from_the_predicted_active_set_allocates_nothing() {
         );
     }
 }
+
+/// The receding-horizon sequence of the benchmark, solved in order by the default MPC (sparse,
+/// predicted active set): after a warm-up most solves come from the active set and allocate
+/// nothing; the others allocate clarabel's fixed amount.
+#[test]
+fn a_receding_sequence_allocates_only_clarabels_amount_on_its_interior_point_solves() {
+    let mut mpc = Mpc::new(MpcConfig::default()).unwrap();
+    let dt = mpc.config().dt;
+    // The contact schedule's phase at the re-solves drifts through every offset (16 ms does not
+    // divide the 0.34 s period), so the warm-up is long enough to build every pattern.
+    for step in 0..1000 {
+        mpc_instances::fill_receding(step, mpc.input_mut(), dt);
+        mpc.solve().unwrap();
+    }
+    let mut hits = 0;
+    let mut first_uses = 0;
+    for step in 1000..1200 {
+        mpc_instances::fill_receding(step, mpc.input_mut(), dt);
+        let builds = mpc.cache_stats().unwrap().builds;
+        let mut from_active_set = false;
+        let info = allocation_counter::measure(|| {
+            from_active_set = mpc.solve().unwrap().from_active_set;
+        });
+        if mpc.cache_stats().unwrap().builds > builds {
+            // A pattern seen for the first time (a contact switch falling on a step boundary
+            // within rounding): building its solver allocates, as documented.
+            first_uses += 1;
+            continue;
+        }
+        let expected = if from_active_set {
+            0
+        } else {
+            CLARABEL_ALLOCATIONS_PER_SOLVE
+        };
+        assert_eq!(info.count_total, expected, "step {step}");
+        assert_eq!(info.count_current, 0, "step {step} leaked");
+        hits += usize::from(from_active_set);
+    }
+    // The phase drifts through ever new rounding cases; most solves must still be steady state.
+    assert!(
+        first_uses < 20,
+        "{first_uses} new patterns after the warm-up"
+    );
+    println!(
+        "receding sequence: {hits} of 200 solves from the active set, {first_uses} first uses"
+    );
+    assert!(hits >= 100, "{hits} of 200 from the active set");
+}

@@ -115,6 +115,7 @@ impl PyMpc {
         d.set_item("relaxed", out.relaxed)?;
         d.set_item("max_slack", out.max_slack)?;
         d.set_item("iterations", out.iterations)?;
+        d.set_item("from_active_set", out.from_active_set)?;
         d.set_item("solve_time_s", out.solve_time_s)?;
         let predicted: Vec<f64> = out
             .predicted
