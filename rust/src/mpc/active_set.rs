@@ -27,7 +27,7 @@
 //! in place by every `update_*`, and its scaling `d`), where the rows and columns are of unit
 //! size, with clarabel's own QDLDL. The KKT matrix has one fixed pattern per QP: the rows
 //! outside S keep their structural entries with value zero and a unit diagonal, so S changes
-//! only values. A small static regularisation (sigma on P, -delta on the rows of E) makes the
+//! only values. A small static regularisation (sigma = 1e-10 on P, -delta = -1e-8 on the rows of E) makes the
 //! matrix quasi-definite for the LDL (rows of S that are linearly dependent, as the faces of a
 //! friction pyramid at zero force are, need it); iterative refinement against the unregularised
 //! matrix removes its effect, and a solve whose residual does not get within
@@ -46,8 +46,16 @@ use clarabel::solver::{DefaultProblemData, DefaultVariables};
 
 use crate::error::{Error, Result};
 
-/// Static regularisation of the KKT matrix (equilibrated units), removed by the refinement.
-const REGULARIZATION: f64 = 1e-8;
+/// Static regularisation of the rows of the guess (equilibrated units, -delta on their
+/// diagonal), removed by the refinement: dependent rows (the four pyramid faces of a foot planned
+/// at zero force) need it to make the matrix quasi-definite.
+const ROW_REGULARIZATION: f64 = 1e-8;
+
+/// Static regularisation of P's diagonal. P is positive definite (Q, R and the slack weights are
+/// positive), so it needs far less than the rows; 1e-10 instead of the rows' 1e-8 cut the
+/// refinement steps: 16 % fewer instructions per solve on the receding sequence (callgrind, 200
+/// solves, 198 of them from the active set either way).
+const P_REGULARIZATION: f64 = 1e-10;
 
 /// Most iterative-refinement steps against the unregularised matrix; the refinement stops as soon
 /// as the residual is within the acceptance tolerance, and a solve that does not get there is
@@ -232,7 +240,7 @@ impl ActiveSet {
             self.k_vals[k] = v;
         }
         for &k in &self.x_diag {
-            self.k_vals[k] += REGULARIZATION;
+            self.k_vals[k] += P_REGULARIZATION;
         }
         let (guess, m_eq) = (&self.guess, self.m_eq);
         for ((&k, &v), &i) in self.a_to_k.iter().zip(&data.A.nzval).zip(&self.a_row) {
@@ -240,7 +248,7 @@ impl ActiveSet {
         }
         for i in 0..self.m {
             self.k_vals[self.z_diag[i]] = if is_active(guess, m_eq, i) {
-                -REGULARIZATION
+                -ROW_REGULARIZATION
             } else {
                 -1.0
             };
