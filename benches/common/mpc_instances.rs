@@ -26,6 +26,9 @@ impl Rng {
     }
 }
 
+/// Hip-corner signs (x, y) of the legs FR, FL, RR, RL.
+const HIP_SIGNS: [(f64, f64); 4] = [(1.0, -1.0), (1.0, 1.0), (-1.0, -1.0), (-1.0, 1.0)];
+
 /// Fills `input` with instance `seed` for a step length `dt`.
 pub fn fill_instance(seed: u64, input: &mut MpcInput, dt: f64) {
     let mut rng = Rng::new(seed);
@@ -85,10 +88,7 @@ pub fn fill_instance(seed: u64, input: &mut MpcInput, dt: f64) {
         x[10] = cmd_world.y;
         let yaw_lever = yaw + yaw_rate * dt * k as f64;
         let (s, c) = yaw_lever.sin_cos();
-        for (leg, (sx, sy)) in [(1.0, -1.0), (1.0, 1.0), (-1.0, -1.0), (-1.0, 1.0)]
-            .into_iter()
-            .enumerate()
-        {
+        for (leg, (sx, sy)) in HIP_SIGNS.into_iter().enumerate() {
             let bx = 0.19 * sx + rng.uniform(-0.05, 0.05);
             let by = 0.13 * sy + rng.uniform(-0.03, 0.03);
             input.foot_lever[k][leg] = Vector3::new(c * bx - s * by, s * bx + c * by, -height);
@@ -180,10 +180,7 @@ pub fn fill_receding(step: u64, input: &mut MpcInput, dt: f64) {
         // A stance foot stays where it landed: its lever shifts back as the trunk moves on.
         let into_stance = (phase % 0.5) * TROT_PERIOD_S;
         let (s, c) = pose(ts).0.sin_cos();
-        for (leg, (sx, sy)) in [(1.0, -1.0), (1.0, 1.0), (-1.0, -1.0), (-1.0, 1.0)]
-            .into_iter()
-            .enumerate()
-        {
+        for (leg, (sx, sy)) in HIP_SIGNS.into_iter().enumerate() {
             let bx = 0.19 * sx + 0.04 - speed * into_stance;
             let by = 0.13 * sy;
             input.foot_lever[k][leg] = Vector3::new(c * bx - s * by, s * bx + c * by, -height);

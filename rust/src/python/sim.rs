@@ -77,15 +77,6 @@ fn mj_slice<'a>(field: &str, a: &'a Bound<'_, PyArray1<f64>>) -> PyResult<&'a [f
 }
 
 /// The value at `i` of a MuJoCo array, naming the array if the model's index lies outside it.
-fn at_slice(field: &str, a: &[f64], i: usize) -> PyResult<f64> {
-    a.get(i).copied().ok_or_else(|| {
-        input_err(format!(
-            "{field}: index {i} outside the array of {} values",
-            a.len()
-        ))
-    })
-}
-
 /// The value at `i` of a MuJoCo array, naming the array if the model's index lies outside it.
 fn at(field: &str, a: &numpy::ndarray::ArrayView1<'_, f64>, i: usize) -> PyResult<f64> {
     a.get(i).copied().ok_or_else(|| {
@@ -174,19 +165,8 @@ impl PyMotorLaw {
         // SAFETY: as in `mj_slice`; `bind` checked that ctrl is neither qpos's nor qvel's buffer.
         let ctrl = unsafe { ctrl.as_slice_mut() }
             .map_err(|_| input_err("ctrl: not an aligned contiguous float64 array".to_string()))?;
-        for i in 0..NUM_MOTORS {
-            let q = at_slice("qpos", qpos, self.qpos_adr[i])?;
-            let dq = at_slice("qvel", qvel, self.dof_adr[i])?;
-            let n = ctrl.len();
-            let out = ctrl.get_mut(self.actuator[i]).ok_or_else(|| {
-                input_err(format!(
-                    "ctrl: index {} outside the array of {n} values",
-                    self.actuator[i]
-                ))
-            })?;
-            *out = self.rows.torque(i, q, dq, self.limit[i]);
-        }
-        Ok(())
+        // Plain views of the slices: no borrow tracking, the same loop as `apply`.
+        self.write_torques(qpos.into(), qvel.into(), ctrl.into())
     }
 
     /// Remembers the bound qpos and qvel as the state `mj_forward` has just evaluated.
@@ -284,8 +264,18 @@ impl PyMotorLaw {
         qvel: PyReadonlyArray1<'_, f64>,
         mut ctrl: PyReadwriteArray1<'_, f64>,
     ) -> PyResult<()> {
-        let (qpos, qvel) = (qpos.as_array(), qvel.as_array());
-        let mut ctrl = ctrl.as_array_mut();
+        self.write_torques(qpos.as_array(), qvel.as_array(), ctrl.as_array_mut())
+    }
+}
+
+impl PyMotorLaw {
+    /// The motor law of every motor from qpos / qvel into ctrl (index-checked).
+    fn write_torques(
+        &self,
+        qpos: numpy::ndarray::ArrayView1<'_, f64>,
+        qvel: numpy::ndarray::ArrayView1<'_, f64>,
+        mut ctrl: numpy::ndarray::ArrayViewMut1<'_, f64>,
+    ) -> PyResult<()> {
         for i in 0..NUM_MOTORS {
             let q = at("qpos", &qpos, self.qpos_adr[i])?;
             let dq = at("qvel", &qvel, self.dof_adr[i])?;
@@ -300,9 +290,7 @@ impl PyMotorLaw {
         }
         Ok(())
     }
-}
 
-impl PyMotorLaw {
     fn bound_state(&self) -> PyResult<&BoundState> {
         self.bound.as_ref().ok_or_else(not_bound)
     }
