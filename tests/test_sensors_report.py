@@ -7,6 +7,7 @@ import json
 
 from proprio_safe.cli import main
 from proprio_safe.experiments.sensors_report import (
+    FOREIGN_BUILTIN_LABEL,
     LOCOMOTION_SCENARIOS,
     MODELS,
     SCENARIOS,
@@ -23,7 +24,7 @@ def test_sensors_command_runs_every_model_sensor_and_scenario_walk(tmp_path, cap
     data = json.loads((tmp_path / "sensors.json").read_text())
     combos = {(r["model"], r["sensors"], r["scenario"]) for r in data["rows"]}
     assert combos == {(m, s, sc.name) for m in MODELS for s in SENSOR_PRESETS for sc in SCENARIOS}
-    assert data["foreign_model"] == "builtin:menagerie_like_soft_feet"
+    assert data["foreign_model"] == FOREIGN_BUILTIN_LABEL
     for r in data["rows"]:
         assert not r["fell"] and r["seconds"] > 0.29
         assert 0 <= r["height_mae_m"] < 0.1  # the estimate starts on the true trunk
