@@ -3,17 +3,21 @@ duration (the figures of the full report are in docs/revisit.md)."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import math
 
 from proprio_safe.cli import main
+from proprio_safe.experiments import sensors_report
 from proprio_safe.experiments.sensors_report import (
     FOREIGN_BUILTIN_LABEL,
     LOCOMOTION_SCENARIOS,
     MODELS,
     SCENARIOS,
+    format_table,
     run_sensors_report,
 )
-from proprio_safe.sim import SENSOR_PRESETS
+from proprio_safe.sim import SENSOR_PRESETS, SensorConfig
 from proprio_safe.sim.foreign_model import write_menagerie_like_mjcf
 from test_locomotion import FLAT_COMMANDS
 
@@ -58,8 +62,24 @@ def test_locomotion_walks_are_those_of_the_locomotion_tests_and_scored_for_the_f
     assert {(r["model"], r["sensors"]) for r in data["rows"]} == {("foreign", "realistic")}
     assert len(data["rows"]) == len(LOCOMOTION_SCENARIOS)
     # no estimation bound on these walks: 0.2 s without a fall passes
-    assert all(set(r["acceptance"]) == {"no_fall"} for r in data["rows"])
+    assert all(set(r["acceptance"]) == {"completed", "no_fall"} for r in data["rows"])
     assert code == 0
+
+
+def test_a_walk_the_controller_refuses_is_a_failed_row_and_the_report_goes_on(monkeypatch):
+    # every foot reading beyond the estimator's plausibility limit (1e4 units): the first
+    # controller step raises an InputError
+    refused = dataclasses.replace(SensorConfig(), foot_force_offset=2e4)
+    monkeypatch.setattr(sensors_report, "sensor_preset", lambda _name: refused)
+    results = run_sensors_report(seconds=0.2, models=("own",), sensors=("ideal",),
+                                 scenarios=SCENARIOS[:2])
+    assert len(results["rows"]) == 2
+    for r in results["rows"]:
+        assert "foot_force" in r["error"] and not r["fell"]
+        assert not r["acceptance"]["completed"]["passed"]
+        assert math.isnan(r["height_mae_m"])
+    table = format_table(results)
+    assert "abort" in table and "aborted: own ideal flat_0.5" in table
 
 
 def test_sensors_command_rejects_a_missing_foreign_model(tmp_path, capsys):

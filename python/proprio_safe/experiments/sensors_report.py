@@ -12,13 +12,18 @@ which walks as the package's file does tick for tick), sensors
   difference to the commanded 0.28 m;
 - horizontal odometry error: |xy_est - xy_true| at the end, in % of the distance walked;
 - map RMSE along the path (:class:`~proprio_safe.experiments.metrics.MapArchive`);
-- fell; the status's counters (:func:`~proprio_safe.experiments.counters.status_counters`).
+- fell; the status's counters (:func:`~proprio_safe.experiments.counters.status_counters`);
+- ``error``: a walk the controller ends by refusing a LowState (an ``InputError``, e.g. a
+  foot force beyond the estimator's plausibility limit of 1e4 units) is kept as a row with
+  that message and NaN figures, and fails its ``completed`` check, instead of ending the
+  report.
 
 The acceptance bounds are issue 11's (:data:`BOUNDS`), 1.5 times wider with ``realistic``.
 
 :data:`LOCOMOTION_SCENARIOS` are the locomotion acceptance walks of issue 3 (the commands, scenes
 and durations of ``tests/test_locomotion.py``); issue 11 asks only that they do not fall with the
-``realistic`` sensors, so their rows are scored for the fall alone (the other figures are shown).
+``realistic`` sensors, so their rows are scored for the fall alone (and ``completed``; the other
+figures are shown).
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ from typing import Any, Optional
 import numpy as np
 
 from ..controller import Command
+from ..errors import InputError
 from ..sim.sensors import SENSOR_PRESETS, sensor_preset
 from .counters import status_counters
 
@@ -110,10 +116,17 @@ def run_case(model: str, sensors: str, scenario: Scenario, *, seconds: Optional[
         held["controller"] = controller
 
     command = Command(vx=scenario.vx, vy=scenario.vy, yaw_rate=scenario.yaw_rate)
-    result = run_walk(scenario.scene, command=command, seconds=duration,
-                      model_path=model_path, seed=seed, recorder=recorder,
-                      sensors=sensor_preset(sensors), frame_callback=keep,
-                      frame_every=2**31 - 1)
+    head = {"model": model, "sensors": sensors, "scenario": scenario.name,
+            "scene": scenario.scene, "vx": scenario.vx, "map_scored": scenario.map_scored,
+            "bounded": scenario.bounded}
+    try:
+        result = run_walk(scenario.scene, command=command, seconds=duration,
+                          model_path=model_path, seed=seed, recorder=recorder,
+                          sensors=sensor_preset(sensors), frame_callback=keep,
+                          frame_every=2**31 - 1)
+    except InputError as e:
+        # the controller refused a LowState: the walk ends there, recorded, not scored
+        return _aborted_row(head, recorder, str(e), held.get("controller"))
     rec = recorder.arrays()
     xy_err = rec["est_pos"][:, :2] - rec["base_pos"][:, :2]
     steps = np.diff(rec["base_pos"][:, :2], axis=0)
@@ -122,9 +135,8 @@ def run_case(model: str, sensors: str, scenario: Scenario, *, seconds: Optional[
     est = result["estimation"]
     trunk = result["base_height_mean_m"]
     return {
-        "model": model, "sensors": sensors, "scenario": scenario.name,
-        "scene": scenario.scene, "vx": scenario.vx, "seconds": result["sim_time_s"],
-        "fell": result["fell"], "fell_at_s": result["fell_at_s"],
+        **head, "seconds": result["sim_time_s"],
+        "fell": result["fell"], "fell_at_s": result["fell_at_s"], "error": None,
         "height_mae_m": float(est["base_position_mae_m"][2]),
         "trunk_height_m": trunk,
         "trunk_height_error_m": trunk - BODY_HEIGHT_M if math.isfinite(trunk) else math.nan,
@@ -132,12 +144,28 @@ def run_case(model: str, sensors: str, scenario: Scenario, *, seconds: Optional[
         "horizontal_error_m": final_err,
         "horizontal_error_pct": 100.0 * final_err / distance if distance > 0 else math.nan,
         "map_rmse_m": est["map_rmse_m"],
-        "map_scored": scenario.map_scored,
-        "bounded": scenario.bounded,
         "mean_vx": result["mean_velocity"]["vx"],
         "mean_velocity": result["mean_velocity"],
         "final_position": result["final_position"],
         "counters": status_counters(held["controller"].status()),
+    }
+
+
+def _aborted_row(head: dict[str, Any], recorder: Any, error: str,
+                 controller: Any) -> dict[str, Any]:
+    """The row of a walk the controller ended with an ``InputError`` (``error``): its time is
+    the last recorded tick's, its estimation figures NaN; ``controller`` None if it never
+    finished a tick."""
+    rec = recorder.arrays()
+    t = float(rec["t"][-1]) if len(rec["t"]) else 0.0
+    final = [float(v) for v in rec["base_pos"][-1]] if len(rec["t"]) else [math.nan] * 3
+    nan = math.nan
+    return {
+        **head, "seconds": t, "fell": False, "fell_at_s": None, "error": error,
+        "height_mae_m": nan, "trunk_height_m": nan, "trunk_height_error_m": nan,
+        "distance_m": nan, "horizontal_error_m": nan, "horizontal_error_pct": nan,
+        "map_rmse_m": nan, "mean_vx": nan, "mean_velocity": None, "final_position": final,
+        "counters": status_counters(controller.status()) if controller is not None else {},
     }
 
 
@@ -148,9 +176,12 @@ def _run_case_args(args: tuple) -> dict[str, Any]:
 
 def _checks(row: dict[str, Any]) -> dict[str, dict[str, Any]]:
     """The issue's bounds on one row (``realistic``: :data:`REALISTIC_FACTOR` x); a
-    locomotion walk's row (not ``bounded``) only the fall."""
+    locomotion walk's row (not ``bounded``) only the fall. Every row also checks that the walk
+    ran to its end (``completed``: the controller accepted every LowState)."""
     factor = REALISTIC_FACTOR if row["sensors"] == "realistic" else 1.0
-    out = {"no_fall": {"value": row["fell"], "target": False, "op": "==",
+    completed = row["error"] is None
+    out = {"completed": {"value": completed, "target": True, "op": "==", "passed": completed},
+           "no_fall": {"value": row["fell"], "target": False, "op": "==",
                        "passed": not row["fell"]}}
     if not row.get("bounded", True):
         return out
@@ -254,13 +285,16 @@ def format_table(results: dict[str, Any]) -> str:
         counters = ", ".join(f"{k} {v}" for k, v in r["counters"].items() if v)
         lines.append(
             f"{r['model']:8s} {r['sensors']:9s} {r['scenario']:13s} {r['seconds']:4.0f} "
-            f"{str(r['fell']):>5s}{mark('no_fall')}"
+            f"{'abort' if r['error'] else str(r['fell']):>5s}"
+            f"{mark('no_fall') if not r['error'] else mark('completed')}"
             f"{_f(r['height_mae_m'], 100):>8s}{mark('height_mae_m')} "
             f"{_f(r['trunk_height_m'], 100, 1):>8s}{mark('trunk_height_error_m')} "
             f"{_f(r['horizontal_error_pct']):>8s}{mark('horizontal_error_pct')} "
             f"{_f(r['map_rmse_m'], 100):>6s}{mark('map_rmse_m')} "
             f"{_f(r['mean_vx']):>5s} {_f(r['final_position'][0]):>6s}  {counters or '-'}"
         )
+    lines.extend(f"aborted: {r['model']} {r['sensors']} {r['scenario']} at {r['seconds']:.2f} s: "
+                 f"{r['error']}" for r in results["rows"] if r["error"])
     failed = sum(not c["passed"] for c in results["acceptance"].values())
     lines.append(f"{len(results['acceptance']) - failed}/{len(results['acceptance'])} checks "
                  "passed")
