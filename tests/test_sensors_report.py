@@ -9,6 +9,7 @@ import math
 
 from proprio_safe.cli import main
 from proprio_safe.experiments import sensors_report
+from proprio_safe.experiments.acceptance import LOCOMOTION_WALKS
 from proprio_safe.experiments.sensors_report import (
     FOREIGN_BUILTIN_LABEL,
     LOCOMOTION_SCENARIOS,
@@ -53,6 +54,11 @@ def test_locomotion_walks_are_those_of_the_locomotion_tests_and_scored_for_the_f
         tmp_path):
     flat = {(sc.vx, sc.vy, sc.yaw_rate) for sc in LOCOMOTION_SCENARIOS if sc.scene == "flat"}
     assert flat == set(FLAT_COMMANDS.values())
+    # issue 3's walks with their seeds, but the foreign-model one (both models walk them all)
+    walks = [c for c in LOCOMOTION_WALKS if not c.foreign]
+    assert [(sc.scene, (sc.vx, sc.vy, sc.yaw_rate), sc.seconds, sc.seed)
+            for sc in LOCOMOTION_SCENARIOS] == [(c.scene, c.command, c.seconds, c.seed)
+                                                for c in walks]
     assert {sc.scene for sc in LOCOMOTION_SCENARIOS} == {
         "flat", "ramp10", "ramp15", "ramp20", "paper_slopes", "unstructured"}
     code = main(["experiment", "sensors", "--walks", "locomotion", "--models", "foreign",
@@ -60,6 +66,7 @@ def test_locomotion_walks_are_those_of_the_locomotion_tests_and_scored_for_the_f
     data = json.loads((tmp_path / "sensors.json").read_text())
     assert data["walks"] == "locomotion"
     assert {(r["model"], r["sensors"]) for r in data["rows"]} == {("foreign", "realistic")}
+    assert [r["seed"] for r in data["rows"]] == [sc.seed for sc in LOCOMOTION_SCENARIOS]
     assert len(data["rows"]) == len(LOCOMOTION_SCENARIOS)
     # no estimation bound on these walks: 0.2 s without a fall passes
     assert all(set(r["acceptance"]) == {"completed", "no_fall"} for r in data["rows"])

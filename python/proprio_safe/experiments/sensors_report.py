@@ -20,8 +20,8 @@ which walks as the package's file does tick for tick), sensors
 
 The acceptance bounds are issue 11's (:data:`BOUNDS`), 1.5 times wider with ``realistic``.
 
-:data:`LOCOMOTION_SCENARIOS` are the locomotion acceptance walks of issue 3 (the commands, scenes
-and durations of ``tests/test_locomotion.py``); issue 11 asks only that they do not fall with the
+:data:`LOCOMOTION_SCENARIOS` are the locomotion acceptance walks of issue 3 (the walks, durations
+and seeds of ``tests/test_locomotion.py``); issue 11 asks only that they do not fall with the
 ``realistic`` sensors, so their rows are scored for the fall alone (and ``completed``; the other
 figures are shown).
 """
@@ -41,6 +41,7 @@ import numpy as np
 from ..controller import Command
 from ..errors import InputError
 from ..sim.sensors import SENSOR_PRESETS, sensor_preset
+from .acceptance import LOCOMOTION_WALKS, WalkCase
 from .counters import status_counters
 
 #: Commanded trunk height, m (Command's default).
@@ -59,7 +60,8 @@ class Scenario:
     """One walk of the report: ``scene`` at forward speed ``vx``, lateral speed ``vy`` (m/s)
     and yaw rate ``yaw_rate`` (rad/s) for ``seconds`` (s); ``map_scored``: whether the map RMSE
     bound applies (issue 11 bounds it on paper_slopes); ``bounded``: whether issue 11's
-    estimation bounds apply (False: a locomotion walk, scored for the fall only)."""
+    estimation bounds apply (False: a locomotion walk, scored for the fall only); ``seed``: the
+    walk's own seed (None: the report's)."""
 
     name: str
     scene: str
@@ -69,6 +71,7 @@ class Scenario:
     vy: float = 0.0
     yaw_rate: float = 0.0
     bounded: bool = True
+    seed: Optional[int] = None
 
 
 SCENARIOS = (
@@ -79,33 +82,25 @@ SCENARIOS = (
 )
 
 
-def _walk3(name: str, scene: str, seconds: float, vx: float = 0.0, vy: float = 0.0,
-           yaw_rate: float = 0.0) -> Scenario:
-    return Scenario(name, scene, vx, seconds, False, vy, yaw_rate, bounded=False)
+def _locomotion_scenario(case: WalkCase) -> Scenario:
+    vx, vy, yaw_rate = case.command
+    return Scenario(case.name.replace(" ", "_"), case.scene, vx, case.seconds, False, vy,
+                    yaw_rate, bounded=False, seed=case.seed)
 
 
-#: The locomotion acceptance walks of issue 3 (``tests/test_locomotion.py``): flat ground 20 s
-#: at each command, the ramps 27 s at 0.4 m/s (up, plateau, down), paper_slopes 22 s and
-#: unstructured 20 s at 0.4 m/s.
-LOCOMOTION_SCENARIOS = (
-    _walk3("walk_in_place", "flat", 20.0),
-    _walk3("walk_fwd_0.5", "flat", 20.0, vx=0.5),
-    _walk3("walk_fwd_1.0", "flat", 20.0, vx=1.0),
-    _walk3("walk_back_0.3", "flat", 20.0, vx=-0.3),
-    _walk3("walk_lat_0.3", "flat", 20.0, vy=0.3),
-    _walk3("walk_yaw_1.0", "flat", 20.0, yaw_rate=1.0),
-    _walk3("walk_ramp10", "ramp10", 27.0, vx=0.4),
-    _walk3("walk_ramp15", "ramp15", 27.0, vx=0.4),
-    _walk3("walk_ramp20", "ramp20", 27.0, vx=0.4),
-    _walk3("walk_slopes", "paper_slopes", 22.0, vx=0.4),
-    _walk3("walk_unstruct", "unstructured", 20.0, vx=0.4),
-)
+#: The locomotion acceptance walks of issue 3 (:data:`acceptance.LOCOMOTION_WALKS
+#: <proprio_safe.experiments.acceptance.LOCOMOTION_WALKS>`, those of ``tests/test_locomotion.py``,
+#: with their seeds), every one on each model: the flat commands 20 s, the ramps 27 s at
+#: 0.4 m/s (up, plateau, down), paper_slopes and unstructured 20 s at 0.4 m/s. The foreign-model
+#: walk of that list (flat, 0.4 m/s, 12 s) is left out: the foreign model walks all the others.
+LOCOMOTION_SCENARIOS = tuple(_locomotion_scenario(c) for c in LOCOMOTION_WALKS if not c.foreign)
 
 
 def run_case(model: str, sensors: str, scenario: Scenario, *, seconds: Optional[float],
              seed: int, model_path: Optional[str]) -> dict[str, Any]:
     """One walk of the report, scored (see the module docs). ``seconds`` overrides the
-    scenario's duration; ``model_path`` is the MJCF of the foreign model (None: own)."""
+    scenario's duration; ``seed`` is used unless the scenario has its own; ``model_path`` is
+    the MJCF of the foreign model (None: own)."""
     from .walk import WalkRecorder, run_walk
 
     duration = scenario.seconds if seconds is None else float(seconds)
@@ -116,12 +111,13 @@ def run_case(model: str, sensors: str, scenario: Scenario, *, seconds: Optional[
         held["controller"] = controller
 
     command = Command(vx=scenario.vx, vy=scenario.vy, yaw_rate=scenario.yaw_rate)
+    walk_seed = seed if scenario.seed is None else scenario.seed
     head = {"model": model, "sensors": sensors, "scenario": scenario.name,
-            "scene": scenario.scene, "vx": scenario.vx, "map_scored": scenario.map_scored,
-            "bounded": scenario.bounded}
+            "scene": scenario.scene, "vx": scenario.vx, "seed": walk_seed,
+            "map_scored": scenario.map_scored, "bounded": scenario.bounded}
     try:
         result = run_walk(scenario.scene, command=command, seconds=duration,
-                          model_path=model_path, seed=seed, recorder=recorder,
+                          model_path=model_path, seed=walk_seed, recorder=recorder,
                           sensors=sensor_preset(sensors), frame_callback=keep,
                           frame_every=2**31 - 1)
     except InputError as e:
@@ -208,7 +204,8 @@ def run_sensors_report(
 
     Args:
         seconds: the duration of every walk, s (default: each scenario's).
-        seed: seed of every walk's sensor noise and faults.
+        seed: seed of every walk's sensor noise and faults (a scenario with a seed of its own,
+            e.g. a locomotion walk, keeps it).
         foreign_model: the foreign Go1 MJCF (default: the package's soft-foot Go1,
             :mod:`~proprio_safe.sim.foreign_model`, written to a temporary file).
         jobs: walks run in parallel processes (1: in this process).
@@ -269,11 +266,13 @@ def _f(v: Any, scale: float = 1.0, digits: int = 2) -> str:
 
 def format_table(results: dict[str, Any]) -> str:
     """A text table of the sensor report: one line per walk, failed checks marked ``*``."""
+    seeds = sorted({r["seed"] for r in results["rows"]})
     lines = [
         f"own vs foreign ({results['foreign_model']}) model, ideal vs realistic sensors "
-        f"(seed {results['seed']}); * = outside issue 11's bound (realistic: "
+        f"(seed{'s' if len(seeds) > 1 else ''} {', '.join(map(str, seeds))}); "
+        "* = outside issue 11's bound (realistic: "
         f"{results['realistic_factor']}x)",
-        f"{'model':8s} {'sensors':9s} {'scenario':13s} {'s':>4s} {'fell':>5s} "
+        f"{'model':8s} {'sensors':9s} {'scenario':16s} {'s':>4s} {'fell':>5s} "
         f"{'z MAE cm':>9s} {'trunk cm':>9s} {'xy err %':>9s} {'map cm':>7s} {'vx':>5s} "
         f"{'x end':>6s}  "
         "counters",
@@ -284,7 +283,7 @@ def format_table(results: dict[str, Any]) -> str:
 
         counters = ", ".join(f"{k} {v}" for k, v in r["counters"].items() if v)
         lines.append(
-            f"{r['model']:8s} {r['sensors']:9s} {r['scenario']:13s} {r['seconds']:4.0f} "
+            f"{r['model']:8s} {r['sensors']:9s} {r['scenario']:16s} {r['seconds']:4.0f} "
             f"{'abort' if r['error'] else str(r['fell']):>5s}"
             f"{mark('no_fall') if not r['error'] else mark('completed')}"
             f"{_f(r['height_mae_m'], 100):>8s}{mark('height_mae_m')} "
