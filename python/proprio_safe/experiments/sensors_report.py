@@ -272,7 +272,7 @@ def format_table(results: dict[str, Any]) -> str:
         f"(seed{'s' if len(seeds) > 1 else ''} {', '.join(map(str, seeds))}); "
         "* = outside issue 11's bound (realistic: "
         f"{results['realistic_factor']}x)",
-        f"{'model':8s} {'sensors':9s} {'scenario':16s} {'s':>4s} {'fell':>5s} "
+        f"{'model':8s} {'sensors':9s} {'scenario':17s} {'s':>4s} {'fell':>5s} "
         f"{'z MAE cm':>9s} {'trunk cm':>9s} {'xy err %':>9s} {'map cm':>7s} {'vx':>5s} "
         f"{'x end':>6s}  "
         "counters",
@@ -283,7 +283,7 @@ def format_table(results: dict[str, Any]) -> str:
 
         counters = ", ".join(f"{k} {v}" for k, v in r["counters"].items() if v)
         lines.append(
-            f"{r['model']:8s} {r['sensors']:9s} {r['scenario']:16s} {r['seconds']:4.0f} "
+            f"{r['model']:8s} {r['sensors']:9s} {r['scenario']:17s} {r['seconds']:4.0f} "
             f"{'abort' if r['error'] else str(r['fell']):>5s}"
             f"{mark('no_fall') if not r['error'] else mark('completed')}"
             f"{_f(r['height_mae_m'], 100):>8s}{mark('height_mae_m')} "
