@@ -457,7 +457,14 @@ class Status:
         """Leg-ticks whose foothold was unusable (out of reach, infeasible): stepped in place."""
     @property
     def ground_misses(self) -> int:
-        """Swing feet that passed their expected touchdown without contact (drops found)."""
+        """Stance feet that found no ground within the step-down depth (drops found)."""
+    @property
+    def ground_probes(self) -> int:
+        """Stance feet that found no ground where expected and probed down (cells ahead
+        provisionally drops until a step or a drop is told)."""
+    @property
+    def steps_down_found(self) -> int:
+        """Probes that found a step down the map never held and wrote it into the map."""
     @property
     def footholds_off_drops(self) -> int:
         """Footholds moved off cells marked as drops."""

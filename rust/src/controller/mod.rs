@@ -11,6 +11,7 @@ pub mod disturbance;
 mod execution;
 pub mod io;
 pub mod legs;
+mod missing_ground;
 mod mpc_worker;
 pub mod plan;
 pub mod proprioception;
@@ -29,7 +30,6 @@ use crate::robot::{leg_gravity_compensation, Leg, NUM_LEGS, TORQUE_LIMITS};
 use crate::swing::cleared::ClearedSwings;
 use crate::swing::touchdown::{early_step, mark_step, TouchEvidence};
 use crate::swing::{BaseMotion, FootholdPlanner, SwingTrajectory};
-use crate::terrain::drops::{lowest_known_near, missed_ground, FootEvidence};
 use crate::terrain::{find_hazard_with_drops, DropLayer};
 
 pub use config::{ControllerConfig, GaitTable, MpcExecution, StateSource};
@@ -40,6 +40,7 @@ pub use status::ControllerStatus;
 use disturbance::{DisturbanceObserver, ModelTick};
 use execution::MpcExecutor;
 use legs::{leg_kinematics, stance_torque, swing_command, BaseKinematics, LegKinematics};
+use missing_ground::MissingGround;
 use plan::{Applied, PlanRules};
 use proprioception::Proprioception;
 use reference::{CommandRamp, ReferenceTracker};
@@ -86,25 +87,10 @@ pub struct Controller {
     last_solve_tick: Option<u64>,
     output: MotorOutput,
     status: ControllerStatus,
-    /// Missing ground found by the feet (drops never mapped, [`crate::terrain::drops`]).
-    drops: DropLayer,
-    /// Ticks each leg has been scheduled in stance (0 in swing).
-    stance_ticks: [u64; NUM_LEGS],
-    /// Whether the leg's current stance already reported a miss.
-    missed: [bool; NUM_LEGS],
-    /// A leg that missed the ground swings back to its last lift-off point (known ground) for
-    /// the rest of its scheduled stance: (time since the miss, duration), s.
-    recovery: [Option<(f64, f64)>; NUM_LEGS],
-    /// Where each leg last lifted off (its last firm foothold), world, m.
-    liftoff: [Vector3<f64>; NUM_LEGS],
-    /// Legs put down early (stance before their scheduled touchdown) because another leg
-    /// missed the ground: the robot must not stand on one foot while that leg recovers.
-    forced_down: [bool; NUM_LEGS],
+    /// Missing ground under the stance feet: probes, drops and recoveries
+    /// ([`missing_ground`]).
+    ground: MissingGround,
 }
-
-/// Shortest and longest swing back onto known ground after a miss, s.
-const RECOVERY_MIN_S: f64 = 0.1;
-const RECOVERY_MAX_S: f64 = 0.2;
 
 impl Controller {
     /// Builds the controller (and its MPC solver) once.
@@ -130,7 +116,7 @@ impl Controller {
             reason: "is singular (expected a positive-definite inertia)",
         })?;
         let rules = PlanRules::new(cfg.dt, &cfg.mpc);
-        let drops = DropLayer::new(proprio.estimator().map());
+        let ground = MissingGround::new(proprio.estimator().map());
         let cleared = ClearedSwings::new(cfg.clearance, cfg.apex_height, cfg.raibert.foot_radius_m);
         Ok(Self {
             ticks_per_mpc: cfg.solve_every_ticks,
@@ -157,12 +143,7 @@ impl Controller {
             last_solve_tick: None,
             output: MotorOutput::default(),
             status,
-            drops,
-            stance_ticks: [0; NUM_LEGS],
-            missed: [false; NUM_LEGS],
-            recovery: [None; NUM_LEGS],
-            liftoff: [Vector3::zeros(); NUM_LEGS],
-            forced_down: [false; NUM_LEGS],
+            ground,
         })
     }
 
@@ -217,18 +198,13 @@ impl Controller {
         self.last_solve_tick = None;
         self.mpc.reset();
         self.status = ControllerStatus::new(self.cfg.state_source);
-        self.drops.clear();
-        self.stance_ticks = [0; NUM_LEGS];
-        self.missed = [false; NUM_LEGS];
-        self.recovery = [None; NUM_LEGS];
-        self.liftoff = [Vector3::zeros(); NUM_LEGS];
-        self.forced_down = [false; NUM_LEGS];
+        self.ground.reset();
         Ok(())
     }
 
     /// Cells marked as drops by feet that found no ground, aligned with the estimator's map.
     pub fn drops(&self) -> &DropLayer {
-        &self.drops
+        &self.ground.drops
     }
 
     /// The estimator (its map, plane and state), for inspection.
@@ -274,9 +250,8 @@ impl Controller {
         let (s, c) = self.reference.yaw.sin_cos();
         let v_des = Vector2::new(c * cmd.vx - s * cmd.vy, s * cmd.vx + c * cmd.vy);
         // The drop layer feeds the global CBF: without it the controller is the paper's.
-        if self.cfg.mpc.cbf.global_enabled {
-            self.detect_missing_ground(sensors, &base, &v_des);
-        }
+        let regrounded =
+            self.cfg.mpc.cbf.global_enabled && self.detect_missing_ground(sensors, &base, &v_des);
         let mut footholds = [Vector3::zeros(); NUM_LEGS];
         for leg in Leg::ALL {
             let i = leg.index();
@@ -315,11 +290,10 @@ impl Controller {
                     footholds[i],
                     self.cfg.apex_height,
                 )?);
-                self.liftoff[i] = foot_world;
-                self.recovery[i] = None;
+                self.ground.lift_off(i, foot_world);
                 self.cleared.start(i);
                 self.stepped[i] = false;
-            } else if phase.stance && self.recovery[i].is_none() {
+            } else if phase.stance && self.ground.recovery[i].is_none() {
                 self.swing[i] = None;
             }
         }
@@ -331,7 +305,7 @@ impl Controller {
             None => true,
             Some(t) => self.tick - t >= self.ticks_per_mpc,
         };
-        if due || switched {
+        if due || switched || regrounded {
             let hazard = self.hazard_input(&base, &v_des)?;
             self.build_mpc_problem(cmd, &base, &footholds, hazard)?;
             self.mpc
@@ -354,144 +328,6 @@ impl Controller {
         Ok(&self.output)
     }
 
-    /// Marks missing ground ahead of a stance foot that found none ([`crate::terrain::drops`]),
-    /// and unmarks the cell under a loaded foot.
-    fn detect_missing_ground(
-        &mut self,
-        sensors: &SensorInput,
-        base: &BaseState,
-        v_des: &Vector2<f64>,
-    ) {
-        let contacts = self.gait.contacts();
-        let r = self.cfg.raibert.foot_radius_m;
-        let heading = Vector2::new(base.rotation[(0, 0)], base.rotation[(1, 0)]);
-        let direction = if v_des.norm() > 1e-3 {
-            v_des.normalize()
-        } else if heading.norm() > 1e-9 {
-            heading.normalize()
-        } else {
-            Vector2::new(1.0, 0.0)
-        };
-        let map = self.proprio.estimator().map();
-        // Legs that missed this tick: (foot, recovery duration).
-        let mut new_miss: [Option<(Vector3<f64>, f64)>; NUM_LEGS] = [None; NUM_LEGS];
-        // Lowest sole of the other legs in scheduled, estimated and force-confirmed contact,
-        // per leg (m; +inf: none).
-        let soles = Leg::ALL.map(|leg| {
-            let j = leg.index();
-            let p_force = self
-                .cfg
-                .estimator
-                .contact
-                .force_probability(sensors.foot_force[j]);
-            if contacts[j] && self.status.contact_estimate[j] && p_force >= 0.5 {
-                (base.position + base.rotation * self.legs[j].p_body).z - r
-            } else {
-                f64::INFINITY
-            }
-        });
-        let standing: [f64; NUM_LEGS] = core::array::from_fn(|i| {
-            (0..NUM_LEGS)
-                .filter(|&j| j != i)
-                .map(|j| soles[j])
-                .fold(f64::INFINITY, f64::min)
-        });
-        for (i, &down) in contacts.iter().enumerate() {
-            // A recovery ends on known ground: the leg then supports the body, in its
-            // scheduled stance or put down early.
-            if let Some((t, d)) = self.recovery[i] {
-                let t = (t + self.cfg.dt).min(d);
-                if t < d {
-                    self.recovery[i] = Some((t, d));
-                } else {
-                    self.recovery[i] = None;
-                    self.forced_down[i] = !down;
-                }
-                continue;
-            }
-            if down {
-                self.forced_down[i] = false;
-            } else {
-                self.stance_ticks[i] = 0;
-                self.missed[i] = false;
-                continue;
-            }
-            self.stance_ticks[i] += 1;
-            let foot = base.position + base.rotation * self.legs[i].p_body;
-            let p_force = self
-                .cfg
-                .estimator
-                .contact
-                .force_probability(sensors.foot_force[i]);
-            // Expected ground: the plane, or the map's lowest known height near the foot where
-            // that is lower (a step down mapped from below is walked down, not taken for a drop),
-            // or the lowest sole of the other feet standing firmly where that is lower: on stairs
-            // climbed the plane runs across the risers, up to half a rise above the front of a
-            // tread, and a foot no lower than one the robot stands on has not missed the ground
-            // (docs/stairs.md). On a plateau the standing feet are on the plane, so a drop is
-            // found as before.
-            let plane_z = base.plane.height_at(foot.x, foot.y);
-            let lower = lowest_known_near(map, foot.x, foot.y)
-                .map_or(0.0, |z| (plane_z - z).max(0.0))
-                .max(plane_z - standing[i]);
-            let evidence = FootEvidence {
-                stance_time_s: self.stance_ticks[i] as f64 * self.cfg.dt,
-                sole_distance_m: base.plane.signed_distance(&foot) - r
-                    + lower * base.plane.normal.z,
-                force_probability: p_force,
-            };
-            if missed_ground(&evidence) {
-                let sole = foot.z - r;
-                self.drops.mark_ahead(map, foot.xy(), direction, sole);
-                if !self.missed[i] {
-                    self.status.ground_misses += 1;
-                    let left = self.gait.leg_phase(Leg::ALL[i]).time_left_s;
-                    let duration = if left.is_finite() {
-                        left.clamp(RECOVERY_MIN_S, RECOVERY_MAX_S)
-                    } else {
-                        RECOVERY_MAX_S
-                    };
-                    new_miss[i] = Some((foot, duration));
-                }
-                self.missed[i] = true;
-            } else if p_force >= 0.5 && self.status.contact_estimate[i] {
-                self.drops.unmark_at(map, &foot);
-            }
-        }
-        if new_miss.iter().all(Option::is_none) {
-            return;
-        }
-        // Safe action: a leg that missed leaves the stance and swings back to where it lifted
-        // off, moved off the drop cells just marked (known ground), for the rest of its
-        // scheduled stance. The legs in swing are put down early (the robot must not stand on
-        // one foot meanwhile), where they are: just lifted, near their last foothold; one whose
-        // last foothold lies at the marked drop (the other front foot, on the edge) swings back
-        // off it over the shortest recovery instead.
-        for i in 0..NUM_LEGS {
-            let (from, duration) = match new_miss[i] {
-                Some(m) => m,
-                None if !contacts[i] && self.recovery[i].is_none() => {
-                    let back = self.off_drops(self.liftoff[i], base);
-                    if back == self.liftoff[i] {
-                        self.forced_down[i] = true;
-                        continue;
-                    }
-                    (
-                        base.position + base.rotation * self.legs[i].p_body,
-                        RECOVERY_MIN_S,
-                    )
-                }
-                None => continue,
-            };
-            let target = self.off_drops(self.liftoff[i], base);
-            if let Ok(traj) = SwingTrajectory::new(from, target, self.cfg.apex_height) {
-                self.swing[i] = Some(traj);
-                self.recovery[i] = Some((0.0, duration));
-                self.liftoff[i] = target;
-            }
-        }
-    }
-
     /// A swing foot that touched firm ground early, clearly above its planned touchdown, found a
     /// step: it is written into the map and every swing is swept again
     /// ([`crate::swing::touchdown`]). Only with the clearance on and a fusion map.
@@ -507,7 +343,7 @@ impl Controller {
             let Some(traj) = self.swing[i].as_ref() else {
                 continue;
             };
-            if contacts[i] || self.recovery[i].is_some() || self.stepped[i] {
+            if contacts[i] || self.ground.recovery[i].is_some() || self.stepped[i] {
                 continue;
             }
             let p_force = self
@@ -535,47 +371,12 @@ impl Controller {
         }
     }
 
-    /// `target` (a planned foothold, world) or, when it lies on or just before a drop cell, the
-    /// nearest point back towards the trunk that does not, on the support plane: the leg
-    /// re-plans onto known ground. Counted in the status.
-    fn off_drops(&mut self, target: Vector3<f64>, base: &BaseState) -> Vector3<f64> {
-        let map = self.proprio.estimator().map();
-        let step = map.resolution();
-        let back = base.position.xy() - target.xy();
-        let len = back.norm();
-        if len < 1e-9 {
-            return target;
-        }
-        let u = back / len;
-        let clear = |p: Vector2<f64>| {
-            !self.drops.is_drop_at(map, p.x, p.y)
-                && !self
-                    .drops
-                    .is_drop_at(map, p.x - u.x * step, p.y - u.y * step)
-        };
-        if clear(target.xy()) {
-            return target;
-        }
-        self.status.footholds_off_drops += 1;
-        let r = self.cfg.raibert.foot_radius_m;
-        let mut k = 1.0;
-        while k * step <= len + 0.2 {
-            let p = target.xy() + u * (k * step);
-            if clear(p) {
-                let z = base.plane.height_at(p.x, p.y) + r / base.plane.normal.z;
-                return Vector3::new(p.x, p.y, z);
-            }
-            k += 1.0;
-        }
-        target
-    }
-
     /// The scheduled stance legs and those put down early, without those recovering from a
-    /// miss.
+    /// drop or probing for missing ground.
     fn stance_legs(&self) -> [bool; NUM_LEGS] {
         let mut c = self.gait.contacts();
-        for ((ci, &forced), r) in c.iter_mut().zip(&self.forced_down).zip(&self.recovery) {
-            *ci = (*ci || forced) && r.is_none();
+        for (i, ci) in c.iter_mut().enumerate() {
+            *ci = (*ci || self.ground.forced_down[i]) && !self.ground.off_the_ground(i);
         }
         c
     }
@@ -619,7 +420,11 @@ impl Controller {
         supplied: Option<&SuppliedBaseState>,
     ) -> Result<BaseState> {
         // The legs execute the previous tick's schedule: those it swings give no odometry.
-        let swinging = self.gait.contacts().map(|c| !c);
+        // So do the legs probing for missing ground or swinging back from a drop: their feet are
+        // not on the ground the estimator would take them for.
+        let contacts = self.gait.contacts();
+        let swinging: [bool; NUM_LEGS] =
+            core::array::from_fn(|i| !contacts[i] || self.ground.off_the_ground_or_probing(i));
         let est = *self.proprio.step(sensors, &self.legs, &swinging)?;
         self.status.scheduled_swing = swinging;
         self.status.estimate_position = est.position;
@@ -689,7 +494,7 @@ impl Controller {
         let policy = self.cfg.hazard_in_force(v_des.norm());
         let found = find_hazard_with_drops(
             self.proprio.estimator().map(),
-            Some(&self.drops),
+            Some(&self.ground.drops),
             base.position.xy(),
             direction,
             &base.plane,
@@ -748,10 +553,10 @@ impl Controller {
         let n = self.cfg.mpc.horizon;
         let dt = self.cfg.mpc.dt;
         self.gait.predict_contacts(dt, &mut self.contact_plan)?;
-        // A recovering leg is off the ground until its scheduled lift-off; a leg put down early
-        // is on it from now to its scheduled stance.
+        // A recovering or probing leg is off the ground until its scheduled lift-off; a leg
+        // put down early is on it from now to its scheduled stance.
         for i in 0..NUM_LEGS {
-            if self.recovery[i].is_some() {
+            if self.ground.off_the_ground(i) {
                 for k in 0..n {
                     if !self.contact_plan[k][i] {
                         break;
@@ -759,7 +564,7 @@ impl Controller {
                     self.contact_plan[k][i] = false;
                 }
             }
-            if self.forced_down[i] {
+            if self.ground.forced_down[i] {
                 for k in 0..n {
                     if self.contact_plan[k][i] {
                         break;
@@ -854,9 +659,17 @@ impl Controller {
             // Holding the leg's own links against gravity makes the realised ground force equal
             // the MPC's force (whose model carries the legs in the whole-body mass).
             let hold = leg_gravity_compensation(leg, &sensors.leg_q(i), &gravity_body);
-            let (tau, dq_des, kd) = match (contacts[i], self.swing[i].as_mut()) {
-                (false, Some(traj)) => {
-                    let (phase, duration) = match self.recovery[i] {
+            let probe = self.ground.probe[i].filter(|_| !contacts[i]).map(|p| p.target());
+            let (tau, dq_des, kd) = match (contacts[i], probe, self.swing[i].as_mut()) {
+                // A probing foot is driven down to the step-down depth (missing_ground).
+                (false, Some((p, v)), _) => {
+                    let sc = swing_command(lk, &base_kin, &p, &v, &self.cfg.swing);
+                    let push = Vector3::new(0.0, 0.0, missing_ground::PROBE_PUSH_N);
+                    let tau = sc.tau + stance_torque(&lk.jacobian, &base.rotation, &push);
+                    (tau, sc.dq, self.cfg.swing.joint_kd)
+                }
+                (false, None, Some(traj)) => {
+                    let (phase, duration) = match self.ground.recovery[i] {
                         Some((t, d)) => (t / d, d),
                         None => {
                             let map = self.proprio.estimator().map();

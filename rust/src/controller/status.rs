@@ -110,9 +110,17 @@ pub struct ControllerStatus {
     /// Leg-ticks whose planned foothold was unusable (trunk at or below the plane, no
     /// reachable point, non-finite): the leg kept its foot where it was (steps in place).
     pub foothold_fallbacks: u64,
-    /// Stances whose foot found no ground where the plane said it was (a drop never mapped):
-    /// the cells ahead were marked as drops for the hazard search.
+    /// Stances whose foot found no ground where the plane said it was, nor within the step-down
+    /// depth below it (a drop never mapped): the cells ahead were marked as drops for the
+    /// hazard search and the leg recovered onto known ground.
     pub ground_misses: u64,
+    /// Stance feet that showed the first sign of missing ground and probed down (the cells
+    /// ahead provisionally drops): each ends as a step found, a drop (`ground_misses`) or at
+    /// lift-off.
+    pub ground_probes: u64,
+    /// Probes that found ground clearly below the expected one (a step down the map never
+    /// held) and wrote it into the map.
+    pub steps_down_found: u64,
     /// Leg-ticks whose planned foothold lay on a drop cell and was moved back onto the known
     /// side.
     pub footholds_off_drops: u64,
@@ -177,6 +185,8 @@ impl ControllerStatus {
             trunk_below_plane_ticks: 0,
             foothold_fallbacks: 0,
             ground_misses: 0,
+            ground_probes: 0,
+            steps_down_found: 0,
             footholds_off_drops: 0,
             swing_raises: 0,
             swing_clearance_fallbacks: 0,

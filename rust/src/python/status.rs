@@ -72,6 +72,8 @@ impl PyStatus {
             "trunk_below_plane_ticks" => s.trunk_below_plane_ticks.into_pyobject(py)?.into_any(),
             "foothold_fallbacks" => s.foothold_fallbacks.into_pyobject(py)?.into_any(),
             "ground_misses" => s.ground_misses.into_pyobject(py)?.into_any(),
+            "ground_probes" => s.ground_probes.into_pyobject(py)?.into_any(),
+            "steps_down_found" => s.steps_down_found.into_pyobject(py)?.into_any(),
             "footholds_off_drops" => s.footholds_off_drops.into_pyobject(py)?.into_any(),
             "swing_raises" => s.swing_raises.into_pyobject(py)?.into_any(),
             "swing_clearance_fallbacks" => {
@@ -159,6 +161,8 @@ attributes!(
     trunk_below_plane_ticks,
     foothold_fallbacks,
     ground_misses,
+    ground_probes,
+    steps_down_found,
     footholds_off_drops,
     swing_raises,
     swing_clearance_fallbacks,

@@ -61,10 +61,43 @@ pub fn mark_step(
     sole: f64,
     confidence: f64,
 ) -> usize {
+    write_disc(map, foot, ahead, sole, confidence, 0.0, |h| h < sole)
+}
+
+/// A step down found by a probing stance foot (controller::missing_ground): lowers the cells
+/// within [`STEP_MARK_RADIUS_M`] of `foot` (xy) that are unknown or higher than `sole` (m) to
+/// it, known, with `confidence`, from the foot's own cell forward along `ahead` (the foot is past
+/// the edge; the cells behind it are the upper level). Returns the cells written.
+/// Allocation-free.
+pub fn mark_step_down(
+    map: &mut TerrainMap,
+    foot: &Vector3<f64>,
+    ahead: &Vector2<f64>,
+    sole: f64,
+    confidence: f64,
+) -> usize {
+    let behind = 0.5 * map.resolution();
+    write_disc(map, foot, ahead, sole, confidence, behind, |h| h > sole)
+}
+
+/// Writes `sole` into the known cells within [`STEP_MARK_RADIUS_M`] of `foot` no more than
+/// `behind` (m) behind it along `ahead`, where unknown or where `replace(height)` holds.
+fn write_disc(
+    map: &mut TerrainMap,
+    foot: &Vector3<f64>,
+    ahead: &Vector2<f64>,
+    sole: f64,
+    confidence: f64,
+    behind: f64,
+    replace: impl Fn(f64) -> bool,
+) -> usize {
     let u = ahead.try_normalize(1e-9).unwrap_or_else(Vector2::zeros);
     let Some(centre) = map.index_of(foot.x, foot.y) else {
         return 0;
     };
+    if !sole.is_finite() {
+        return 0;
+    }
     let r = map.resolution();
     let reach = (STEP_MARK_RADIUS_M / r).ceil() as i64;
     let mut written = 0;
@@ -73,14 +106,14 @@ pub fn mark_step(
             let idx = CellIndex { ix, iy };
             let (cx, cy) = map.centre_of(idx);
             let (dx, dy) = (cx - foot.x, cy - foot.y);
-            if dx.hypot(dy) > STEP_MARK_RADIUS_M || dx * u.x + dy * u.y < 0.0 {
+            if dx.hypot(dy) > STEP_MARK_RADIUS_M || dx * u.x + dy * u.y < -behind {
                 continue;
             }
-            let lower = map
+            let write = map
                 .get(idx)
-                .map(|c| !c.known || c.height < sole)
+                .map(|c| !c.known || replace(c.height))
                 .unwrap_or(false);
-            if lower && map.set(idx, sole, confidence) {
+            if write && map.set(idx, sole, confidence) {
                 written += 1;
             }
         }
@@ -130,6 +163,29 @@ mod tests {
         assert_eq!(m.height_at(foot.x + 0.2, foot.y), None, "beyond the radius");
         let info = allocation_counter::measure(|| {
             std::hint::black_box(mark_step(&mut m, &foot, &Vector2::x(), 0.11, 50.0));
+        });
+        assert_eq!(info.count_total, 0);
+    }
+
+    #[test]
+    fn a_step_down_lowers_the_cells_under_and_ahead_of_the_foot_not_the_level_behind() {
+        let mut m = TerrainMap::new(&MapConfig::default()).unwrap();
+        // The upper level (0.1 m) known behind the foot and under it (fused between the feet).
+        for idx in m.index_rect(0.3, -0.2, 0.62, 0.2).unwrap().iter() {
+            m.set(idx, 0.1, 50.0);
+        }
+        let foot = Vector3::new(0.61, 0.0, 0.02);
+        let n = mark_step_down(&mut m, &foot, &Vector2::x(), 0.0, 50.0);
+        assert!(n > 0);
+        assert_eq!(m.height_at(0.61, 0.0), Some(0.0), "under the foot");
+        assert_eq!(m.height_at(0.66, 0.0), Some(0.0), "ahead");
+        assert_eq!(m.height_at(0.54, 0.0), Some(0.1), "the level behind stays");
+        // Never raised.
+        let before = m.height_at(0.66, 0.0);
+        mark_step_down(&mut m, &foot, &Vector2::x(), 0.05, 50.0);
+        assert_eq!(m.height_at(0.66, 0.0), before);
+        let info = allocation_counter::measure(|| {
+            std::hint::black_box(mark_step_down(&mut m, &foot, &Vector2::x(), -0.01, 50.0));
         });
         assert_eq!(info.count_total, 0);
     }

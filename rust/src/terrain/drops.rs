@@ -17,13 +17,21 @@
 //! [`DROP_SETBACK_M`] before it, so that the trunk, whose front feet land ~0.2 m ahead of it,
 //! stops with its feet on the known side. A firm contact on a marked cell unmarks it.
 //!
+//! A first sign of missing ground is not yet a drop: the foot may be stepping down onto lower
+//! ground the map never held (a blind step down). Its strip is then marked *provisionally*
+//! ([`DropLayer::mark_provisional`], owned by the leg): the hazard search treats it as any drop
+//! cell, so the global CBF brakes at once, and the controller either confirms it (no ground
+//! within the step-down depth: [`DropLayer::confirm`]) or withdraws it (ground found:
+//! [`DropLayer::withdraw`]); see `controller::missing_ground`.
+//!
 //! The layer is a ring of tags over the map window's geometry: slot `(iy mod ny) nx + (ix mod
 //! nx)` holds the global index of the cell it marks, so scrolling needs no clearing and lookups
 //! are O(1); it is allocated once.
 
 use nalgebra::{Vector2, Vector3};
 
-use super::grid::{CellIndex, TerrainMap};
+use super::grid::{CellIndex, IndexRect, TerrainMap};
+use crate::robot::NUM_LEGS;
 
 /// Stance time after the scheduled touchdown before a foot without ground counts as a miss, s
 /// (a trot swing is 0.17 s; touchdown jitter is a few ms, a late touchdown on a 5 cm lower
@@ -38,7 +46,7 @@ pub const MARK_AHEAD_M: f64 = 0.3;
 /// Half-width marked across the walking direction around the missing foot, m: covers the other
 /// front (or hind) foot, 0.26 m across, and 9 cm beyond it, so that its next footholds, at the
 /// edge of a drop square to the path, move back too.
-pub const MARK_HALF_WIDTH_M: f64 = 0.35;
+pub const MARK_HALF_WIDTH_M: f64 = 0.6;
 /// Distance from a drop cell back to the global CBF's boundary point, m: the front feet land
 /// up to ~0.22 m ahead of the trunk origin, plus a margin.
 pub const DROP_SETBACK_M: f64 = 0.3;
@@ -57,6 +65,10 @@ pub struct DropLayer {
     tags: Vec<CellIndex>,
     /// Height of the lowest foot sole seen at the miss, per slot, m.
     depth: Vec<f64>,
+    /// Per slot, the legs whose provisional marks hold it (bit i: leg i); 0: confirmed.
+    provisional: Vec<u8>,
+    /// Per leg, the cells its provisional marks may hold (the union of their rectangles).
+    pending: [Option<IndexRect>; NUM_LEGS],
     marked: usize,
 }
 
@@ -69,6 +81,8 @@ impl DropLayer {
             ny,
             tags: vec![EMPTY; nx * ny],
             depth: vec![0.0; nx * ny],
+            provisional: vec![0; nx * ny],
+            pending: [None; NUM_LEGS],
             marked: 0,
         }
     }
@@ -82,6 +96,8 @@ impl DropLayer {
     /// Unmarks every cell.
     pub fn clear(&mut self) {
         self.tags.fill(EMPTY);
+        self.provisional.fill(0);
+        self.pending = [None; NUM_LEGS];
         self.marked = 0;
     }
 
@@ -103,13 +119,38 @@ impl DropLayer {
 
     /// Marks the cells of the rectangle from the foot at `foot_xy` forward along the unit
     /// `direction` by [`MARK_AHEAD_M`] and +-[`MARK_HALF_WIDTH_M`] across it, with the sole
-    /// height `sole_z` (m). Returns the number of cells newly marked.
+    /// height `sole_z` (m), as confirmed drops. Returns the number of cells newly marked.
     pub fn mark_ahead(
         &mut self,
         map: &TerrainMap,
         foot_xy: Vector2<f64>,
         direction: Vector2<f64>,
         sole_z: f64,
+    ) -> usize {
+        self.mark(map, foot_xy, direction, sole_z, None)
+    }
+
+    /// [`Self::mark_ahead`], provisionally for `leg` (an index below [`NUM_LEGS`]): the cells
+    /// are drops for every lookup until [`Self::confirm`] or [`Self::withdraw`] for that leg
+    /// decides them. A cell already confirmed stays confirmed.
+    pub fn mark_provisional(
+        &mut self,
+        map: &TerrainMap,
+        foot_xy: Vector2<f64>,
+        direction: Vector2<f64>,
+        sole_z: f64,
+        leg: usize,
+    ) -> usize {
+        self.mark(map, foot_xy, direction, sole_z, Some(leg % NUM_LEGS))
+    }
+
+    fn mark(
+        &mut self,
+        map: &TerrainMap,
+        foot_xy: Vector2<f64>,
+        direction: Vector2<f64>,
+        sole_z: f64,
+        leg: Option<usize>,
     ) -> usize {
         let d = direction;
         let lateral = Vector2::new(-d.y, d.x);
@@ -127,6 +168,18 @@ impl DropLayer {
         let Some(rect) = map.index_rect(lo.x, lo.y, hi.x, hi.y) else {
             return 0;
         };
+        let bit = leg.map_or(0, |l| 1u8 << l);
+        if let Some(l) = leg {
+            self.pending[l] = Some(match self.pending[l] {
+                Some(p) => IndexRect {
+                    ix0: p.ix0.min(rect.ix0),
+                    ix1: p.ix1.max(rect.ix1),
+                    iy0: p.iy0.min(rect.iy0),
+                    iy1: p.iy1.max(rect.iy1),
+                },
+                None => rect,
+            });
+        }
         let mut added = 0;
         for idx in rect.iter() {
             let (cx, cy) = map.centre_of(idx);
@@ -140,13 +193,60 @@ impl DropLayer {
             if self.tags[s] != idx {
                 self.tags[s] = idx;
                 self.depth[s] = sole_z;
+                self.provisional[s] = bit;
                 added += 1;
             } else {
                 self.depth[s] = self.depth[s].min(sole_z);
+                // Confirmed stays confirmed; a provisional cell gains the owner (or becomes
+                // confirmed by a confirmed mark).
+                if self.provisional[s] != 0 {
+                    self.provisional[s] = if bit == 0 {
+                        0
+                    } else {
+                        self.provisional[s] | bit
+                    };
+                }
             }
         }
         self.marked += added;
         added
+    }
+
+    /// Visits the slots `leg`'s provisional marks hold, then forgets its pending rectangle.
+    fn settle(&mut self, leg: usize, mut f: impl FnMut(&mut CellIndex, &mut u8)) {
+        let leg = leg % NUM_LEGS;
+        let Some(rect) = self.pending[leg].take() else {
+            return;
+        };
+        let bit = 1u8 << leg;
+        for idx in rect.iter() {
+            let s = self.slot(idx);
+            if self.tags[s] == idx && self.provisional[s] & bit != 0 {
+                f(&mut self.tags[s], &mut self.provisional[s]);
+            }
+        }
+    }
+
+    /// The drop is real (no ground within reach): `leg`'s provisional cells become confirmed.
+    pub fn confirm(&mut self, leg: usize) {
+        self.settle(leg, |_, owners| *owners = 0);
+    }
+
+    /// Ground was found under `leg`: its provisional cells are unmarked, except those another
+    /// leg's provisional marks still hold.
+    pub fn withdraw(&mut self, leg: usize) {
+        let bit = 1u8 << (leg % NUM_LEGS);
+        self.settle(leg, |tag, owners| {
+            *owners &= !bit;
+            if *owners == 0 {
+                *tag = EMPTY;
+            }
+        });
+    }
+
+    /// Whether `leg` holds provisional marks not yet confirmed or withdrawn.
+    pub fn is_pending(&self, leg: usize) -> bool {
+        self.pending[leg % NUM_LEGS].is_some()
     }
 
     /// Unmarks the cell under a foot in firm contact at `foot` (world, m): ground was found.
