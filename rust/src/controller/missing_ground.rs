@@ -1,24 +1,36 @@
 //! Missing ground under a stance foot (drops never mapped, beyond the paper): a step down the
 //! robot can walk told from a drop it cannot, and the recovery from a drop.
 //!
-//! A stance foot that shows the first sign of a miss ([`missed_ground`]: no force, past its
-//! scheduled touchdown, [`crate::terrain::drops::MISS_DEPTH_M`] below the ground it expected)
-//! *probes*: the strip ahead of it is marked as provisional drop cells at once, so the global
-//! CBF brakes the body (what keeps a real drop safe), and the leg keeps extending under its
-//! stance force (it pushes into empty space: within a few tens of ms). Then:
+//! A stance foot that shows the first sign of a miss ([`missed_ground`]: no force,
+//! [`crate::terrain::drops::MISS_AFTER_S`] past its scheduled touchdown,
+//! [`crate::terrain::drops::MISS_DEPTH_M`] below the ground it expected) *probes*:
+//!
+//! - the strip ahead of it is marked as provisional drop cells at once, so the global CBF
+//!   brakes the body;
+//! - the legs in swing are put down where they are, or swung back off the provisional cells
+//!   when their last foothold lies on them (the safe action of a drop, taken now: the body
+//!   keeps three feet on known ground whatever the probe finds);
+//! - the foot keeps extending under its stance force (a leg pushing into empty space extends
+//!   at about 2 m/s) and is not used by the estimator meanwhile.
+//!
+//! Then ([`probe_outcome`]):
 //!
 //! - force-confirmed ground within [`STEP_DOWN_DEPTH_M`] of the expected ground: a step. The
 //!   provisional cells are withdrawn and, when the ground is clearly lower
 //!   ([`STEP_WRITE_MIN_M`]), written into the map under the foot
-//!   ([`crate::swing::touchdown::mark_step_down`]), so the feet after it expect it;
-//! - no ground by that depth, or none after [`PROBE_MAX_S`]: a drop. The cells are confirmed and
-//!   the recovery below starts.
+//!   ([`crate::swing::touchdown::mark_step_down`]), so that the feet after it expect it;
+//! - no ground by [`PROBE_DEPTH_M`] or after [`PROBE_MAX_S`]: a drop. The cells are confirmed
+//!   and the foot recovers (below).
 //!
-//! Recovery (a confirmed drop): the leg leaves the stance and swings back to its last lift-off
-//! point moved off the drop cells (known ground) for the rest of its scheduled stance; the legs
-//! in swing are put down early where they are (the robot must not stand on one foot meanwhile),
+//! Recovery (a confirmed drop): the leg leaves the stance and swings back, low
+//! ([`RECOVERY_APEX_M`]), to its last lift-off point moved off the drop cells (known ground) for
+//! the rest of its scheduled stance; the legs in swing are put down early where they are,
 //! except one whose last foothold lies at the marked drop (the other front foot, on the edge),
 //! which swings back off it over [`RECOVERY_MIN_S`] instead of being put down on the corner.
+//!
+//! Measured (docs/step_capability.md, "Drops never mapped"): a 0.10 m step down is found
+//! loaded about 50 ms after the first sign, 9-10 cm below the expected ground; over a drop the
+//! foot stops about 0.115 m below it after 50-55 ms, its leg fully extended.
 
 use nalgebra::{Vector2, Vector3};
 
@@ -34,29 +46,22 @@ use crate::terrain::{DropLayer, TerrainMap};
 pub const RECOVERY_MIN_S: f64 = 0.1;
 pub const RECOVERY_MAX_S: f64 = 0.2;
 /// Apex of the swing back onto known ground above the higher of its ends, m: low, for the foot
-/// returns to the level it left (a probing foot from below it, a swinging foot from above it) and
-/// the corner of the body has no support until it lands.
+/// returns to the level it left (a probing foot from below, a swinging foot from above) and the
+/// corner of the body has no support until it lands (with the swing's 0.08 m the other front
+/// foot rose to 0.15 m above the plateau before coming down, and the robot fell).
 pub const RECOVERY_APEX_M: f64 = 0.02;
-/// Depth below the expected ground down to which a probing foot may still find a step, m: the
-/// controller's measured step-down capability (docs/step_capability.md: 0.125 m at the trot's
-/// speeds); deeper ground is a drop it cannot walk down.
+/// Deepest loaded ground below the expected ground that is a step, m: the controller's
+/// measured step-down capability (docs/step_capability.md).
 pub const STEP_DOWN_DEPTH_M: f64 = 0.125;
-/// Time in which a probing foot is driven from where it showed the first sign down to
-/// [`STEP_DOWN_DEPTH_M`] below the expected ground, s: fast (about 2 m/s, a swing's speed), for
-/// the corner of the body above it has no support meanwhile.
-pub const PROBE_REACH_S: f64 = 0.04;
-/// Force the probing foot pushes down with on top of its position control, N (the ground force
-/// of a stance foot carrying a third of the body): the touch loads the force sensor at once,
-/// and the leg extends fully where there is no ground.
-pub const PROBE_PUSH_N: f64 = 40.0;
-/// Longest probe, s: [`PROBE_REACH_S`] plus the time a touch takes to load the force sensor
-/// (about 10 ms); a foot that has found no ground by then is over a drop, even if its leg,
-/// fully extended, cannot reach [`STEP_DOWN_DEPTH_M`] (at the trot's trunk height the Go1's
-/// foot reaches about 0.11 m below the ground).
+/// Depth below the expected ground from which a probing foot without force is over a drop, m:
+/// at the trot's trunk height the Go1's fully extended leg reaches about 0.115 m below the
+/// ground (measured over the unmapped 0.3 m drop), so a foot past this depth has nearly
+/// nothing left to search with; a 0.10 m step is touched 9-10 cm down.
+pub const PROBE_DEPTH_M: f64 = 0.105;
+/// Longest probe, s: a 0.10 m step is found loaded about 50 ms after the first sign; each ms
+/// more leaves a corner of the body without support over a drop (with 0.1 s every unmapped
+/// 0.3 m drop fell).
 pub const PROBE_MAX_S: f64 = 0.06;
-const PROVISIONAL_BRAKE: bool = true;
-const PROBE_DRIVEN: bool = false;
-const DROP_DEPTH_M: f64 = 0.105;
 /// Smallest depth of found ground below the expected ground that is written into the map, m:
 /// shallower finds are the height estimate's error (a few cm on flights and crests), which
 /// the map must not learn.
@@ -71,8 +76,8 @@ pub(super) struct MissingGround {
     pub stance_ticks: [u64; NUM_LEGS],
     /// Whether the leg's current stance already confirmed a drop.
     pub missed: [bool; NUM_LEGS],
-    /// The leg's probe (`None`: not probing).
-    pub probe: [Option<Probe>; NUM_LEGS],
+    /// Time since the leg's probe started, s (`None`: not probing).
+    pub probe: [Option<f64>; NUM_LEGS],
     /// A leg over a drop swings back to its last lift-off point (known ground) for the rest of
     /// its scheduled stance: (time since the drop was confirmed, duration), s.
     pub recovery: [Option<(f64, f64)>; NUM_LEGS],
@@ -108,12 +113,14 @@ impl MissingGround {
         self.forced_down = [false; NUM_LEGS];
     }
 
-    /// Whether the leg is off the ground for the MPC: recovering from a drop or probing.
+    /// Whether the leg is off the ground for the MPC: swinging back from a drop. (A probing
+    /// leg stays in the MPC's stance: its stance force is what extends it.)
     pub fn off_the_ground(&self, leg: usize) -> bool {
-        self.recovery[leg].is_some() || (PROBE_DRIVEN && self.probe[leg].is_some())
+        self.recovery[leg].is_some()
     }
 
-    /// Whether the leg's foot is not known to be on the ground: recovering or probing.
+    /// Whether the leg's foot is not known to be on the ground (recovering or probing): the
+    /// estimator must not take it for a stance foot.
     pub fn off_the_ground_or_probing(&self, leg: usize) -> bool {
         self.recovery[leg].is_some() || self.probe[leg].is_some()
     }
@@ -129,30 +136,6 @@ impl MissingGround {
     }
 }
 
-/// A stance foot searching down for the ground it missed.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(super) struct Probe {
-    /// Time since the first sign, s.
-    pub elapsed_s: f64,
-    /// Foot-ball centre at the first sign, world, m.
-    pub from: Vector3<f64>,
-    /// Height the foot-ball centre is driven down to, world, m: [`STEP_DOWN_DEPTH_M`] below the
-    /// expected ground.
-    pub to_z: f64,
-}
-
-impl Probe {
-    /// The foot's desired position and velocity (world, m and m/s): straight down from `from`
-    /// to `to_z` in [`PROBE_REACH_S`], then held.
-    pub fn target(&self) -> (Vector3<f64>, Vector3<f64>) {
-        let s = (self.elapsed_s / PROBE_REACH_S).clamp(0.0, 1.0);
-        let dz = self.to_z - self.from.z;
-        let p = Vector3::new(self.from.x, self.from.y, self.from.z + s * dz);
-        let vz = if s < 1.0 { dz / PROBE_REACH_S } else { 0.0 };
-        (p, Vector3::new(0.0, 0.0, vz))
-    }
-}
-
 /// What a probing foot found this tick.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ProbeOutcome {
@@ -160,7 +143,7 @@ pub enum ProbeOutcome {
     Searching,
     /// Force-confirmed ground within [`STEP_DOWN_DEPTH_M`]: a step.
     Ground,
-    /// No ground by [`STEP_DOWN_DEPTH_M`] or by [`PROBE_MAX_S`]: a drop.
+    /// No ground by [`PROBE_DEPTH_M`] or by [`PROBE_MAX_S`]: a drop.
     Drop,
 }
 
@@ -173,7 +156,7 @@ pub fn probe_outcome(depth_m: f64, loaded: bool, elapsed_s: f64) -> ProbeOutcome
     }
     if loaded && depth_m <= STEP_DOWN_DEPTH_M {
         ProbeOutcome::Ground
-    } else if depth_m > DROP_DEPTH_M || elapsed_s >= PROBE_MAX_S {
+    } else if depth_m > PROBE_DEPTH_M || elapsed_s >= PROBE_MAX_S {
         ProbeOutcome::Drop
     } else {
         ProbeOutcome::Searching
@@ -183,8 +166,8 @@ pub fn probe_outcome(depth_m: f64, loaded: bool, elapsed_s: f64) -> ProbeOutcome
 impl Controller {
     /// Probes, confirms and withdraws missing ground under the stance feet (module doc), starts
     /// the recovery of the legs over a confirmed drop, and unmarks the cell under a loaded foot.
-    /// Returns whether a leg left or rejoined the MPC's stance (a probe started or ended): the
-    /// MPC is then solved at once. Allocation-free.
+    /// Returns whether a probe started or ended (the drop cells, and so the hazard, or the legs
+    /// in stance changed): the MPC is then solved at once. Allocation-free.
     pub(super) fn detect_missing_ground(
         &mut self,
         sensors: &SensorInput,
@@ -268,9 +251,9 @@ impl Controller {
                 .map_or(0.0, |z| (plane_z - z).max(0.0))
                 .max(plane_z - standing[i]);
             let distance = base.plane.signed_distance(&foot) - r + lower * base.plane.normal.z;
-            if let Some(probe) = g.probe[i].as_mut() {
-                match probe_outcome(-distance, loaded[i], probe.elapsed_s) {
-                    ProbeOutcome::Searching => probe.elapsed_s += dt,
+            if let Some(elapsed) = g.probe[i] {
+                match probe_outcome(-distance, loaded[i], elapsed) {
+                    ProbeOutcome::Searching => g.probe[i] = Some(elapsed + dt),
                     ProbeOutcome::Ground => {
                         g.probe[i] = None;
                         ended = true;
@@ -310,17 +293,9 @@ impl Controller {
                 }
             } else if missed_ground(&evidence) {
                 // The first sign: brake at once, decide once the foot has searched.
-                if PROVISIONAL_BRAKE {
-                    g.drops
-                        .mark_provisional(map, foot.xy(), direction, foot.z - r, i);
-                }
-                // The expected ground under the foot, m (the sole's height plus its depth).
-                let expected = foot.z - r - distance / base.plane.normal.z.max(0.5);
-                g.probe[i] = Some(Probe {
-                    elapsed_s: 0.0,
-                    from: foot,
-                    to_z: expected - STEP_DOWN_DEPTH_M + r,
-                });
+                g.drops
+                    .mark_provisional(map, foot.xy(), direction, foot.z - r, i);
+                g.probe[i] = Some(0.0);
                 started = true;
                 self.status.ground_probes += 1;
             } else if loaded[i] {

@@ -659,16 +659,8 @@ impl Controller {
             // Holding the leg's own links against gravity makes the realised ground force equal
             // the MPC's force (whose model carries the legs in the whole-body mass).
             let hold = leg_gravity_compensation(leg, &sensors.leg_q(i), &gravity_body);
-            let probe = self.ground.probe[i].filter(|_| !contacts[i]).map(|p| p.target());
-            let (tau, dq_des, kd) = match (contacts[i], probe, self.swing[i].as_mut()) {
-                // A probing foot is driven down to the step-down depth (missing_ground).
-                (false, Some((p, v)), _) => {
-                    let sc = swing_command(lk, &base_kin, &p, &v, &self.cfg.swing);
-                    let push = Vector3::new(0.0, 0.0, missing_ground::PROBE_PUSH_N);
-                    let tau = sc.tau + stance_torque(&lk.jacobian, &base.rotation, &push);
-                    (tau, sc.dq, self.cfg.swing.joint_kd)
-                }
-                (false, None, Some(traj)) => {
+            let (tau, dq_des, kd) = match (contacts[i], self.swing[i].as_mut()) {
+                (false, Some(traj)) => {
                     let (phase, duration) = match self.ground.recovery[i] {
                         Some((t, d)) => (t / d, d),
                         None => {
