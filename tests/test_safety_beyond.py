@@ -41,17 +41,33 @@ def test_walking_off_the_side_of_a_ramp_it_crosses_at_an_angle_records_a_fall_wi
 def test_an_unmapped_drop_stops_the_robot_on_the_plateau_and_it_turns_away_and_walks_on(
     seed, height_m
 ):
-    # A foot finds no ground past the never-mapped edge: it marks drop cells, the other front
-    # foot leaves the edge, the global CBF backs the body off, then the commanded turn and walk
-    # away are possible.
+    # A foot finds no ground past the never-mapped edge: the cells ahead become drops at once
+    # (provisionally), the other legs are put down or leave the edge, the foot probes down to the
+    # probe depth, finds nothing and the drop is confirmed; the global CBF backs the body off,
+    # then the commanded turn and walk away are possible.
     result = run_unmapped_drop(seed, height_m)
     u = result["unmapped"]
     assert not result["fell"], u
     assert u["ground_misses"] >= 1 and u["drop_cells"] > 10, u
     assert u["min_margin_m"] > 0.05, u  # the trunk origin stayed on the plateau
-    assert u["min_foot_margin_m"] > -0.1, u  # only the probing foot went past the edge
+    # Only the probing foot went past the edge: fully extended below it when the drop is
+    # called, it swings out over the void (up to 0.27 m) on its way back (docs/step_capability.md).
+    assert u["min_foot_margin_m"] > -0.3, u
     assert u["final_speed_mps"] < 0.15, u
     assert u["walked_away_m"] > 0.5, u
+
+
+@pytest.mark.parametrize("seed", [0, 2])
+def test_an_unmapped_0_1_m_step_down_is_probed_and_walked_down_with_the_default_safety(seed):
+    # Never mapped, 10 cm below the plateau: the first foot over the edge finds no ground where
+    # the plane says, probes down (the cells ahead provisionally drops, the body braked), finds
+    # it loaded within the step-down depth and writes it into the map: a step, not a drop.
+    from proprio_safe.experiments.safety import run_ledge
+
+    r = run_ledge("down", 0.1, 0.4, seed, cbf=True)
+    assert not r["fell"] and r["crossed"], r
+    assert r["ground_probes"] >= 1 and r["steps_down_found"] >= 1, r
+    assert r["ground_misses"] == 0, r
 
 
 def test_the_measured_preset_is_the_default_and_the_paper_experiments_run_the_paper_preset():

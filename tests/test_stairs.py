@@ -1,6 +1,7 @@
 """Stairs, blind: a short flight of 0.10 m steps climbed up and down at 0.3 m/s on the
 controller's estimates (swing clearance over the map, steps found by early touchdowns,
-footholds off the mapped edges), with the CBFs off, and the descent with the default safety.
+footholds off the mapped edges), with the CBFs off. (With the default safety the descent is
+not yet walked: docs/stairs.md.)
 
 Each walk runs once per session (about 10 s simulated each) and is scored several ways."""
 
@@ -53,15 +54,6 @@ def test_swing_feet_rarely_strike_the_stairs(walks: dict[str, dict[str, Any]],
     # Fewer scuffs than steps per foot pair: most swings pass the noses without a touch.
     r = walks[direction]
     assert r["scuffs"] <= 2 * STEPS, r
-
-
-def test_with_the_default_safety_the_unmapped_step_down_stops_the_robot_on_the_landing() -> None:
-    # Blind, the first step down is a ground the map never held: the foot misses it, the cells
-    # ahead become drops and the global CBF stops the trunk before the top nose (docs/stairs.md).
-    r = run_stairs("down", 0.10, SEED, steps=STEPS, cbf=True)
-    assert not r["fell"], r
-    assert r["ground_misses"] >= 1, r
-    assert r["final_position"][0] < APPROACH_M, r
 
 
 def test_the_stair_scene_is_parameterised_by_its_rise() -> None:

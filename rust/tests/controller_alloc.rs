@@ -110,3 +110,65 @@ fn swing_clearance_over_a_step_and_its_map_write_do_not_allocate() {
         "the swing was raised"
     );
 }
+
+#[test]
+fn probing_for_missing_ground_and_recovering_from_a_drop_do_not_allocate() {
+    use nalgebra::Rotation3;
+    use proprio_safe::controller::{StateSource, SuppliedBaseState};
+    use proprio_safe::plane::Plane;
+    use proprio_safe::robot::{foot_position, Leg, FOOT_RADIUS};
+
+    let cfg = ControllerConfig {
+        state_source: StateSource::Truth,
+        ..ControllerConfig::default()
+    };
+    let mut c = Controller::new(cfg).unwrap();
+    let s0 = standing_robot::sensors(0);
+    c.reset(Vector3::new(0.0, 0.0, 0.285), s0.quaternion, &s0.q)
+        .unwrap();
+    let cmd = standing_robot::trot();
+    let flat = SuppliedBaseState {
+        position: Vector3::new(0.0, 0.0, 0.285),
+        quaternion: [1.0, 0.0, 0.0, 0.0],
+        velocity: Vector3::new(0.3, 0.0, 0.0),
+        omega_body: Vector3::zeros(),
+        plane: Plane::flat(0.0),
+    };
+    for k in 0..500 {
+        c.step(&standing_robot::sensors(k), &cmd, Some(&flat))
+            .unwrap();
+    }
+    // The trunk pitched nose down over a drop: the rear feet carry it on the plane, the front
+    // feet read no force well below it (as in the controller's safety tests).
+    let pitch = 0.2_f64;
+    let rot = Rotation3::from_axis_angle(&Vector3::y_axis(), pitch);
+    let mut s = standing_robot::sensors(0);
+    s.foot_force = [0.0, 0.0, 32.0, 32.0];
+    let mut base = SuppliedBaseState {
+        position: Vector3::new(0.0, 0.0, 0.185),
+        quaternion: [(0.5 * pitch).cos(), 0.0, (0.5 * pitch).sin(), 0.0],
+        ..flat
+    };
+    let rear = base.position + rot * foot_position(Leg::RR, &s.leg_q(2));
+    base.plane = Plane::flat(rear.z - FOOT_RADIUS);
+    for _ in 0..50 {
+        c.step(&s, &cmd, Some(&base)).unwrap();
+    }
+    // Ticks without an MPC solve: the probes, the drops confirmed and the recoveries run in
+    // them and allocate nothing. (A solve of the relaxed barrier problem a drop under a front
+    // foot poses is clarabel's; it allocated several hundred times in this run.)
+    let mut quiet = 0;
+    for k in 0..400 {
+        let solves_before = c.status().mpc_solves;
+        let info = allocation_counter::measure(|| {
+            c.step(&s, &cmd, Some(&base)).unwrap();
+        });
+        if c.status().mpc_solves == solves_before {
+            assert_eq!(info.count_total, 0, "tick {k}");
+            quiet += 1;
+        }
+    }
+    assert!(quiet > 300, "{quiet}");
+    let st = c.status();
+    assert!(st.ground_probes > 2 && st.ground_misses > 2, "{st:?}");
+}

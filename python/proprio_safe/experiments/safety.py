@@ -771,25 +771,37 @@ def ledge_scene(direction: str, height_m: float) -> Scene:
 
 def run_ledge(
     direction: str, height_m: float, speed: float, seed: int = 0,
-    *, config: Optional[ControllerConfig] = None,
+    *, config: Optional[ControllerConfig] = None, cbf: bool = False,
 ) -> dict[str, Any]:
     """One step-capability trial: trot at ``speed`` for 2.5 m across the ledge of
-    :func:`ledge_scene` with the CBFs off (the controller's own capability), from estimates.
+    :func:`ledge_scene` (never mapped), from estimates. ``cbf=False`` (the default) turns both
+    CBFs of ``config`` off (the controller's own capability); ``cbf=True`` keeps its safety
+    settings, and with them the drop detection: a foot stepping down the ledge probes for the
+    ground (docs/step_capability.md, "Drops never mapped").
 
     Returns:
-        ``direction``, ``height_m``, ``speed_mps``, ``seed``, ``fell`` and ``crossed`` (no fall,
-        and the trunk ended beyond the ledge: on the step's top, or 0.5 m past the edge), plus
-        ``final_position`` (truth, m).
+        ``direction``, ``height_m``, ``speed_mps``, ``seed``, ``cbf``, ``fell`` and ``crossed``
+        (no fall, and the trunk ended beyond the ledge: on the step's top, or 0.5 m past the
+        edge), ``final_position`` (truth, m), and the status counters ``ground_probes``,
+        ``ground_misses`` and ``steps_down_found`` at the end.
     """
     _check_number("speed", speed, 0.0, 1.5, "m/s")
     base = config or ControllerConfig()
-    cfg = base.replace(safety=dataclasses.replace(base.safety, global_cbf=False, local_cbf=False))
+    cfg = base if cbf else base.replace(
+        safety=dataclasses.replace(base.safety, global_cbf=False, local_cbf=False))
     route = Route((Segment(SETTLE_S, Command()), Segment(2.5 / speed, Command(vx=speed)),
                    Segment(SETTLE_S, Command())))
+    counters: dict[str, int] = {}
+
+    def hook(_sim: Go1Sim, controller: Controller) -> None:
+        st = controller.status()
+        counters.update(ground_probes=st.ground_probes, ground_misses=st.ground_misses,
+                        steps_down_found=st.steps_down_found)
+
     r = run_walk(ledge_scene(direction, height_m), route=route, seconds=route.duration,
-                 config=cfg, seed=seed)
+                 config=cfg, seed=seed, frame_callback=hook, frame_every=STATUS_EVERY)
     x, _, z = r["final_position"]
     beyond = z > height_m + 0.2 if direction == "up" else x > LEDGE_EDGE_X["down"] + 0.5
     return {"direction": direction, "height_m": height_m, "speed_mps": speed, "seed": seed,
-            "fell": r["fell"], "crossed": bool(beyond and not r["fell"]),
-            "final_position": r["final_position"]}
+            "cbf": cbf, "fell": r["fell"], "crossed": bool(beyond and not r["fell"]),
+            "final_position": r["final_position"], **counters}

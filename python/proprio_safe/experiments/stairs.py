@@ -133,7 +133,9 @@ class StairsLog:
         self.status = {"swing_raises": st.swing_raises,
                        "swing_clearance_fallbacks": st.swing_clearance_fallbacks,
                        "step_touchdowns": st.step_touchdowns,
-                       "ground_misses": st.ground_misses}
+                       "ground_misses": st.ground_misses,
+                       "ground_probes": st.ground_probes,
+                       "steps_down_found": st.steps_down_found}
 
 
 def stairs_config() -> ControllerConfig:
@@ -158,8 +160,8 @@ def run_stairs(
         above the top), ``final_position`` (truth, m), ``scuffs`` (swing feet that touched the
         terrain within :data:`SCUFF_PHASE` of their swing, count over the walk) and
         ``scuffs_per_leg`` (FR, FL, RR, RL), the status counters ``swing_raises``,
-        ``swing_clearance_fallbacks``, ``step_touchdowns`` and ``ground_misses`` at the end, and
-        ``realtime_factor``.
+        ``swing_clearance_fallbacks``, ``step_touchdowns``, ``ground_misses``,
+        ``ground_probes`` and ``steps_down_found`` at the end, and ``realtime_factor``.
     """
     if not 0.0 < speed <= 1.0:
         raise ValueError(f"speed: expected a speed in (0, 1] m/s, got {speed!r}")

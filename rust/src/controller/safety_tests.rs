@@ -86,16 +86,20 @@ fn a_stance_foot_without_ground_marks_drops_ahead_and_the_hazard_search_finds_th
     let rear = base.position + rot * crate::robot::foot_position(Leg::RR, &s.leg_q(2));
     base.plane = Plane::flat(rear.z - crate::robot::FOOT_RADIUS);
     let mut recovered = [false; NUM_LEGS];
+    let mut probed = false;
     for _ in 0..200 {
         c.step(&s, &trot(), Some(&base)).unwrap();
         for (i, r) in recovered.iter_mut().enumerate() {
             // A missed leg leaves the stance: it swings back onto known ground.
-            *r |= c.recovery[i].is_some() && c.gait.contacts()[i] && !c.stance_legs()[i];
+            *r |= c.ground.recovery[i].is_some() && c.gait.contacts()[i] && !c.stance_legs()[i];
         }
+        probed |= c.ground.probe.iter().any(Option::is_some);
     }
+    // Each front foot probed first, found nothing and swung back.
+    assert!(probed);
     assert_eq!(recovered, [true, true, false, false]);
     assert!(c.status.ground_misses > 0);
-    assert!(c.drops.marked_count() > 0);
+    assert!(c.drops().marked_count() > 0);
     // Marked ahead of the front feet (x ~ 0.19 m): the global CBF's hazard is the drop.
     let h = c.status.hazard.expect("a hazard from the drop cells");
     assert!(h.s.x > 0.1 && h.s.x < 0.5, "{h:?}");
@@ -103,4 +107,97 @@ fn a_stance_foot_without_ground_marks_drops_ahead_and_the_hazard_search_finds_th
         (h.s.x - h.s_prime.x - 0.3).abs() < 1e-9 && h.s_prime.y == h.s.y,
         "{h:?}"
     );
+}
+
+/// Open-loop readings of a trunk pitched nose down with the front feet `drop_m` below the rear
+/// ones' plane, the front feet reading `front_force` (N).
+fn front_feet_low(drop_m: f64, front_force: f64) -> (SensorInput, SuppliedBaseState) {
+    let mut s = sensors(0);
+    s.foot_force = [front_force, front_force, 32.0, 32.0];
+    let rear_body = crate::robot::foot_position(Leg::RR, &s.leg_q(2));
+    let front_body = crate::robot::foot_position(Leg::FR, &s.leg_q(0));
+    // Pitch that puts the front feet drop_m below the rear ones.
+    let pitch = (drop_m / (front_body.x - rear_body.x)).asin();
+    let rot = Rotation3::from_axis_angle(&Vector3::y_axis(), pitch);
+    let mut base = base_at(0.25, Plane::flat(0.0));
+    base.quaternion = [(0.5 * pitch).cos(), 0.0, (0.5 * pitch).sin(), 0.0];
+    let rear = base.position + rot * rear_body;
+    base.plane = Plane::flat(rear.z - crate::robot::FOOT_RADIUS);
+    (s, base)
+}
+
+#[test]
+fn a_probing_foot_that_finds_loaded_ground_within_the_step_down_depth_is_a_step_not_a_drop() {
+    let mut c = truth_controller();
+    for k in 0..300 {
+        c.step(
+            &sensors(k),
+            &trot(),
+            Some(&base_at(0.285, Plane::flat(0.0))),
+        )
+        .unwrap();
+    }
+    // The front feet 8 cm below the plane: no force at first (a blind step down), then loaded.
+    let (airborne, base) = front_feet_low(0.08, 0.0);
+    let (loaded, _) = front_feet_low(0.08, 40.0);
+    let mut held = false;
+    for k in 0..400 {
+        let s = if k % 200 < 12 { &airborne } else { &loaded };
+        c.step(s, &trot(), Some(&base)).unwrap();
+        held |= c.status.hazard.is_some();
+    }
+    assert!(c.status.ground_probes > 0, "{:?}", c.status.ground_probes);
+    assert_eq!(c.status.ground_misses, 0, "no drop is called");
+    assert!(c.ground.recovery.iter().all(Option::is_none));
+    // The provisional strip braked while the feet searched, and was withdrawn.
+    assert!(held);
+    let front = c.status.base_position + nalgebra::Vector3::new(0.2, 0.0, 0.0);
+    assert!(!c
+        .drops()
+        .is_drop_at(c.estimator().map(), front.x + 0.05, 0.0));
+}
+
+#[test]
+fn a_probing_foot_without_ground_past_the_probe_depth_confirms_a_drop() {
+    let mut c = truth_controller();
+    for k in 0..300 {
+        c.step(
+            &sensors(k),
+            &trot(),
+            Some(&base_at(0.285, Plane::flat(0.0))),
+        )
+        .unwrap();
+    }
+    let (s, base) = front_feet_low(0.16, 0.0);
+    for _ in 0..200 {
+        c.step(&s, &trot(), Some(&base)).unwrap();
+    }
+    assert!(c.status.ground_probes > 0 && c.status.ground_misses > 0);
+    assert_eq!(c.status.steps_down_found, 0);
+    assert!(c.drops().marked_count() > 0);
+}
+
+#[test]
+fn the_missing_ground_detection_makes_no_allocation_while_probing_and_recovering() {
+    let mut c = truth_controller();
+    for k in 0..300 {
+        c.step(
+            &sensors(k),
+            &trot(),
+            Some(&base_at(0.285, Plane::flat(0.0))),
+        )
+        .unwrap();
+    }
+    let (s, supplied) = front_feet_low(0.16, 0.0);
+    c.step(&s, &trot(), Some(&supplied)).unwrap();
+    let base = c.base_state(&s, Some(&supplied)).unwrap();
+    let v = Vector2::new(0.3, 0.0);
+    let info = allocation_counter::measure(|| {
+        for _ in 0..400 {
+            std::hint::black_box(c.detect_missing_ground(&s, &base, &v));
+            c.gait.advance(c.cfg.dt).unwrap();
+        }
+    });
+    assert_eq!(info.count_total, 0, "{info:?}");
+    assert!(c.status.ground_probes > 2 && c.status.ground_misses > 2);
 }

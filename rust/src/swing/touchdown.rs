@@ -171,19 +171,19 @@ mod tests {
     fn a_step_down_lowers_the_cells_under_and_ahead_of_the_foot_not_the_level_behind() {
         let mut m = TerrainMap::new(&MapConfig::default()).unwrap();
         // The upper level (0.1 m) known behind the foot and under it (fused between the feet).
-        for idx in m.index_rect(0.3, -0.2, 0.62, 0.2).unwrap().iter() {
+        for idx in m.index_rect(0.3, -0.2, 0.64, 0.2).unwrap().iter() {
             m.set(idx, 0.1, 50.0);
         }
-        let foot = Vector3::new(0.61, 0.0, 0.02);
+        let foot = Vector3::new(0.63, 0.0, 0.02);
         let n = mark_step_down(&mut m, &foot, &Vector2::x(), 0.0, 50.0);
         assert!(n > 0);
-        assert_eq!(m.height_at(0.61, 0.0), Some(0.0), "under the foot");
-        assert_eq!(m.height_at(0.66, 0.0), Some(0.0), "ahead");
-        assert_eq!(m.height_at(0.54, 0.0), Some(0.1), "the level behind stays");
+        assert_eq!(m.height_at(0.63, 0.0), Some(0.0), "under the foot");
+        assert_eq!(m.height_at(0.67, 0.0), Some(0.0), "ahead");
+        assert_eq!(m.height_at(0.58, 0.0), Some(0.1), "the level behind stays");
         // Never raised.
-        let before = m.height_at(0.66, 0.0);
+        let before = m.height_at(0.67, 0.0);
         mark_step_down(&mut m, &foot, &Vector2::x(), 0.05, 50.0);
-        assert_eq!(m.height_at(0.66, 0.0), before);
+        assert_eq!(m.height_at(0.67, 0.0), before);
         let info = allocation_counter::measure(|| {
             std::hint::black_box(mark_step_down(&mut m, &foot, &Vector2::x(), -0.01, 50.0));
         });

@@ -342,11 +342,12 @@ mod tests {
         assert!(drops.is_drop_at(&map, 1.28, 0.18));
         assert!(!drops.is_drop_at(&map, 0.9, 0.0)); // behind the foot
         assert!(drops.is_drop_at(&map, 1.1, -0.3)); // the other foot of a front pair
+        assert!(drops.is_drop_at(&map, 1.1, 0.55)); // and the edge beside it
                                                     // The cell under a foot past its centre is marked.
         let mut under = DropLayer::new(&map);
         under.mark_ahead(&map, Vector2::new(1.04, 0.0), Vector2::new(1.0, 0.0), -0.1);
         assert!(under.is_drop_at(&map, 1.01, 0.0));
-        assert!(!drops.is_drop_at(&map, 1.1, 0.4)); // beside the strip
+        assert!(!drops.is_drop_at(&map, 1.1, 0.7)); // beside the strip
         drops.unmark_at(&map, &Vector3::new(1.02, 0.02, 0.0));
         assert!(!drops.is_drop_at(&map, 1.02, 0.02));
         let mut out = vec![false; map.shape().0 * map.shape().1];
@@ -354,6 +355,37 @@ mod tests {
         assert_eq!(out.iter().filter(|&&v| v).count(), n - 1);
         drops.clear();
         assert!(!drops.is_drop_at(&map, 1.2, 0.0));
+    }
+
+    #[test]
+    fn a_provisional_strip_is_a_drop_until_its_leg_withdraws_or_confirms_it() {
+        let map = TerrainMap::new(&MapConfig::default()).unwrap();
+        let mut drops = DropLayer::new(&map);
+        let x = Vector2::new(1.0, 0.0);
+        // Leg 0 probes at x = 1.0, leg 1 at x = 1.2 (overlapping strips).
+        drops.mark_provisional(&map, Vector2::new(1.0, 0.0), x, -0.05, 0);
+        drops.mark_provisional(&map, Vector2::new(1.2, 0.0), x, -0.05, 1);
+        assert!(drops.is_pending(0) && drops.is_drop_at(&map, 1.1, 0.0));
+        // Ground found under leg 0: its cells go, those leg 1 still holds stay.
+        drops.withdraw(0);
+        assert!(!drops.is_pending(0));
+        assert!(!drops.is_drop_at(&map, 1.1, 0.0));
+        assert!(drops.is_drop_at(&map, 1.25, 0.0));
+        // Leg 1 over a drop: confirmed cells survive a later withdraw.
+        drops.confirm(1);
+        drops.withdraw(1);
+        assert!(drops.is_drop_at(&map, 1.25, 0.0));
+        // A confirmed cell stays confirmed under a provisional mark withdrawn later.
+        drops.mark_provisional(&map, Vector2::new(1.2, 0.0), x, -0.05, 2);
+        drops.withdraw(2);
+        assert!(drops.is_drop_at(&map, 1.25, 0.0));
+        let info = allocation_counter::measure(|| {
+            drops.mark_provisional(&map, Vector2::new(0.5, 0.0), x, -0.05, 3);
+            drops.withdraw(3);
+            drops.mark_provisional(&map, Vector2::new(0.5, 0.0), x, -0.05, 3);
+            drops.confirm(3);
+        });
+        assert_eq!(info.count_total, 0);
     }
 
     #[test]
