@@ -304,3 +304,21 @@ def test_walk_takes_a_sensor_preset_or_a_sensors_toml_and_names_a_bad_one(tmp_pa
         load_sensors(parser.parse_args(["walk", "--sensors-file", str(p)]))
     with pytest.raises(UsageError, match="cannot be combined"):
         load_sensors(parser.parse_args(["walk", "--sensors", "ideal", "--sensors-file", str(p)]))
+
+
+def test_a_lifted_foot_still_decided_in_contact_does_not_tilt_the_plane_fitted_through_the_feet():
+    # Own model, 1 m/s, realistic sensors, seed 0: at 12.4 s the map under the trunk is too sparse
+    # for PCA, the plane is fitted through the feet in contact, and a foot the controller lifts
+    # keeps its contact decision (P(c) 0.12-0.24 above the off threshold, because the plane fitted
+    # through it stays close to it). Fitted through that foot the plane tilted 50 deg on flat
+    # ground and the robot fell at 12.7 s; the plane's fallback takes the planted feet only.
+    tilt = {"max_deg": 0.0}
+
+    def watch(_sim, controller) -> None:
+        n = np.asarray(controller.status().plane_normal, dtype=float)
+        tilt["max_deg"] = max(tilt["max_deg"], float(np.degrees(np.arccos(n[2] / np.linalg.norm(n)))))
+
+    result = run_walk("flat", command=Command(vx=1.0), seconds=13.5, seed=0,
+                      sensors=sensor_preset("realistic"), frame_callback=watch, frame_every=5)
+    assert not result["fell"], result["fell_at_s"]
+    assert tilt["max_deg"] < 10.0, tilt

@@ -447,9 +447,17 @@ impl StateEstimator {
         let ground_feet = feet.map(|f| f + kf_plane.normal * sole.sink());
         self.terrain.update(&ground_feet, &map_prob)?;
         let yaw = rotation[(1, 0)].atan2(rotation[(0, 0)]);
+        // Where the map is too sparse for PCA the plane is fitted through the feet in contact.
+        // A foot the controller swings is left out even while its contact decision holds: the
+        // plane through it tilts towards it, its distance to the plane stays small, P(c) stays
+        // above the off threshold and the decision holds on (measured: a lifted foot kept in
+        // contact for 0.2 s tilted the plane 50 deg on flat ground, own model, 1 m/s, realistic
+        // sensors with stale IMU runs, and the robot fell).
+        let planted: [bool; 4] =
+            std::array::from_fn(|leg| c.contact[leg] && !input.scheduled_swing[leg]);
         let plane =
             self.terrain
-                .support_plane((position.x, position.y), yaw, &ground_feet, &c.contact);
+                .support_plane((position.x, position.y), yaw, &ground_feet, &planted);
 
         self.kf = kf;
         self.contact = contact;
