@@ -56,15 +56,16 @@ const WINDOW_SLACK_M: f64 = 0.002;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ClearanceParams {
     /// Distance kept between the swing foot and the mapped terrain, m; 0 turns the terrain
-    /// check off (the paper's swing). Default 0.03 (the sole of a foot that grazes a mapped
-    /// nose by less than this still clears it).
+    /// check off (the paper's swing). Default 0 (off); the stairs experiment uses 0.03 (the sole
+    /// of a foot that grazes a mapped nose by less than this still clears it).
     pub margin_m: f64,
 }
 
 impl Default for ClearanceParams {
     fn default() -> Self {
-        // Off by default: on soft feet the early-touchdown map writes moved the height estimate
-        // (docs/stairs.md); the stairs experiment turns it on.
+        // Off by default: at 0.03 m the terrain experiment's platform plane error is 1.09 cm
+        // (bound 1 cm; 0.70 cm off), though a mapped 0.1 m ledge is then turned on and walked
+        // along astride more reliably (docs/step_capability.md); the stairs experiment turns it on.
         Self { margin_m: 0.0 }
     }
 }
