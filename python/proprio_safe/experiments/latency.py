@@ -156,8 +156,8 @@ def run_latency_experiment(
         jobs: walks run in parallel processes (1: in this process).
         walks, cliff_runs: subsets of :data:`acceptance.LOCOMOTION_WALKS` and
             :data:`acceptance.CLIFF_RUNS` ((seed, heading deg) pairs).
-        foreign_model: the foreign Go1 MJCF (default: the package's menagerie-style soft-foot
-            model, written to a temporary file).
+        foreign_model: the foreign Go1 MJCF (default: the package's soft-foot Go1,
+            :mod:`proprio_safe.sim.foreign_model`, written to a temporary file).
 
     Returns:
         ``measurement`` (None when d was given), ``statistic``, ``latency_ticks``,
