@@ -1,7 +1,8 @@
 """Stairs, blind: a short flight of 0.10 m steps climbed up and down at 0.3 m/s on the
 controller's estimates (swing clearance over the map, steps found by early touchdowns,
-footholds off the mapped edges), with the CBFs off. (With the default safety the descent is
-not yet walked: docs/stairs.md.)
+footholds off the mapped edges): up with the default safety (both CBFs, the probe for missing
+ground), down with the CBFs off, the controller's own capability (with the default safety every
+blind descent of docs/stairs.md falls: open).
 
 Each walk runs once per session (about 10 s simulated each) and is scored several ways."""
 
@@ -28,7 +29,7 @@ SEED = 3
 
 @pytest.fixture(scope="session")
 def walks() -> dict[str, dict[str, Any]]:
-    return {d: run_stairs(d, 0.10, SEED, steps=STEPS) for d in ("up", "down")}
+    return {d: run_stairs(d, 0.10, SEED, steps=STEPS, cbf=d == "up") for d in ("up", "down")}
 
 
 @pytest.mark.parametrize("direction", ["up", "down"])
