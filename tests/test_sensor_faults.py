@@ -316,7 +316,8 @@ def test_a_lifted_foot_still_decided_in_contact_does_not_tilt_the_plane_fitted_t
 
     def watch(_sim, controller) -> None:
         n = np.asarray(controller.status().plane_normal, dtype=float)
-        tilt["max_deg"] = max(tilt["max_deg"], float(np.degrees(np.arccos(n[2] / np.linalg.norm(n)))))
+        deg = float(np.degrees(np.arccos(n[2] / np.linalg.norm(n))))
+        tilt["max_deg"] = max(tilt["max_deg"], deg)
 
     result = run_walk("flat", command=Command(vx=1.0), seconds=13.5, seed=0,
                       sensors=sensor_preset("realistic"), frame_callback=watch, frame_every=5)
