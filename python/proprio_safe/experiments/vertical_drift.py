@@ -66,7 +66,7 @@ def vertical_windows(stance: np.ndarray, force: np.ndarray) -> list[Window]:
                          f"{force.shape}")
     release = np.zeros(4)
     last = np.zeros(4)
-    opened = [None] * 4
+    opened: list[Optional[int]] = [None] * 4
     out: list[Window] = []
     for k in range(stance.shape[0]):
         for leg in range(4):
@@ -76,8 +76,9 @@ def vertical_windows(stance: np.ndarray, force: np.ndarray) -> list[Window]:
                 last[leg] = force[k, leg]
             elif k > 0 and stance[k - 1, leg]:
                 release[leg] = last[leg]
-                if opened[leg] is not None:
-                    out.append(Window(leg, opened[leg], k))
+                start = opened[leg]
+                if start is not None:
+                    out.append(Window(leg, start, k))
                 opened[leg] = None
     return out
 
