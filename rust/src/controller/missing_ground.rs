@@ -22,6 +22,15 @@
 //! - no ground by [`PROBE_DEPTH_M`] or after [`PROBE_MAX_S`]: a drop. The cells are confirmed
 //!   and the foot recovers (below).
 //!
+//! On a flight: a first sign within [`FLIGHT_RADIUS_M`] of the ground a probe last found (a
+//! step down, or any ground on a flight) is on stairs, where the front feet meet one tread
+//! after another blind. There the probe does not brake (no provisional cells: the brake put
+//! the stance force of the probing foot, which has no ground yet, into the MPC and pitched the
+//! trunk over the next tread), decides by [`flight_probe_outcome`] (any loaded foot has found
+//! the tread; longer search, [`FLIGHT_PROBE_MAX_S`]) and writes no step (the writes tilted the
+//! plane fit beyond the stairs' slope). The legs in swing are still put down. An unmapped drop
+//! approached from level ground is probed as before (docs/stairs.md).
+//!
 //! Recovery (a confirmed drop): the leg leaves the stance and swings back, low
 //! ([`RECOVERY_APEX_M`]), to its last lift-off point moved off the drop cells (known ground) for
 //! the rest of its scheduled stance; the legs in swing are put down early where they are,
@@ -66,6 +75,14 @@ pub const PROBE_MAX_S: f64 = 0.06;
 /// shallower finds are the height estimate's error (a few cm on flights and crests), which
 /// the map must not learn.
 pub const STEP_WRITE_MIN_M: f64 = 0.05;
+/// A first sign within this distance of the ground a probe last found a step down (or found
+/// on a flight) is on a flight of stairs, m. Between probes the feet walk treads the map or
+/// the other feet already hold: on the 0.10 m stairs 0.9 m passed between two probes; with
+/// 0.6 and 1.5 m one of the five descents still took a tread for a drop and fell.
+pub const FLIGHT_RADIUS_M: f64 = 2.0;
+/// Longest probe on a flight, s: the foot reaches the next tread from a pitched trunk 80-130
+/// ms after the first sign (with [`PROBE_MAX_S`] the descents took treads for drops).
+pub const FLIGHT_PROBE_MAX_S: f64 = 0.15;
 
 /// Per-leg state of the missing-ground detection, and the drop layer it fills.
 #[derive(Debug, Clone)]
@@ -86,6 +103,8 @@ pub(super) struct MissingGround {
     /// Legs put down early (stance before their scheduled touchdown) because another leg is
     /// over a drop: the robot must not stand on one foot while that leg recovers.
     pub forced_down: [bool; NUM_LEGS],
+    /// Where a probe last found ground a step down or on a flight (foot, world, m).
+    pub last_found: Option<Vector3<f64>>,
 }
 
 impl MissingGround {
@@ -99,6 +118,7 @@ impl MissingGround {
             recovery: [None; NUM_LEGS],
             liftoff: [Vector3::zeros(); NUM_LEGS],
             forced_down: [false; NUM_LEGS],
+            last_found: None,
         }
     }
 
@@ -111,6 +131,7 @@ impl MissingGround {
         self.recovery = [None; NUM_LEGS];
         self.liftoff = [Vector3::zeros(); NUM_LEGS];
         self.forced_down = [false; NUM_LEGS];
+        self.last_found = None;
     }
 
     /// Whether the leg is off the ground for the MPC: swinging back from a drop. (A probing
@@ -157,6 +178,24 @@ pub fn probe_outcome(depth_m: f64, loaded: bool, elapsed_s: f64) -> ProbeOutcome
     if loaded && depth_m <= STEP_DOWN_DEPTH_M {
         ProbeOutcome::Ground
     } else if depth_m > PROBE_DEPTH_M || elapsed_s >= PROBE_MAX_S {
+        ProbeOutcome::Drop
+    } else {
+        ProbeOutcome::Searching
+    }
+}
+
+/// The rule of a probe on a flight of stairs (see the module doc): a loaded foot has found the
+/// next tread whatever its depth below the expected ground (on a flight the plane runs across
+/// the risers and lags at the bottom: treads were found loaded 0.128 m below it); a foot without
+/// force is over a drop past [`STEP_DOWN_DEPTH_M`] or after [`FLIGHT_PROBE_MAX_S`]. Non-finite
+/// depth or age is a drop.
+pub fn flight_probe_outcome(depth_m: f64, loaded: bool, elapsed_s: f64) -> ProbeOutcome {
+    if !(depth_m.is_finite() && elapsed_s.is_finite()) {
+        return ProbeOutcome::Drop;
+    }
+    if loaded {
+        ProbeOutcome::Ground
+    } else if depth_m > STEP_DOWN_DEPTH_M || elapsed_s >= FLIGHT_PROBE_MAX_S {
         ProbeOutcome::Drop
     } else {
         ProbeOutcome::Searching
@@ -251,16 +290,31 @@ impl Controller {
                 .map_or(0.0, |z| (plane_z - z).max(0.0))
                 .max(plane_z - standing[i]);
             let distance = base.plane.signed_distance(&foot) - r + lower * base.plane.normal.z;
+            let flight = g
+                .last_found
+                .is_some_and(|p| (foot.xy() - p.xy()).norm() < FLIGHT_RADIUS_M);
             if let Some(elapsed) = g.probe[i] {
-                match probe_outcome(-distance, loaded[i], elapsed) {
+                let outcome = if flight {
+                    flight_probe_outcome(-distance, loaded[i], elapsed)
+                } else {
+                    probe_outcome(-distance, loaded[i], elapsed)
+                };
+                match outcome {
                     ProbeOutcome::Searching => g.probe[i] = Some(elapsed + dt),
                     ProbeOutcome::Ground => {
                         g.probe[i] = None;
                         ended = true;
                         g.drops.withdraw(i);
                         g.drops.unmark_at(map, &foot);
-                        if -distance >= STEP_WRITE_MIN_M {
+                        let step = -distance >= STEP_WRITE_MIN_M;
+                        // On a flight the tread is not written: the writes ahead of the feet
+                        // tilted the plane fit to 0.4-0.7 rad on the 0.32 rad stairs, and the
+                        // trunk ran down nose first.
+                        if step && !flight {
                             found[i] = Some((foot, foot.z - r));
+                        }
+                        if step || flight {
+                            g.last_found = Some(foot);
                         }
                     }
                     ProbeOutcome::Drop => {
@@ -292,9 +346,13 @@ impl Controller {
                     g.drops.mark_ahead(map, foot.xy(), direction, foot.z - r);
                 }
             } else if missed_ground(&evidence) {
-                // The first sign: brake at once, decide once the foot has searched.
-                g.drops
-                    .mark_provisional(map, foot.xy(), direction, foot.z - r, i);
+                // The first sign: brake at once, decide once the foot has searched. Not on a
+                // flight: the brake lands on the probing foot, which has no ground yet, and
+                // pitched the trunk over the next tread.
+                if !flight {
+                    g.drops
+                        .mark_provisional(map, foot.xy(), direction, foot.z - r, i);
+                }
                 g.probe[i] = Some(0.0);
                 started = true;
                 self.status.ground_probes += 1;
@@ -427,5 +485,41 @@ mod tests {
         assert_eq!(probe_outcome(0.06, false, PROBE_MAX_S), ProbeOutcome::Drop);
         assert_eq!(probe_outcome(f64::NAN, true, 0.02), ProbeOutcome::Drop);
         assert_eq!(probe_outcome(0.05, true, f64::INFINITY), ProbeOutcome::Drop);
+    }
+
+    #[test]
+    fn on_a_flight_a_loaded_foot_has_found_the_next_tread_at_any_depth() {
+        assert_eq!(
+            flight_probe_outcome(0.128, true, 0.084),
+            ProbeOutcome::Ground
+        );
+        assert_eq!(flight_probe_outcome(0.04, true, 0.01), ProbeOutcome::Ground);
+    }
+
+    #[test]
+    fn on_a_flight_a_probe_searches_longer_than_on_level_ground() {
+        // Past the level probe's time limit, within the flight's: still searching.
+        assert_eq!(probe_outcome(0.07, false, 0.1), ProbeOutcome::Drop);
+        assert_eq!(
+            flight_probe_outcome(0.07, false, 0.1),
+            ProbeOutcome::Searching
+        );
+    }
+
+    #[test]
+    fn on_a_flight_no_force_past_the_step_down_depth_or_the_flight_time_is_a_drop() {
+        assert_eq!(flight_probe_outcome(0.13, false, 0.02), ProbeOutcome::Drop);
+        assert_eq!(
+            flight_probe_outcome(0.06, false, FLIGHT_PROBE_MAX_S),
+            ProbeOutcome::Drop
+        );
+        assert_eq!(
+            flight_probe_outcome(f64::NAN, true, 0.02),
+            ProbeOutcome::Drop
+        );
+        assert_eq!(
+            flight_probe_outcome(0.05, true, f64::INFINITY),
+            ProbeOutcome::Drop
+        );
     }
 }
