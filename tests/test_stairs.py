@@ -1,8 +1,8 @@
 """Stairs, blind: a short flight of 0.10 m steps climbed up and down at 0.3 m/s on the
 controller's estimates (swing clearance over the map, steps found by early touchdowns,
 footholds off the mapped edges): up with the default safety (both CBFs, the probe for missing
-ground), down with the CBFs off, the controller's own capability (with the default safety every
-blind descent of docs/stairs.md falls: open).
+ground), down with the CBFs off (the controller's own capability) and with the default safety
+(the feet probe each tread blind: docs/stairs.md).
 
 Each walk runs once per session (about 10 s simulated each) and is scored several ways."""
 
@@ -93,3 +93,14 @@ def test_the_clearance_margin_is_a_configuration_key() -> None:
     assert cfg.swing.clearance == 0.0  # off by default; run_stairs uses STAIRS_CLEARANCE_M
     with pytest.raises(ValueError, match="swing.clearance"):
         cfg.replace(swing=cfg.swing.__class__(clearance=0.5)).validate()
+
+
+def test_the_descent_with_the_default_safety_probes_the_treads_and_walks_down() -> None:
+    r = run_stairs("down", 0.10, SEED, steps=STEPS, cbf=True)
+    assert not r["fell"], r
+    assert r["reached"], r
+    # The first step down is found by a probe and written; the treads after it are probed as a
+    # flight (found loaded, not written), and none is taken for a drop.
+    assert r["ground_probes"] >= 2, r
+    assert r["steps_down_found"] == 1, r
+    assert r["ground_misses"] == 0, r
