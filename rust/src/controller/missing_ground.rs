@@ -80,8 +80,9 @@ pub const STEP_WRITE_MIN_M: f64 = 0.05;
 /// the other feet already hold: on the 0.10 m stairs 0.9 m passed between two probes; with
 /// 0.6 and 1.5 m one of the five descents still took a tread for a drop and fell.
 pub const FLIGHT_RADIUS_M: f64 = 2.0;
-/// Longest probe on a flight, s: the foot reaches the next tread from a pitched trunk 80-130
-/// ms after the first sign (with [`PROBE_MAX_S`] the descents took treads for drops).
+/// Longest probe on a flight, s: the foot reaches the next tread from a pitched trunk 80-134
+/// ms after the first sign (with 0.1 s all five descents took a tread for a drop and fell; 0.2 s
+/// walked the same four as 0.15 s).
 pub const FLIGHT_PROBE_MAX_S: f64 = 0.15;
 
 /// Per-leg state of the missing-ground detection, and the drop layer it fills.
