@@ -78,10 +78,10 @@ pub const STEP_WRITE_MIN_M: f64 = 0.05;
 /// A first sign within this distance of the ground a probe last found a step down (or found
 /// on a flight) is on a flight of stairs, m. Between probes the feet walk treads the map or
 /// the other feet already hold: on the 0.10 m stairs 0.9 m passed between two probes; with
-/// 0.6 and 1.5 m one of the five descents still took a tread for a drop and fell.
+/// 1.2 and 1.5 m one of the five descents still took a tread for a drop and fell.
 pub const FLIGHT_RADIUS_M: f64 = 2.0;
-/// Longest probe on a flight, s: the foot reaches the next tread from a pitched trunk 80-134
-/// ms after the first sign (with 0.1 s all five descents took a tread for a drop and fell; 0.2 s
+/// Longest probe on a flight, s: the foot reached the next tread from a pitched trunk up to
+/// 134 ms after the first sign (with 0.1 s all five descents fell; 0.2 s
 /// walked the same four as 0.15 s).
 pub const FLIGHT_PROBE_MAX_S: f64 = 0.15;
 
@@ -309,7 +309,7 @@ impl Controller {
                         g.drops.unmark_at(map, &foot);
                         let step = -distance >= STEP_WRITE_MIN_M;
                         // On a flight the tread is not written: the writes ahead of the feet
-                        // tilted the plane fit to 0.4-0.7 rad on the 0.32 rad stairs, and the
+                        // tilted the plane fit to 0.42-0.74 rad on the 0.32 rad stairs, and the
                         // trunk ran down nose first.
                         if step && !flight {
                             found[i] = Some((foot, foot.z - r));
