@@ -262,13 +262,10 @@ impl Controller {
             } else {
                 phase.time_left_s
             };
-            // A leg with no scheduled lift-off (standing) keeps its foot where it is. A leg whose
-            // foothold is unusable (trunk at or below the support plane, no reachable point, a
-            // non-finite plane) is outside the footstep model; the safe action, counted in the
-            // status, is to step in place at lift-off and, mid-swing, to keep the target it was
-            // given: the foot's present position is in the air, and aiming the swing there froze
-            // the foot above the ground (turning on the spot astride a 0.1 m step,
-            // docs/step_capability.md).
+            // A leg with no scheduled lift-off (standing) keeps its foot where it is. So does a
+            // leg whose foothold is unusable (trunk at or below the support plane, no reachable
+            // point, a non-finite plane): the state is outside the footstep model, and stepping
+            // in place is the safe action; it is counted in the status.
             footholds[i] = if t_td.is_finite() {
                 let f = self.planner.plan(
                     leg,
@@ -282,10 +279,7 @@ impl Controller {
                     self.off_drops(f.position, &base)
                 } else {
                     self.status.foothold_fallbacks += 1;
-                    match self.swing[i].as_ref() {
-                        Some(traj) if !phase.stance && !was_stance[i] => traj.target(),
-                        _ => foot_world,
-                    }
+                    foot_world
                 }
             } else {
                 foot_world

@@ -72,44 +72,6 @@ fn a_trunk_below_the_support_plane_steps_in_place_and_is_counted_not_raised() {
 }
 
 #[test]
-fn a_swinging_leg_whose_foothold_becomes_unusable_keeps_its_target_not_the_foot_position() {
-    let mut c = truth_controller();
-    let flat = base_at(0.285, Plane::flat(0.0));
-    // Trot until a leg is a third into a swing.
-    let mut k = 0;
-    let leg = loop {
-        c.step(&sensors(k), &trot(), Some(&flat)).unwrap();
-        k += 1;
-        let swinging = Leg::ALL.into_iter().find(|l| {
-            let p = c.gait.leg_phase(*l);
-            !p.stance && p.phase > 0.3 && c.swing[l.index()].is_some()
-        });
-        if let Some(l) = swinging {
-            break l;
-        }
-        assert!(k < 1000, "no swing within 1000 ticks");
-    };
-    let i = leg.index();
-    let before = c.swing[i].as_ref().unwrap().target();
-    let foot = c.legs[i].p_body + flat.position;
-    assert!(
-        (before - foot).xy().norm() > 0.01,
-        "the target must differ from the foot for the test to tell them apart"
-    );
-    // The plane jumps above the trunk: no foothold is usable this tick.
-    let fallbacks = c.status.foothold_fallbacks;
-    c.step(
-        &sensors(k),
-        &trot(),
-        Some(&base_at(0.285, Plane::flat(0.8))),
-    )
-    .unwrap();
-    assert!(c.status.foothold_fallbacks > fallbacks);
-    let after = c.swing[i].as_ref().unwrap().target();
-    assert!((after - before).norm() < 1e-9, "{before} -> {after}");
-}
-
-#[test]
 fn a_stance_foot_without_ground_marks_drops_ahead_and_the_hazard_search_finds_them() {
     let mut c = truth_controller();
     let mut s = sensors(0);

@@ -108,8 +108,7 @@ pub struct ControllerStatus {
     /// walked off a plateau side the map never held): counted, never an error.
     pub trunk_below_plane_ticks: u64,
     /// Leg-ticks whose planned foothold was unusable (trunk at or below the plane, no
-    /// reachable point, non-finite): a leg lifting off steps in place, a swinging leg keeps
-    /// the target it had.
+    /// reachable point, non-finite): the leg kept its foot where it was (steps in place).
     pub foothold_fallbacks: u64,
     /// Stances whose foot found no ground where the plane said it was, nor within the step-down
     /// depth below it (a drop never mapped): the cells ahead were marked as drops for the
