@@ -336,7 +336,11 @@ def test_silent_robot_triggers_watchdog_damping_at_the_first_tick_past_20_ms(tmp
     kd = QUICK.damping_kd
     damped = [i for i, cmd in enumerate(cmds) if is_damping(cmd, kd) and i >= silent_from]
     first = damped[0]
-    assert not any(is_damping(cmd, kd) for cmd in cmds[1:silent_from])  # 0: WAIT_STATE
+    # Damping while the runner waits for its first state: one tick, or more when the first reply
+    # comes back late (seen on a slow machine: two ticks).
+    waited = int(np.flatnonzero(state != int(RunnerState.WAIT_STATE))[0])
+    assert waited >= 1 and all(is_damping(cmd, kd) for cmd in cmds[:waited])
+    assert not any(is_damping(cmd, kd) for cmd in cmds[waited:silent_from])
     assert all(is_damping(cmd, kd) for cmd in cmds[first : resume_at + 51])
     assert not is_damping(cmds[-int(QUICK.shutdown_s / 0.002) - 5], kd)  # standing again
     latency_ms = 1e3 * (robot.commands[first][0] - robot.replied_at[silent_from - 1])
