@@ -11,26 +11,14 @@
 
 #[path = "common/standing_robot.rs"]
 mod standing_robot;
+#[path = "common/stats_args.rs"]
+mod stats_args;
 
+use stats_args::{arg, percentile};
 use std::time::{Duration, Instant};
 
 use nalgebra::Vector3;
 use proprio_safe::controller::{Controller, ControllerConfig, MpcExecution};
-
-fn percentile(sorted: &[f64], p: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    let i = ((sorted.len() - 1) as f64 * p).round() as usize;
-    sorted[i]
-}
-
-fn arg(name: &str) -> Option<String> {
-    let args: Vec<String> = std::env::args().collect();
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1).cloned())
-}
 
 /// Tick times (us) of ticks that built an MPC problem and of the others, plus the ages (ms) of
 /// the applied solutions. `pace`: start a tick every 2 ms (real time) instead of back to back.

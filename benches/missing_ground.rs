@@ -12,7 +12,10 @@
 
 #[path = "common/standing_robot.rs"]
 mod standing_robot;
+#[path = "common/stats_args.rs"]
+mod stats_args;
 
+use stats_args::{arg, percentile};
 use std::time::Instant;
 
 use nalgebra::{Rotation3, Vector3};
@@ -21,20 +24,6 @@ use proprio_safe::controller::{
 };
 use proprio_safe::plane::Plane;
 use proprio_safe::robot::{foot_position, Leg, FOOT_RADIUS};
-
-fn percentile(sorted: &[f64], p: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
-}
-
-fn arg(name: &str) -> Option<String> {
-    let args: Vec<String> = std::env::args().collect();
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1).cloned())
-}
 
 struct Case {
     name: &'static str,

@@ -15,7 +15,10 @@
 
 #[path = "common/standing_robot.rs"]
 mod standing_robot;
+#[path = "common/stats_args.rs"]
+mod stats_args;
 
+use stats_args::{arg, percentile};
 use std::time::Instant;
 
 use nalgebra::{Vector2, Vector3};
@@ -26,20 +29,6 @@ use proprio_safe::swing::{SwingTrajectory, DEFAULT_APEX_HEIGHT_M};
 use proprio_safe::terrain::{CellIndex, MapConfig, TerrainMap};
 
 const R: f64 = 0.02;
-
-fn percentile(sorted: &[f64], p: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
-}
-
-fn arg(name: &str) -> Option<String> {
-    let args: Vec<String> = std::env::args().collect();
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1).cloned())
-}
 
 /// Known ground over x, y in [-1, 1]: `height(x)` at each cell centre.
 fn map_of(height: impl Fn(f64) -> f64) -> TerrainMap {
