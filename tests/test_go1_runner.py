@@ -23,6 +23,7 @@ from proprio_safe.go1.emulator.server import Go1Emulator
 from proprio_safe.go1.link.connection import Go1Connection
 from proprio_safe.go1.logs.log import read_log
 from proprio_safe.go1.logs.replay import replay_log, write_replay
+from proprio_safe.go1.logs.run_result import RunResult
 from proprio_safe.go1.protocol.codec import LowCmdDecoder, LowStateEncoder
 from proprio_safe.go1.protocol.remote import WirelessRemote
 from proprio_safe.go1.runner.config import RunnerConfig
@@ -41,8 +42,10 @@ from proprio_safe.lowlevel import (
 from proprio_safe.route import Route
 
 WALK, STAND_UP, DAMPING = int(RunnerState.WALK), int(RunnerState.STAND_UP), int(RunnerState.DAMPING)
-#: Quick stand-up for the fake-robot tests (the robot already stands).
-QUICK = RunnerConfig(stand_duration_s=0.2, stand_settle_s=0.0)
+#: Quick stand-up for the fake-robot tests (the robot already stands). The watchdog is 0.5 s
+#: here: the fake robot is a thread of this process, and on a loaded 2-core machine it can miss
+#: 20 ms; the watchdog test sets the default 20 ms itself.
+QUICK = RunnerConfig(stand_duration_s=0.2, stand_settle_s=0.0, watchdog_s=0.5)
 
 
 def connect(port: int) -> Go1Connection:
@@ -127,7 +130,7 @@ def test_dry_run_computes_commands_but_sends_only_damping(tmp_path):
             conn, config, route=Route.constant(Command(vx=0.3), 1.0), remote=False,
             dry_run=True, log=tmp_path / "dry.log",
         )
-        result = runner.run(seconds=0.6)
+        result = runner.run(max_ticks=300)  # >= 0.6 s: the 0.3 s stand-up ends within it
         wait_for_commands(emu, result.counters.sent)
         history = emu.command_history()
         height = emu.truth().base_height_above_terrain
@@ -199,18 +202,31 @@ class FakeRobot:
                 data, address = self._sock.recvfrom(2048)
             except socket.timeout:
                 continue
-            now = time.perf_counter()
+            self._record(data, address)
+        # The runner has finished when the robot stops: record what is still queued.
+        self._sock.setblocking(False)
+        while True:
             try:
-                cmd: Optional[MotorCommand] = self._decoder.decode(data)
-            except ValueError:
-                cmd = None
-            i = len(self.commands)
-            self.commands.append((now, cmd))
-            replies = self.reply(i)
-            for datagram in replies:
-                self._sock.sendto(datagram, address)
-            if replies:
-                self.replied_at.append(now)
+                data, _ = self._sock.recvfrom(2048)
+            except BlockingIOError:
+                return
+            self._record(data, None)
+
+    def _record(self, data: bytes, address: Optional[tuple[str, int]]) -> None:
+        now = time.perf_counter()
+        try:
+            cmd: Optional[MotorCommand] = self._decoder.decode(data)
+        except ValueError:
+            cmd = None
+        i = len(self.commands)
+        self.commands.append((now, cmd))
+        if address is None:
+            return
+        replies = self.reply(i)
+        for datagram in replies:
+            self._sock.sendto(datagram, address)
+        if replies:
+            self.replied_at.append(now)
 
     def __enter__(self) -> FakeRobot:
         self._thread.start()
@@ -230,13 +246,16 @@ def is_damping(cmd: MotorCommand, kd: float) -> bool:
                 and (cmd.tau == 0).all())
 
 
-def assert_damping_to_the_end(robot: FakeRobot) -> None:
-    """After the first command the robot got servo commands, then only damping from some point
-    on (the stop) to the end."""
+def assert_damping_to_the_end(robot: FakeRobot, result: RunResult) -> None:
+    """Damping while the runner waited for its first state (one command per waiting tick: one
+    when the first reply is prompt, more when it is late), then servo commands, then only
+    damping from some point on (the stop) to the end."""
     cmds = [cmd for _, cmd in robot.commands]
     kd = QUICK.damping_kd
-    first = next(i for i in range(1, len(cmds)) if is_damping(cmds[i], kd))
-    assert first > 1 and not is_damping(cmds[first - 1], kd)
+    waited = result.ticks_per_state["WAIT_STATE"]
+    assert waited >= 1 and all(is_damping(cmd, kd) for cmd in cmds[:waited])
+    first = next(i for i in range(waited, len(cmds)) if is_damping(cmds[i], kd))
+    assert first > waited and not is_damping(cmds[first - 1], kd)
     assert all(is_damping(cmd, kd) for cmd in cmds[first:])
 
 
@@ -296,7 +315,8 @@ def test_dropped_duplicated_truncated_corrupted_and_stale_states_are_counted_and
 
     robot = FakeRobot(reply)
     with robot, connect(robot.port) as conn:
-        result = OnboardRunner(conn, QUICK, remote=False, controller=StubController()).run(0.5)
+        result = OnboardRunner(conn, QUICK, remote=False,
+                               controller=StubController()).run(max_ticks=250)
     c = result.counters
     assert (c.crc_errors, c.bad_length, c.duplicated, c.stale) == (cycles,) * 4
     assert c.lost == 3 * cycles  # dropped, truncated and corrupted ticks are missing
@@ -319,9 +339,9 @@ def test_silent_robot_triggers_watchdog_damping_at_the_first_tick_past_20_ms(tmp
 
     robot = FakeRobot(reply)
     with robot, connect(robot.port) as conn:
-        runner = OnboardRunner(conn, QUICK, remote=False, controller=StubController(),
-                               log=tmp_path / "wd.log")
-        result = runner.run(1.2)
+        runner = OnboardRunner(conn, dataclasses.replace(QUICK, watchdog_s=0.020), remote=False,
+                               controller=StubController(), log=tmp_path / "wd.log")
+        result = runner.run(max_ticks=600)
     run = read_log(tmp_path / "wd.log")
     state, fresh, t = run["runner_state"], run["state_fresh"].astype(bool), run["t"]
     first_damp = int(np.flatnonzero(state == DAMPING)[0])
@@ -360,7 +380,7 @@ def test_controller_exception_ends_in_damping_and_does_not_escape():
                                controller=stub).run(2.0)
     assert result.exit_reason.startswith("controller error: RuntimeError: boom")
     assert result.controller_error == "RuntimeError: boom" and stub.resets == 1
-    assert_damping_to_the_end(robot)
+    assert_damping_to_the_end(robot, result)
     assert result.ticks_per_state["WALK"] == 20  # the failing tick counts as DAMPING
 
 
@@ -370,7 +390,7 @@ def test_ctrl_c_inside_the_loop_ends_in_damping():
         result = OnboardRunner(conn, QUICK, route=Route.constant(Command(), 1.0), remote=False,
                                controller=stub).run(2.0)
     assert result.exit_reason == "interrupted (Ctrl-C)"
-    assert_damping_to_the_end(robot)
+    assert_damping_to_the_end(robot, result)
     assert result.ticks_per_state["WALK"] == 5 and result.ticks_per_state["DAMPING"] > 0
 
 
@@ -388,7 +408,7 @@ def test_non_finite_controller_output_never_reaches_the_wire():
     cmds = [cmd for _, cmd in robot.commands]
     assert None not in cmds and len(cmds) == result.counters.sent
     assert all(np.isfinite(c.tau).all() for c in cmds)
-    assert_damping_to_the_end(robot)
+    assert_damping_to_the_end(robot, result)
 
 
 # ---- the remote --------------------------------------------------------------------------------
@@ -416,7 +436,7 @@ def test_remote_a_starts_walking_with_the_sticks_and_b_stops_the_run():
     assert (first.vx, first.vy, first.yaw_rate) == pytest.approx(
         (0.5 * teleop.max_vx, teleop.max_vy, -0.5 * teleop.max_yaw_rate))
     assert first.gait == teleop.gait
-    assert_damping_to_the_end(robot)
+    assert_damping_to_the_end(robot, result)
 
 
 # ---- the torque guard, the collector and the real-time settings --------------------------------
