@@ -181,8 +181,7 @@ impl FootholdPlanner {
     ///   is a state outside the model, not an error: the point below the hip at touchdown is
     ///   returned with `reachable: false` (the caller's safe action applies).
     ///
-    /// The base is predicted at touchdown with constant horizontal velocity and yaw rate; its
-    /// height with [`predicted_height_change`].
+    /// The base is predicted at touchdown with constant velocity and yaw rate.
     pub fn plan(
         &self,
         leg: Leg,
@@ -201,12 +200,7 @@ impl FootholdPlanner {
         let yaw = base.yaw();
         let wz = base.yaw_rate;
         let v = base.velocity.xy();
-        let xy_td = base.position.xy() + base.velocity.xy() * t_td;
-        let base_td = Vector3::new(
-            xy_td.x,
-            xy_td.y,
-            base.position.z + predicted_height_change(base, plane, &xy_td, t_td),
-        );
+        let base_td = base.position + base.velocity * t_td;
         let rot_td =
             Rotation3::from_axis_angle(&Vector3::z_axis(), wz * t_td).matrix() * base.rotation;
         let below_hip_xy = (base_td + rot_td * nominal_foot_anchor(leg)).xy();
@@ -273,37 +267,6 @@ impl FootholdPlanner {
             reach_clamped: true,
             reachable: true,
         })
-    }
-}
-
-/// How far the predicted trunk height may leave the plane-following motion, m: the vertical
-/// bounce of a trot (the trunk height swings by 1-2 cm within a gait cycle).
-pub const HEIGHT_PREDICTION_SLACK_M: f64 = 0.02;
-
-/// Change of the trunk height until touchdown (t_td, s), m: the estimated vertical velocity
-/// times t_td, held between no change and the plane's rise from the base to `xy_td`, widened by
-/// [`HEIGHT_PREDICTION_SLACK_M`] either way. The MPC keeps the trunk at its height above the
-/// plane, so over a 0.1-0.35 s horizon the trunk moves with the plane, not with the estimated
-/// vertical velocity: on a flight of stairs that velocity jumps by 0.2-0.5 m/s when a foot lands
-/// on a tread the plane runs across (the filter's foot-height rows pull the trunk; the error is
-/// gone within tens of ms), and extrapolated over the horizon it put the predicted trunk
-/// 6-15 cm high, so that not even the point below the hip was within reach (descending
-/// 8 x 0.10 m: 1341 foothold fallbacks, docs/stairs.md, "The descent's seed 4").
-pub fn predicted_height_change(
-    base: &BaseMotion,
-    plane: &Plane,
-    xy_td: &Vector2<f64>,
-    time_to_touchdown_s: f64,
-) -> f64 {
-    let follow =
-        plane.height_at(xy_td.x, xy_td.y) - plane.height_at(base.position.x, base.position.y);
-    let free = base.velocity.z * time_to_touchdown_s;
-    let lo = follow.min(0.0) - HEIGHT_PREDICTION_SLACK_M;
-    let hi = follow.max(0.0) + HEIGHT_PREDICTION_SLACK_M;
-    if follow.is_finite() {
-        free.clamp(lo, hi)
-    } else {
-        free
     }
 }
 
@@ -594,47 +557,6 @@ mod tests {
             .unwrap();
         assert!(!f.reachable && f.reach_clamped);
         assert!((plane.signed_distance(&f.position) - FOOT_RADIUS).abs() < 1e-12);
-    }
-
-    #[test]
-    fn a_spurious_vertical_velocity_does_not_put_the_point_below_the_hip_out_of_reach() {
-        // A trunk at 0.33 m over flat ground (reachable below the hip) whose estimate says it
-        // rises at 0.5 m/s: extrapolated over 0.3 s that is 0.48 m, out of reach; the trunk's
-        // height follows the plane, so it is predicted at most the slack higher.
-        let plane = Plane::flat(0.0);
-        let still = level_base(0.33, Vector3::zeros(), 0.0);
-        let rising = level_base(0.33, Vector3::new(0.0, 0.0, 0.5), 0.0);
-        for leg in Leg::ALL {
-            let a = planner()
-                .plan(leg, &still, &Vector2::zeros(), 0.3, T_ST, &plane)
-                .unwrap();
-            let b = planner()
-                .plan(leg, &rising, &Vector2::zeros(), 0.3, T_ST, &plane)
-                .unwrap();
-            assert!(a.reachable && b.reachable, "{leg:?}");
-            assert!((a.position - b.position).norm() < 1e-12, "{leg:?}");
-        }
-        let dz = predicted_height_change(&rising, &plane, &rising.position.xy(), 0.3);
-        assert!((dz - HEIGHT_PREDICTION_SLACK_M).abs() < 1e-12);
-    }
-
-    #[test]
-    fn the_predicted_trunk_height_follows_the_plane_within_the_slack() {
-        // Walking down a 15 deg slope at 0.4 m/s: over 0.3 s the plane falls 3.2 cm.
-        let a = 15f64.to_radians();
-        let plane =
-            Plane::through_point(&Vector3::zeros(), &Vector3::new(a.sin(), 0.0, a.cos())).unwrap();
-        let follow = -0.4 * 0.3 * a.tan();
-        let at = |vz: f64| {
-            let base = level_base(0.28, Vector3::new(0.4, 0.0, vz), 0.0);
-            let xy_td = base.position.xy() + base.velocity.xy() * 0.3;
-            predicted_height_change(&base, &plane, &xy_td, 0.3)
-        };
-        // The estimated velocity along the slope: used as it is.
-        assert!((at(-0.4 * a.tan()) - follow).abs() < 1e-12);
-        // Rising or falling much faster than the plane: held within the slack.
-        assert!((at(0.5) - HEIGHT_PREDICTION_SLACK_M).abs() < 1e-12);
-        assert!((at(-0.5) - (follow - HEIGHT_PREDICTION_SLACK_M)).abs() < 1e-12);
     }
 
     #[test]
