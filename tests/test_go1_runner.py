@@ -246,14 +246,21 @@ def is_damping(cmd: MotorCommand, kd: float) -> bool:
                 and (cmd.tau == 0).all())
 
 
+def assert_damping_while_waiting(cmds: list, result: RunResult) -> int:
+    """Damping while the runner waited for its first state: one command per waiting tick (one
+    when the first reply is prompt, more when it is late, as on a slow machine). Returns the
+    number of waiting ticks."""
+    waited = result.ticks_per_state["WAIT_STATE"]
+    assert waited >= 1 and all(is_damping(cmd, QUICK.damping_kd) for cmd in cmds[:waited])
+    return waited
+
+
 def assert_damping_to_the_end(robot: FakeRobot, result: RunResult) -> None:
-    """Damping while the runner waited for its first state (one command per waiting tick: one
-    when the first reply is prompt, more when it is late), then servo commands, then only
+    """Damping while the runner waited for its first state, then servo commands, then only
     damping from some point on (the stop) to the end."""
     cmds = [cmd for _, cmd in robot.commands]
     kd = QUICK.damping_kd
-    waited = result.ticks_per_state["WAIT_STATE"]
-    assert waited >= 1 and all(is_damping(cmd, kd) for cmd in cmds[:waited])
+    waited = assert_damping_while_waiting(cmds, result)
     first = next(i for i in range(waited, len(cmds)) if is_damping(cmds[i], kd))
     assert first > waited and not is_damping(cmds[first - 1], kd)
     assert all(is_damping(cmd, kd) for cmd in cmds[first:])
@@ -356,10 +363,7 @@ def test_silent_robot_triggers_watchdog_damping_at_the_first_tick_past_20_ms(tmp
     kd = QUICK.damping_kd
     damped = [i for i, cmd in enumerate(cmds) if is_damping(cmd, kd) and i >= silent_from]
     first = damped[0]
-    # Damping while the runner waits for its first state: one tick, or more when the first reply
-    # comes back late (seen on a slow machine: two ticks).
-    waited = int(np.flatnonzero(state != int(RunnerState.WAIT_STATE))[0])
-    assert waited >= 1 and all(is_damping(cmd, kd) for cmd in cmds[:waited])
+    waited = assert_damping_while_waiting(cmds, result)
     assert not any(is_damping(cmd, kd) for cmd in cmds[waited:silent_from])
     assert all(is_damping(cmd, kd) for cmd in cmds[first : resume_at + 51])
     assert not is_damping(cmds[-int(QUICK.shutdown_s / 0.002) - 5], kd)  # standing again
