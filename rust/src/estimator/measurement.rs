@@ -8,7 +8,8 @@
 //!   r_velocity (1 + (1 - w) k);
 //! - foot height (1 row): z_i = (1 - P(c)_i) p_i,z^- + P(c)_i z_est,i with z_est,i the height of a
 //!   foot centre resting on the plane at the foot's xy, plane.height_at(x, y) + r_foot / n_z
-//!   (docs/paper_reading.md, "Plane height at a point": the sign of D corrected), noise r_foot_height (1 + (1 - w_i,z) k).
+//!   (docs/paper_reading.md, "Plane height at a point": the sign of D corrected), noise
+//!   r_foot_height (1 + (1 - w_i,z) k) + m_i, m_i the plane's misfit near the foot (`plane_misfit`).
 //!   The coupled filter passes the last support plane, the decoupled one flat ground z = 0.
 //!
 //! All 28 rows have diagonal noise and 1-2 non-zero entries in H, so they are applied as 28
@@ -40,6 +41,9 @@ pub struct MeasurementInput<'a> {
     pub plane: &'a Plane,
     /// Foot sphere radius, m.
     pub foot_radius: f64,
+    /// Extra variance of each foot-height target, m^2: the plane's misfit near the foot
+    /// (`plane_misfit`); zeros where the plane is the ground.
+    pub height_variance: &'a [f64; 4],
 }
 
 /// Trunk velocity implied by a foot at rest: -R (omega^B x p^B + pdot^B), world, m/s.
@@ -149,7 +153,8 @@ pub fn update(s: &mut KalmanState, m: &MeasurementInput, noise: &KfNoise) -> usi
         }
     }
     for (leg, &z) in z_target.iter().enumerate() {
-        let r = noise.r_foot_height * (1.0 + (1.0 - m.stance[leg].z) * noise.swing_inflation);
+        let r = noise.r_foot_height * (1.0 + (1.0 - m.stance[leg].z) * noise.swing_inflation)
+            + m.height_variance[leg];
         rejected += !scalar_update(s, &[(foot(leg, 2), 1.0)], z, r) as usize;
     }
     rejected
@@ -191,7 +196,8 @@ mod tests {
             let z_est = m.plane.height_at(f.x, f.y) + m.foot_radius / m.plane.normal.z;
             h[(24 + leg, foot(leg, 2))] = 1.0;
             y[24 + leg] = (1.0 - m.prob[leg]) * f.z + m.prob[leg] * z_est;
-            r[24 + leg] = noise.r_foot_height * (1.0 + (1.0 - w.z) * noise.swing_inflation);
+            r[24 + leg] = noise.r_foot_height * (1.0 + (1.0 - w.z) * noise.swing_inflation)
+                + m.height_variance[leg];
         }
         let sm = h * s.p * h.transpose() + SMatrix::<f64, 28, 28>::from_diagonal(&r);
         let k = s.p * h.transpose() * sm.try_inverse().unwrap();
@@ -242,6 +248,7 @@ mod tests {
             ],
             plane: &plane,
             foot_radius: 0.02,
+            height_variance: &[0.0, 2e-3, 0.0, 5e-4],
         };
         let expect = batch(&s, &m, &noise);
         let rejected = update(&mut s, &m, &noise);
@@ -272,6 +279,7 @@ mod tests {
             stance: &[Vector3::repeat(1.0); 4],
             plane: &plane,
             foot_radius: 0.02,
+            height_variance: &[0.0; 4],
         };
         for _ in 0..200 {
             update(&mut s, &m, &noise);

@@ -38,6 +38,7 @@ pub mod force_offset;
 pub mod input;
 pub mod measurement;
 pub mod noise;
+pub mod plane_misfit;
 pub mod process;
 pub mod sole;
 pub mod stance;
@@ -386,6 +387,18 @@ impl StateEstimator {
         let contact_weight =
             stance_trust.weights(&c.contact, &input.scheduled_swing, &normal_force, dt);
 
+        // The plane's misfit near each foot weakens that foot's height row (`plane_misfit`);
+        // the decoupled filter keeps the paper's flat-ground rows.
+        let height_variance = match self.cfg.mode {
+            EstimatorMode::Coupled => plane_misfit::foot_height_variance(
+                self.terrain.map(),
+                &kf_plane,
+                &std::array::from_fn(|leg| self.kf.foot(leg)),
+                &self.cfg.noise,
+                dt,
+            ),
+            EstimatorMode::Decoupled => [0.0; 4],
+        };
         // Kalman filter; contact legs whose odometry says the foot moves are treated as swinging.
         let mut meas = measurement::MeasurementInput {
             rotation: &rotation,
@@ -396,6 +409,7 @@ impl StateEstimator {
             stance: &contact_weight,
             plane: &kf_plane,
             foot_radius: radius,
+            height_variance: &height_variance,
         };
         let noise = self.cfg.noise;
         let v_pred = self.kf.velocity() + accel_world * dt;

@@ -43,6 +43,11 @@ pub struct KfNoise {
     /// foot yields to the support plane over a stance (0.7 cm) and its height still does not
     /// follow the trunk's accelerometer-driven motion.
     pub vertical_stance_foot_factor: f64,
+    /// How long the support plane's misfit near a foot stays the same error of its foot-height
+    /// row, s (the trot's stance, 0.17 s): the misfit's variance counts once per this time and
+    /// the row never weakens below reaching its target within it (`plane_misfit`). 0 turns the
+    /// misfit off.
+    pub plane_misfit_time_s: f64,
     /// Initial variances after reset: position m^2, velocity (m/s)^2, feet m^2.
     pub p0_position: f64,
     pub p0_velocity: f64,
@@ -64,6 +69,7 @@ impl Default for KfNoise {
             swing_inflation: 1e3,
             vertical_velocity_inflation: 1000.0,
             vertical_stance_foot_factor: 10.0,
+            plane_misfit_time_s: 0.17,
             p0_position: 1e-6,
             p0_velocity: 1e-2,
             p0_foot: 1e-4,
@@ -106,6 +112,15 @@ impl KfNoise {
                     max: 1e9,
                 });
             }
+        }
+        check_finite("noise.plane_misfit_time_s", self.plane_misfit_time_s)?;
+        if !(0.0..=5.0).contains(&self.plane_misfit_time_s) {
+            return Err(Error::OutOfRange {
+                field: "noise.plane_misfit_time_s",
+                value: self.plane_misfit_time_s,
+                min: 0.0,
+                max: 5.0,
+            });
         }
         Ok(())
     }

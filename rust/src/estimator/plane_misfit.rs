@@ -1,0 +1,144 @@
+//! How far the support plane is from the mapped ground near each foot, as extra noise of that
+//! foot's height row.
+//!
+//! The foot-height row (see `measurement`) pulls a stance foot to the support plane: a plane
+//! fitted over the whole body footprint. Where the ground under the feet is not one plane (a
+//! step the feet straddle, a ramp's foot or crest, stairs) the plane is off by centimetres at
+//! some feet, and at the default noise the row moves a foot the whole way in ~16 ms; the leg
+//! kinematics carry the trunk with it. Measured on the 0.1 m step (docs/step_capability.md, "The
+//! plane's misfit near each foot"): a diagonal pair 3-5 cm below the plane lifted the trunk
+//! estimate 8 cm in 60 ms, the MPC answered the phantom height, and the robot fell.
+//!
+//! The mapped cells near a foot say how wrong the plane is there: the misfit m_i^2 is the mean
+//! squared height of the known cells in the 3 x 3 cells around the foot above (or below) the
+//! plane. It is the error of the row's target, and the same error every tick of a stance (the
+//! map is written by the same feet), so it counts once per stance and not once per tick: the
+//! row's variance grows by m_i^2 tau / dt, tau = `KfNoise::plane_misfit_time_s` (the trot's
+//! stance, 0.17 s). The growth is capped at q_v tau^2 / dt (q_v the stance foot's vertical
+//! process noise): a foot with the largest misfit still reaches its target within about tau.
+//! Without the cap a foot whose row is weak yields to nothing and the trunk height follows the
+//! accelerometer (measured: the estimate sank 8 cm in 2.5 s walking along the step, fall).
+//!
+//! On flat ground and a uniform slope the mapped cells lie on the plane and nothing changes.
+//! Unknown cells carry no misfit. Allocation-free: 4 x 9 cells per tick.
+
+use nalgebra::Vector3;
+
+use super::noise::KfNoise;
+use crate::plane::Plane;
+use crate::terrain::TerrainMap;
+
+/// Cells on each side of the foot's cell that enter its misfit (1: the 3 x 3 cells around it).
+pub const MISFIT_RING_CELLS: i64 = 1;
+
+/// Extra variance of each foot's height target, m^2: m_i^2 tau / dt, capped at q_v tau^2 / dt
+/// (module doc). `feet` are foot centres (world, m); `plane` is the plane the rows use.
+pub fn foot_height_variance(
+    map: &TerrainMap,
+    plane: &Plane,
+    feet: &[Vector3<f64>; 4],
+    noise: &KfNoise,
+    dt: f64,
+) -> [f64; 4] {
+    let mut out = [0.0; 4];
+    let tau = noise.plane_misfit_time_s;
+    if tau <= 0.0 || dt <= 0.0 {
+        return out;
+    }
+    let per_stance = tau / dt;
+    let cap = noise.q_foot_stance * noise.vertical_stance_foot_factor * tau * tau / dt;
+    for (v, f) in out.iter_mut().zip(feet) {
+        let Some(rect) = map
+            .index_of(f.x, f.y)
+            .and_then(|c| map.index_square(c, MISFIT_RING_CELLS))
+        else {
+            continue;
+        };
+        let (mut n, mut sum_sq) = (0usize, 0.0);
+        for idx in rect.iter() {
+            if let Some(cell) = map.get(idx).filter(|c| c.known) {
+                let (x, y) = map.centre_of(idx);
+                let d = cell.height - plane.height_at(x, y);
+                sum_sq += d * d;
+                n += 1;
+            }
+        }
+        if n > 0 {
+            *v = (sum_sq / n as f64 * per_stance).min(cap);
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::terrain::MapConfig;
+
+    const DT: f64 = 0.002;
+
+    /// A map known on x in [-1, 1], y in [-1, 1] with ground height `z(x)`.
+    fn map_with(z: impl Fn(f64) -> f64) -> TerrainMap {
+        let mut m = TerrainMap::new(&MapConfig::default()).unwrap();
+        let rect = m.index_rect(-1.0, -1.0, 1.0, 1.0).unwrap();
+        for i in rect.iter() {
+            let (x, _) = m.centre_of(i);
+            m.set(i, z(x), 10.0);
+        }
+        m
+    }
+
+    fn feet() -> [Vector3<f64>; 4] {
+        [(0.19, -0.13), (0.19, 0.13), (-0.19, -0.13), (-0.19, 0.13)]
+            .map(|(x, y)| Vector3::new(x, y, 0.02))
+    }
+
+    #[test]
+    fn ground_on_the_plane_adds_nothing() {
+        let noise = KfNoise::default();
+        let flat = map_with(|_| 0.0);
+        let v = foot_height_variance(&flat, &Plane::flat(0.0), &feet(), &noise, DT);
+        assert_eq!(v, [0.0; 4]);
+        let slope = map_with(|x| 0.2 * x);
+        let n = Vector3::new(-0.2, 0.0, 1.0);
+        let plane = Plane::through_point(&Vector3::zeros(), &n).unwrap();
+        let v = foot_height_variance(&slope, &plane, &feet(), &noise, DT);
+        assert!(v.iter().all(|&v| v < 1e-20), "{v:?}");
+    }
+
+    #[test]
+    fn a_step_under_the_front_feet_inflates_their_rows_only_counted_once_per_stance() {
+        let noise = KfNoise::default();
+        // Front feet (x = 0.19) on ground 1 cm above the plane, hind feet on it.
+        let m = map_with(|x| if x > 0.0 { 0.01 } else { 0.0 });
+        let v = foot_height_variance(&m, &Plane::flat(0.0), &feet(), &noise, DT);
+        let per_stance = noise.plane_misfit_time_s / DT;
+        for leg in [0, 1] {
+            assert!((v[leg] - 1e-4 * per_stance).abs() < 1e-12, "{v:?}");
+        }
+        assert_eq!([v[2], v[3]], [0.0, 0.0]);
+    }
+
+    #[test]
+    fn the_inflation_is_capped_so_the_foot_still_reaches_its_target_within_a_stance() {
+        let noise = KfNoise::default();
+        let m = map_with(|x| if x > 0.0 { 0.1 } else { 0.0 });
+        let v = foot_height_variance(&m, &Plane::flat(0.0), &feet(), &noise, DT);
+        let tau = noise.plane_misfit_time_s;
+        let cap = noise.q_foot_stance * noise.vertical_stance_foot_factor * tau * tau / DT;
+        assert_eq!(v[0], cap);
+        assert!(v[0] < 1e-2 * tau / DT);
+    }
+
+    #[test]
+    fn unknown_cells_and_a_zero_time_carry_no_misfit() {
+        let mut noise = KfNoise::default();
+        let empty = TerrainMap::new(&MapConfig::default()).unwrap();
+        let v = foot_height_variance(&empty, &Plane::flat(0.5), &feet(), &noise, DT);
+        assert_eq!(v, [0.0; 4]);
+        noise.plane_misfit_time_s = 0.0;
+        let m = map_with(|_| 0.1);
+        let v = foot_height_variance(&m, &Plane::flat(0.0), &feet(), &noise, DT);
+        assert_eq!(v, [0.0; 4]);
+    }
+}
