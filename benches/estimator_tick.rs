@@ -1,6 +1,7 @@
 //! Benchmark of the estimation tick: contact + Kalman filter + map update + plane, per map method
-//! at 0.05 m; map update cost vs resolution; PCA plane; hazard search (the paper's support-plane
-//! measure, the `measured` preset's step-local one with a drop layer, and a drop marking).
+//! at 0.05 m (the fusion tick also without the plane's misfit near the feet, side by side); map
+//! update cost vs resolution; PCA plane; hazard search (the paper's support-plane measure, the
+//! `measured` preset's step-local one with a drop layer, and a drop marking).
 //! Prints a table and writes
 //! JSON to out/bench/estimator_tick.json (or $ESTIMATOR_BENCH_JSON).
 //!
@@ -70,10 +71,15 @@ fn inputs(walk: &mut SyntheticWalk, n: usize) -> Vec<EstimatorInput> {
 }
 
 fn bench_tick(mode: EstimatorMode, method: MapMethod) -> Stats {
+    let name = format!("tick {mode:?} {method:?} 0.05 m");
+    bench_tick_with(EstimatorConfig::new(mode, method), name)
+}
+
+fn bench_tick_with(cfg: EstimatorConfig, name: String) -> Stats {
     let mut w = walk();
     let (p, q, feet) = w.reset_args();
     let data = inputs(&mut w, WARM_UP + SAMPLES);
-    let mut est = StateEstimator::new(EstimatorConfig::new(mode, method)).expect("config");
+    let mut est = StateEstimator::new(cfg).expect("config");
     est.reset(p, q, &feet).expect("reset");
     for input in &data[..WARM_UP] {
         est.step(input).expect("step");
@@ -86,7 +92,7 @@ fn bench_tick(mode: EstimatorMode, method: MapMethod) -> Stats {
             })
         })
         .collect();
-    stats(format!("tick {mode:?} {method:?} 0.05 m"), t)
+    stats(name, t)
 }
 
 /// Map update alone, fed with the estimator's filtered feet and probabilities of a real run.
@@ -246,6 +252,14 @@ fn main() {
     ] {
         rows.push(bench_tick(EstimatorMode::Coupled, method));
     }
+    // The same tick without the plane's misfit near the feet (estimator::plane_misfit), for
+    // its cost side by side.
+    let mut no_misfit = EstimatorConfig::default();
+    no_misfit.noise.plane_misfit_time_s = 0.0;
+    rows.push(bench_tick_with(
+        no_misfit,
+        "tick Coupled Fusion 0.05 m, no plane misfit".into(),
+    ));
     rows.push(bench_tick(EstimatorMode::Decoupled, MapMethod::Fusion));
     for method in [MapMethod::Fusion, MapMethod::PointUpdate] {
         for res in [0.2, 0.1, 0.05] {

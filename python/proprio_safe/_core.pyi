@@ -170,6 +170,10 @@ class Estimate:
     def stale_imu_samples(self) -> int:
         """Repeated IMU samples seen so far."""
     @property
+    def plane_misfit_ticks(self) -> int:
+        """Ticks so far on which the mapped ground near some foot misfit the support plane by
+        more than 2 cm (a step, stairs), so the foot-height rows were weakened."""
+    @property
     def sole_sink(self) -> float:
         """Estimated sink of a loaded foot, m."""
     def to_dict(self) -> dict[str, Any]:
@@ -447,6 +451,11 @@ class Status:
     def stale_imu_samples(self) -> int:
         """IMU samples found repeated (stale) since construction; the filter predicted without
         them."""
+    @property
+    def plane_misfit_ticks(self) -> int:
+        """Ticks since construction on which the mapped ground near some foot misfit the support
+        plane by more than 2 cm (the ground under the body not one plane: a step, stairs), so the
+        estimator weakened those feet's height rows."""
     @property
     def hazard_solves(self) -> int: ...
     @property

@@ -8,7 +8,8 @@ from typing import Any
 #: Counters reported when the status has them (``Controller.status().to_dict()`` keys).
 STATUS_COUNTERS = ("stale_imu_samples", "qp_relaxed_count", "mpc_failures",
                    "torque_saturations", "trunk_below_plane_ticks", "foothold_fallbacks",
-                   "ground_misses", "footholds_off_drops", "mpc_fallback_count")
+                   "ground_misses", "footholds_off_drops", "mpc_fallback_count",
+                   "plane_misfit_ticks")
 #: Name fragments of further fault counters (added by the estimator's fault handling).
 FAULT_COUNTER_WORDS = ("stale", "lost", "offset", "repeated")
 

@@ -135,7 +135,8 @@ class StairsLog:
                        "step_touchdowns": st.step_touchdowns,
                        "ground_misses": st.ground_misses,
                        "ground_probes": st.ground_probes,
-                       "steps_down_found": st.steps_down_found}
+                       "steps_down_found": st.steps_down_found,
+                       "plane_misfit_ticks": st.plane_misfit_ticks}
 
 
 def stairs_config() -> ControllerConfig:
@@ -161,7 +162,8 @@ def run_stairs(
         terrain within :data:`SCUFF_PHASE` of their swing, count over the walk) and
         ``scuffs_per_leg`` (FR, FL, RR, RL), the status counters ``swing_raises``,
         ``swing_clearance_fallbacks``, ``step_touchdowns``, ``ground_misses``,
-        ``ground_probes`` and ``steps_down_found`` at the end, and ``realtime_factor``.
+        ``ground_probes``, ``steps_down_found`` and ``plane_misfit_ticks`` at the end, and
+        ``realtime_factor``.
     """
     if not 0.0 < speed <= 1.0:
         raise ValueError(f"speed: expected a speed in (0, 1] m/s, got {speed!r}")

@@ -434,6 +434,7 @@ impl Controller {
         self.status.contact_estimate = est.contact;
         self.status.plane_cells = est.plane_cells;
         self.status.stale_imu_samples = est.stale_imu_samples;
+        self.status.plane_misfit_ticks = est.plane_misfit_ticks;
         self.status.repeated_states = self.proprio.repeated_states();
         let force = self.proprio.estimator().force_sensors();
         self.status.force_calibrations = force.calibrations();

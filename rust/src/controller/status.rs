@@ -70,6 +70,9 @@ pub struct ControllerStatus {
     pub plane_cells: usize,
     /// Estimator: stale (repeated) IMU samples since construction.
     pub stale_imu_samples: u64,
+    /// Estimator: ticks on which the ground near some foot misfit the support plane past the
+    /// gate (foot-height rows weakened; `estimator::plane_misfit`), since construction.
+    pub plane_misfit_ticks: u64,
     /// LowStates identical to the previous tick's (a lost packet handed on again), since
     /// construction.
     pub repeated_states: u64,
@@ -167,6 +170,7 @@ impl ControllerStatus {
             contact_estimate: [true; NUM_LEGS],
             plane_cells: 0,
             stale_imu_samples: 0,
+            plane_misfit_ticks: 0,
             repeated_states: 0,
             force_calibrations: 0,
             force_offsets: [0.0; NUM_LEGS],

@@ -200,6 +200,10 @@ pub struct EstimatorOutput {
     /// Ticks since construction whose IMU sample (quaternion, gyro, accelerometer) repeated the
     /// previous tick's bit for bit: a stale sample, predicted without the IMU acceleration.
     pub stale_imu_samples: u64,
+    /// Ticks since construction on which the mapped ground near some foot misfit the support
+    /// plane past the gate, so that the foot-height rows were weakened ([`plane_misfit`]): the
+    /// ground under the body was not one plane (a step, stairs).
+    pub plane_misfit_ticks: u64,
     /// Estimated sole sink under load, m (the foot centre is foot_radius minus this above its
     /// ground; see [`sole`]).
     pub sole_sink: f64,
@@ -220,6 +224,7 @@ impl EstimatorOutput {
             plane_from_map: false,
             rejected_inputs: 0,
             stale_imu_samples: 0,
+            plane_misfit_ticks: 0,
             sole_sink: 0.0,
         }
     }
@@ -303,6 +308,7 @@ impl StateEstimator {
         self.terrain.clear_standing_on(&feet)?;
         let rejected = self.out.rejected_inputs;
         let stale = self.out.stale_imu_samples;
+        let misfit = self.out.plane_misfit_ticks;
         self.last_imu = None;
         self.force_offsets.reset();
         self.sole.reset();
@@ -313,6 +319,7 @@ impl StateEstimator {
             plane: plane_fit::feet_plane(&feet, &[true; 4], self.effective_foot_radius()),
             rejected_inputs: rejected,
             stale_imu_samples: stale,
+            plane_misfit_ticks: misfit,
             sole_sink: self.sole.sink(),
             ..EstimatorOutput::initial()
         };
@@ -492,6 +499,8 @@ impl StateEstimator {
             plane_from_map: plane.from_map,
             rejected_inputs: self.out.rejected_inputs,
             stale_imu_samples: self.out.stale_imu_samples + stale as u64,
+            plane_misfit_ticks: self.out.plane_misfit_ticks
+                + height_variance.iter().any(|&v| v > 0.0) as u64,
             sole_sink: self.sole.sink(),
         };
         Ok(&self.out)

@@ -48,6 +48,9 @@ pub struct KfNoise {
     /// the row never weakens below reaching its target within it (`plane_misfit`). 0 turns the
     /// misfit off.
     pub plane_misfit_time_s: f64,
+    /// The misfit counts only while some foot's RMS misfit exceeds this, m (2 cm: above the
+    /// paper's slopes' kinks, below a step the feet straddle; `plane_misfit`).
+    pub plane_misfit_gate_m: f64,
     /// Initial variances after reset: position m^2, velocity (m/s)^2, feet m^2.
     pub p0_position: f64,
     pub p0_velocity: f64,
@@ -70,6 +73,7 @@ impl Default for KfNoise {
             vertical_velocity_inflation: 1000.0,
             vertical_stance_foot_factor: 10.0,
             plane_misfit_time_s: 0.17,
+            plane_misfit_gate_m: 0.02,
             p0_position: 1e-6,
             p0_velocity: 1e-2,
             p0_foot: 1e-4,
@@ -113,15 +117,61 @@ impl KfNoise {
                 });
             }
         }
-        check_finite("noise.plane_misfit_time_s", self.plane_misfit_time_s)?;
-        if !(0.0..=5.0).contains(&self.plane_misfit_time_s) {
-            return Err(Error::OutOfRange {
-                field: "noise.plane_misfit_time_s",
-                value: self.plane_misfit_time_s,
-                min: 0.0,
-                max: 5.0,
-            });
+        for (field, v, max) in [
+            ("noise.plane_misfit_time_s", self.plane_misfit_time_s, 5.0),
+            ("noise.plane_misfit_gate_m", self.plane_misfit_gate_m, 1.0),
+        ] {
+            check_finite(field, v)?;
+            if !(0.0..=max).contains(&v) {
+                return Err(Error::OutOfRange {
+                    field,
+                    value: v,
+                    min: 0.0,
+                    max,
+                });
+            }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_defaults_pass_and_a_bad_value_is_rejected_with_its_field() {
+        assert!(KfNoise::default().validate().is_ok());
+        let off = KfNoise {
+            plane_misfit_time_s: 0.0,
+            ..KfNoise::default()
+        };
+        assert!(off.validate().is_ok(), "0 turns the misfit off");
+        for (noise, field) in [
+            (
+                KfNoise {
+                    plane_misfit_time_s: -0.1,
+                    ..KfNoise::default()
+                },
+                "noise.plane_misfit_time_s",
+            ),
+            (
+                KfNoise {
+                    plane_misfit_gate_m: f64::NAN,
+                    ..KfNoise::default()
+                },
+                "noise.plane_misfit_gate_m",
+            ),
+            (
+                KfNoise {
+                    r_foot_height: 0.0,
+                    ..KfNoise::default()
+                },
+                "noise.r_foot_height",
+            ),
+        ] {
+            let e = noise.validate().unwrap_err().to_string();
+            assert!(e.contains(field), "{e}");
+        }
     }
 }

@@ -19,8 +19,13 @@
 //! Without the cap a foot whose row is weak yields to nothing and the trunk height follows the
 //! accelerometer (measured: the estimate sank 8 cm in 2.5 s walking along the step, fall).
 //!
-//! On flat ground and a uniform slope the mapped cells lie on the plane and nothing changes.
-//! Unknown cells carry no misfit. Allocation-free: 4 x 9 cells per tick.
+//! The misfit counts only while the ground under the body is not one plane: while some foot's
+//! RMS misfit exceeds `KfNoise::plane_misfit_gate_m` (2 cm). The paper's slopes misfit the plane
+//! by less at their kinks, and there the rows' pull is what holds the height chain (counted at
+//! every misfit, the terrain experiment's platform plane error went from 0.70 to 2.49 cm); a
+//! step the feet straddle misfits it by 3-5 cm. On flat ground and a uniform slope the mapped
+//! cells lie on the plane and nothing changes. Unknown cells carry no misfit. Allocation-free:
+//! 4 x 9 cells per tick.
 
 use nalgebra::Vector3;
 
@@ -31,8 +36,8 @@ use crate::terrain::TerrainMap;
 /// Cells on each side of the foot's cell that enter its misfit (1: the 3 x 3 cells around it).
 pub const MISFIT_RING_CELLS: i64 = 1;
 
-/// Extra variance of each foot's height target, m^2: m_i^2 tau / dt, capped at q_v tau^2 / dt
-/// (module doc). `feet` are foot centres (world, m); `plane` is the plane the rows use.
+/// Extra variance of each foot's height target, m^2: m_i^2 tau / dt, capped at q_v tau^2 / dt,
+/// and zero while no foot's misfit exceeds the gate (module doc). `feet` are foot centres (world, m); `plane` is the plane the rows use.
 pub fn foot_height_variance(
     map: &TerrainMap,
     plane: &Plane,
@@ -40,14 +45,12 @@ pub fn foot_height_variance(
     noise: &KfNoise,
     dt: f64,
 ) -> [f64; 4] {
-    let mut out = [0.0; 4];
     let tau = noise.plane_misfit_time_s;
     if tau <= 0.0 || dt <= 0.0 {
-        return out;
+        return [0.0; 4];
     }
-    let per_stance = tau / dt;
-    let cap = noise.q_foot_stance * noise.vertical_stance_foot_factor * tau * tau / dt;
-    for (v, f) in out.iter_mut().zip(feet) {
+    let mut mean_sq = [0.0; 4];
+    for (v, f) in mean_sq.iter_mut().zip(feet) {
         let Some(rect) = map
             .index_of(f.x, f.y)
             .and_then(|c| map.index_square(c, MISFIT_RING_CELLS))
@@ -64,10 +67,15 @@ pub fn foot_height_variance(
             }
         }
         if n > 0 {
-            *v = (sum_sq / n as f64 * per_stance).min(cap);
+            *v = sum_sq / n as f64;
         }
     }
-    out
+    let gate = noise.plane_misfit_gate_m;
+    if mean_sq.iter().all(|&m| m < gate * gate) {
+        return [0.0; 4];
+    }
+    let cap = noise.q_foot_stance * noise.vertical_stance_foot_factor * tau * tau / dt;
+    mean_sq.map(|m| (m * tau / dt).min(cap))
 }
 
 #[cfg(test)]
@@ -107,16 +115,33 @@ mod tests {
     }
 
     #[test]
-    fn a_step_under_the_front_feet_inflates_their_rows_only_counted_once_per_stance() {
+    fn a_misfit_below_the_gate_changes_nothing_as_at_the_kinks_of_the_papers_slopes() {
         let noise = KfNoise::default();
-        // Front feet (x = 0.19) on ground 1 cm above the plane, hind feet on it.
-        let m = map_with(|x| if x > 0.0 { 0.01 } else { 0.0 });
+        let m = map_with(|x| if x > 0.0 { 0.015 } else { 0.0 });
+        let v = foot_height_variance(&m, &Plane::flat(0.0), &feet(), &noise, DT);
+        assert_eq!(v, [0.0; 4]);
+    }
+
+    #[test]
+    fn past_the_gate_each_foot_gets_its_own_misfit_counted_once_per_stance() {
+        let noise = KfNoise::default();
+        // Front feet (x = 0.19) on a 5 cm step above the plane, hind feet (x = -0.19) on
+        // ground 1 cm above it.
+        let m = map_with(|x| {
+            if x > 0.0 {
+                0.05
+            } else if x < -0.1 {
+                0.01
+            } else {
+                0.0
+            }
+        });
         let v = foot_height_variance(&m, &Plane::flat(0.0), &feet(), &noise, DT);
         let per_stance = noise.plane_misfit_time_s / DT;
-        for leg in [0, 1] {
+        for leg in [2, 3] {
             assert!((v[leg] - 1e-4 * per_stance).abs() < 1e-12, "{v:?}");
         }
-        assert_eq!([v[2], v[3]], [0.0, 0.0]);
+        assert!(v[0] > v[2] && v[0] == v[1], "{v:?}");
     }
 
     #[test]
@@ -128,6 +153,21 @@ mod tests {
         let cap = noise.q_foot_stance * noise.vertical_stance_foot_factor * tau * tau / DT;
         assert_eq!(v[0], cap);
         assert!(v[0] < 1e-2 * tau / DT);
+        // A held foot (vertical process noise q_v) under a row of that variance: from the
+        // steady state, a 5 cm error decays by about e^-1 over tau.
+        let q = noise.q_foot_stance * noise.vertical_stance_foot_factor * DT;
+        let (mut p, mut err) = (q, 0.05);
+        let ticks = (tau / DT).round() as usize;
+        for tick in 0..20 * ticks {
+            if tick == 19 * ticks {
+                err = 0.05;
+            }
+            p += q;
+            let k = p / (p + cap);
+            err *= 1.0 - k;
+            p *= 1.0 - k;
+        }
+        assert!((0.2..0.5).contains(&(err / 0.05)), "{}", err / 0.05);
     }
 
     #[test]

@@ -169,6 +169,23 @@ fn coupled_base_height_beats_decoupled_on_a_slope() {
 }
 
 #[test]
+fn on_a_uniform_slope_the_plane_misfit_gate_never_opens() {
+    let mut walk = SyntheticWalk::new(WalkConfig {
+        ground: slope_plane(12.0),
+        velocity_xy: Vector2::new(0.4, 0.0),
+        accel_noise: 0.1,
+        foot_noise: 0.002,
+        foot_vel_noise: 0.03,
+        seed: 5,
+        ..WalkConfig::default()
+    });
+    let mut est = started(EstimatorConfig::default(), &walk);
+    let (_, out) = run(&mut est, &mut walk, 2500);
+    assert!(out.plane_cells > 0);
+    assert_eq!(out.plane_misfit_ticks, 0);
+}
+
+#[test]
 fn pseudo_contact_keeps_the_fused_contact_over_90_percent_of_stance() {
     for mode in [EstimatorMode::Coupled, EstimatorMode::Decoupled] {
         let mut walk = SyntheticWalk::new(WalkConfig {

@@ -42,6 +42,7 @@ impl PyEstimate {
                 .into_any(),
             "rejected_inputs" => o.rejected_inputs.into_pyobject(py)?.into_any(),
             "stale_imu_samples" => o.stale_imu_samples.into_pyobject(py)?.into_any(),
+            "plane_misfit_ticks" => o.plane_misfit_ticks.into_pyobject(py)?.into_any(),
             "sole_sink" => o.sole_sink.into_pyobject(py)?.into_any(),
             other => return Err(unknown_attribute(other)),
         };
@@ -72,5 +73,6 @@ attributes!(
     plane_from_map,
     rejected_inputs,
     stale_imu_samples,
+    plane_misfit_ticks,
     sole_sink,
 );
