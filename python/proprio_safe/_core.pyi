@@ -171,8 +171,9 @@ class Estimate:
         """Repeated IMU samples seen so far."""
     @property
     def plane_misfit_ticks(self) -> int:
-        """Ticks so far on which the mapped ground near some foot misfit the support plane by
-        more than 2 cm (a step, stairs), so the foot-height rows were weakened."""
+        """Ticks so far on which the mapped ground near some foot lay more than 2 cm below the
+        support plane (a step down the feet straddle, stairs), so the estimator weakened the
+        height rows of the feet over it."""
     @property
     def sole_sink(self) -> float:
         """Estimated sink of a loaded foot, m."""
@@ -453,9 +454,9 @@ class Status:
         them."""
     @property
     def plane_misfit_ticks(self) -> int:
-        """Ticks since construction on which the mapped ground near some foot misfit the support
-        plane by more than 2 cm (the ground under the body not one plane: a step, stairs), so the
-        estimator weakened those feet's height rows."""
+        """Ticks since construction on which the mapped ground near some foot lay more than 2 cm
+        below the support plane (the ground under the body not one plane: a step down the feet
+        straddle, stairs), so the estimator weakened the height rows of the feet over it."""
     @property
     def hazard_solves(self) -> int: ...
     @property

@@ -70,7 +70,7 @@ pub struct ControllerStatus {
     pub plane_cells: usize,
     /// Estimator: stale (repeated) IMU samples since construction.
     pub stale_imu_samples: u64,
-    /// Estimator: ticks on which the ground near some foot misfit the support plane past the
+    /// Estimator: ticks on which the ground near some foot lay below the support plane past the
     /// gate (foot-height rows weakened; `estimator::plane_misfit`), since construction.
     pub plane_misfit_ticks: u64,
     /// LowStates identical to the previous tick's (a lost packet handed on again), since

@@ -41,8 +41,8 @@ pub struct MeasurementInput<'a> {
     pub plane: &'a Plane,
     /// Foot sphere radius, m.
     pub foot_radius: f64,
-    /// Extra variance of each foot-height target, m^2: the plane's misfit near the foot
-    /// (`plane_misfit`); zeros where the plane is the ground.
+    /// Extra variance of each foot-height target, m^2: the depth of the ground near the foot
+    /// below the plane (`plane_misfit`); zeros where the plane is the ground.
     pub height_variance: &'a [f64; 4],
 }
 

@@ -200,7 +200,7 @@ pub struct EstimatorOutput {
     /// Ticks since construction whose IMU sample (quaternion, gyro, accelerometer) repeated the
     /// previous tick's bit for bit: a stale sample, predicted without the IMU acceleration.
     pub stale_imu_samples: u64,
-    /// Ticks since construction on which the mapped ground near some foot misfit the support
+    /// Ticks since construction on which the mapped ground near some foot lay below the support
     /// plane past the gate, so that the foot-height rows were weakened ([`plane_misfit`]): the
     /// ground under the body was not one plane (a step, stairs).
     pub plane_misfit_ticks: u64,

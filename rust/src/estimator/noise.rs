@@ -48,8 +48,9 @@ pub struct KfNoise {
     /// the row never weakens below reaching its target within it (`plane_misfit`). 0 turns the
     /// misfit off.
     pub plane_misfit_time_s: f64,
-    /// The misfit counts only while some foot's RMS misfit exceeds this, m (2 cm: above the
-    /// paper's slopes' kinks, below a step the feet straddle; `plane_misfit`).
+    /// The misfit counts only while some foot's RMS misfit (the ground's depth below the plane)
+    /// exceeds this, m (2 cm: above the paper's slopes' kinks, below a step the feet straddle;
+    /// `plane_misfit`).
     pub plane_misfit_gate_m: f64,
     /// Initial variances after reset: position m^2, velocity (m/s)^2, feet m^2.
     pub p0_position: f64,

@@ -1,4 +1,4 @@
-//! How far the support plane is from the mapped ground near each foot, as extra noise of that
+//! How far the mapped ground near each foot lies below the support plane, as extra noise of that
 //! foot's height row.
 //!
 //! The foot-height row (see `measurement`) pulls a stance foot to the support plane: a plane
@@ -10,8 +10,13 @@
 //! estimate 8 cm in 60 ms, the MPC answered the phantom height, and the robot fell.
 //!
 //! The mapped cells near a foot say how wrong the plane is there: the misfit m_i^2 is the mean
-//! squared height of the known cells in the 3 x 3 cells around the foot above (or below) the
-//! plane. It is the error of the row's target, and the same error every tick of a stance (the
+//! squared depth of the known cells in the 3 x 3 cells around the foot below the plane (cells
+//! above it count as on it). Only ground below the plane counts because the failure is a foot on
+//! lower ground pulled up to the plane (the trunk estimate lifted with it; on stairs the same
+//! pull runs the climb's estimate ~2 cm high per step, docs/foot_sink.md); counting ground above
+//! the plane as well weakened the rows of feet on the upper treads too, and 4-step climbs then
+//! stopped short in 3 of 10 seeds (docs/stairs.md, "Seeds nobody tuned on"). It is the error of
+//! the row's target, and the same error every tick of a stance (the
 //! map is written by the same feet), so it counts once per stance and not once per tick: the
 //! row's variance grows by m_i^2 tau / dt, tau = `KfNoise::plane_misfit_time_s` (the trot's
 //! stance, 0.17 s). The growth is capped at q_v tau^2 / dt (q_v the stance foot's vertical
@@ -61,8 +66,8 @@ pub fn foot_height_variance(
         for idx in rect.iter() {
             if let Some(cell) = map.get(idx).filter(|c| c.known) {
                 let (x, y) = map.centre_of(idx);
-                let d = cell.height - plane.height_at(x, y);
-                sum_sq += d * d;
+                let depth = (plane.height_at(x, y) - cell.height).max(0.0);
+                sum_sq += depth * depth;
                 n += 1;
             }
         }
@@ -117,7 +122,16 @@ mod tests {
     #[test]
     fn a_misfit_below_the_gate_changes_nothing_as_at_the_kinks_of_the_papers_slopes() {
         let noise = KfNoise::default();
-        let m = map_with(|x| if x > 0.0 { 0.015 } else { 0.0 });
+        let m = map_with(|x| if x > 0.0 { -0.015 } else { 0.0 });
+        let v = foot_height_variance(&m, &Plane::flat(0.0), &feet(), &noise, DT);
+        assert_eq!(v, [0.0; 4]);
+    }
+
+    #[test]
+    fn ground_above_the_plane_counts_as_on_it() {
+        // Front feet on an upper tread 10 cm above the plane: their rows keep pulling.
+        let noise = KfNoise::default();
+        let m = map_with(|x| if x > 0.0 { 0.1 } else { 0.0 });
         let v = foot_height_variance(&m, &Plane::flat(0.0), &feet(), &noise, DT);
         assert_eq!(v, [0.0; 4]);
     }
@@ -125,13 +139,13 @@ mod tests {
     #[test]
     fn past_the_gate_each_foot_gets_its_own_misfit_counted_once_per_stance() {
         let noise = KfNoise::default();
-        // Front feet (x = 0.19) on a 5 cm step above the plane, hind feet (x = -0.19) on
-        // ground 1 cm above it.
+        // Front feet (x = 0.19) on ground 5 cm below the plane, hind feet (x = -0.19) on
+        // ground 1 cm below it.
         let m = map_with(|x| {
             if x > 0.0 {
-                0.05
+                -0.05
             } else if x < -0.1 {
-                0.01
+                -0.01
             } else {
                 0.0
             }
@@ -147,7 +161,7 @@ mod tests {
     #[test]
     fn the_inflation_is_capped_so_the_foot_still_reaches_its_target_within_a_stance() {
         let noise = KfNoise::default();
-        let m = map_with(|x| if x > 0.0 { 0.1 } else { 0.0 });
+        let m = map_with(|x| if x > 0.0 { -0.1 } else { 0.0 });
         let v = foot_height_variance(&m, &Plane::flat(0.0), &feet(), &noise, DT);
         let tau = noise.plane_misfit_time_s;
         let cap = noise.q_foot_stance * noise.vertical_stance_foot_factor * tau * tau / DT;
@@ -177,7 +191,7 @@ mod tests {
         let v = foot_height_variance(&empty, &Plane::flat(0.5), &feet(), &noise, DT);
         assert_eq!(v, [0.0; 4]);
         noise.plane_misfit_time_s = 0.0;
-        let m = map_with(|_| 0.1);
+        let m = map_with(|_| -0.1);
         let v = foot_height_variance(&m, &Plane::flat(0.0), &feet(), &noise, DT);
         assert_eq!(v, [0.0; 4]);
     }
