@@ -170,6 +170,11 @@ class Estimate:
     def stale_imu_samples(self) -> int:
         """Repeated IMU samples seen so far."""
     @property
+    def plane_misfit_ticks(self) -> int:
+        """Ticks so far on which the mapped ground near some foot lay more than 2 cm below the
+        support plane (a step down the feet straddle, stairs), so the estimator weakened the
+        height rows of the feet over it."""
+    @property
     def sole_sink(self) -> float:
         """Estimated sink of a loaded foot, m."""
     def to_dict(self) -> dict[str, Any]:
@@ -447,6 +452,11 @@ class Status:
     def stale_imu_samples(self) -> int:
         """IMU samples found repeated (stale) since construction; the filter predicted without
         them."""
+    @property
+    def plane_misfit_ticks(self) -> int:
+        """Ticks since construction on which the mapped ground near some foot lay more than 2 cm
+        below the support plane (the ground under the body not one plane: a step down the feet
+        straddle, stairs), so the estimator weakened the height rows of the feet over it."""
     @property
     def hazard_solves(self) -> int: ...
     @property

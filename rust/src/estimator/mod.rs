@@ -38,6 +38,7 @@ pub mod force_offset;
 pub mod input;
 pub mod measurement;
 pub mod noise;
+pub mod plane_misfit;
 pub mod process;
 pub mod sole;
 pub mod stance;
@@ -199,6 +200,10 @@ pub struct EstimatorOutput {
     /// Ticks since construction whose IMU sample (quaternion, gyro, accelerometer) repeated the
     /// previous tick's bit for bit: a stale sample, predicted without the IMU acceleration.
     pub stale_imu_samples: u64,
+    /// Ticks since construction on which the mapped ground near some foot lay below the support
+    /// plane past the gate, so that the foot-height rows were weakened ([`plane_misfit`]): the
+    /// ground under the body was not one plane (a step, stairs).
+    pub plane_misfit_ticks: u64,
     /// Estimated sole sink under load, m (the foot centre is foot_radius minus this above its
     /// ground; see [`sole`]).
     pub sole_sink: f64,
@@ -219,6 +224,7 @@ impl EstimatorOutput {
             plane_from_map: false,
             rejected_inputs: 0,
             stale_imu_samples: 0,
+            plane_misfit_ticks: 0,
             sole_sink: 0.0,
         }
     }
@@ -302,6 +308,7 @@ impl StateEstimator {
         self.terrain.clear_standing_on(&feet)?;
         let rejected = self.out.rejected_inputs;
         let stale = self.out.stale_imu_samples;
+        let misfit = self.out.plane_misfit_ticks;
         self.last_imu = None;
         self.force_offsets.reset();
         self.sole.reset();
@@ -312,6 +319,7 @@ impl StateEstimator {
             plane: plane_fit::feet_plane(&feet, &[true; 4], self.effective_foot_radius()),
             rejected_inputs: rejected,
             stale_imu_samples: stale,
+            plane_misfit_ticks: misfit,
             sole_sink: self.sole.sink(),
             ..EstimatorOutput::initial()
         };
@@ -386,6 +394,18 @@ impl StateEstimator {
         let contact_weight =
             stance_trust.weights(&c.contact, &input.scheduled_swing, &normal_force, dt);
 
+        // The plane's misfit near each foot weakens that foot's height row (`plane_misfit`);
+        // the decoupled filter keeps the paper's flat-ground rows.
+        let height_variance = match self.cfg.mode {
+            EstimatorMode::Coupled => plane_misfit::foot_height_variance(
+                self.terrain.map(),
+                &kf_plane,
+                &std::array::from_fn(|leg| self.kf.foot(leg)),
+                &self.cfg.noise,
+                dt,
+            ),
+            EstimatorMode::Decoupled => [0.0; 4],
+        };
         // Kalman filter; contact legs whose odometry says the foot moves are treated as swinging.
         let mut meas = measurement::MeasurementInput {
             rotation: &rotation,
@@ -396,6 +416,7 @@ impl StateEstimator {
             stance: &contact_weight,
             plane: &kf_plane,
             foot_radius: radius,
+            height_variance: &height_variance,
         };
         let noise = self.cfg.noise;
         let v_pred = self.kf.velocity() + accel_world * dt;
@@ -478,6 +499,8 @@ impl StateEstimator {
             plane_from_map: plane.from_map,
             rejected_inputs: self.out.rejected_inputs,
             stale_imu_samples: self.out.stale_imu_samples + stale as u64,
+            plane_misfit_ticks: self.out.plane_misfit_ticks
+                + height_variance.iter().any(|&v| v > 0.0) as u64,
             sole_sink: self.sole.sink(),
         };
         Ok(&self.out)
