@@ -258,7 +258,7 @@ fn main() {
     no_misfit.noise.plane_misfit_time_s = 0.0;
     rows.push(bench_tick_with(
         no_misfit,
-        "tick Coupled Fusion 0.05 m, no plane misfit".into(),
+        "tick Coupled Fusion 0.05 m no misfit".into(),
     ));
     rows.push(bench_tick(EstimatorMode::Decoupled, MapMethod::Fusion));
     for method in [MapMethod::Fusion, MapMethod::PointUpdate] {
