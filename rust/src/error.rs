@@ -157,6 +157,21 @@ pub fn check_finite(field: &'static str, value: f64) -> Result<f64> {
     }
 }
 
+/// Checks that `value` is finite and in `[min, max]`; the error names `field`.
+pub fn check_range(field: &'static str, value: f64, min: f64, max: f64) -> Result<f64> {
+    check_finite(field, value)?;
+    if (min..=max).contains(&value) {
+        Ok(value)
+    } else {
+        Err(Error::OutOfRange {
+            field,
+            value,
+            min,
+            max,
+        })
+    }
+}
+
 /// Checks every element of `values` is finite; the error names `field`, the index and the bad
 /// value.
 pub fn check_all_finite(field: &'static str, values: &[f64]) -> Result<()> {

@@ -8,7 +8,7 @@
 //! foot heights to ~1 cm. Swing legs' velocity and height rows are inflated by
 //! (1 + (1 - w) swing_inflation) with w the leg's stance weight, which ignores them in practice.
 
-use crate::error::{check_finite, Error, Result};
+use crate::error::{check_finite, check_range, Error, Result};
 
 /// Kalman filter noise (variances; SI units).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -118,20 +118,18 @@ impl KfNoise {
                 });
             }
         }
-        for (field, v, max) in [
-            ("noise.plane_misfit_time_s", self.plane_misfit_time_s, 5.0),
-            ("noise.plane_misfit_gate_m", self.plane_misfit_gate_m, 1.0),
-        ] {
-            check_finite(field, v)?;
-            if !(0.0..=max).contains(&v) {
-                return Err(Error::OutOfRange {
-                    field,
-                    value: v,
-                    min: 0.0,
-                    max,
-                });
-            }
-        }
+        check_range(
+            "noise.plane_misfit_time_s",
+            self.plane_misfit_time_s,
+            0.0,
+            5.0,
+        )?;
+        check_range(
+            "noise.plane_misfit_gate_m",
+            self.plane_misfit_gate_m,
+            0.0,
+            1.0,
+        )?;
         Ok(())
     }
 }

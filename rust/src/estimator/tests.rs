@@ -139,9 +139,9 @@ fn noisy_constant_velocity_walk_converges() {
     assert!(out.plane.inclination().to_degrees() < 1.0);
 }
 
-#[test]
-fn coupled_base_height_beats_decoupled_on_a_slope() {
-    let walk_cfg = WalkConfig {
+/// A noisy 0.4 m/s walk up a 12 deg slope.
+fn slope_walk() -> WalkConfig {
+    WalkConfig {
         ground: slope_plane(12.0),
         velocity_xy: Vector2::new(0.4, 0.0),
         accel_noise: 0.1,
@@ -149,7 +149,12 @@ fn coupled_base_height_beats_decoupled_on_a_slope() {
         foot_vel_noise: 0.03,
         seed: 5,
         ..WalkConfig::default()
-    };
+    }
+}
+
+#[test]
+fn coupled_base_height_beats_decoupled_on_a_slope() {
+    let walk_cfg = slope_walk();
     let mut errs = [0.0; 2];
     for (k, mode) in [EstimatorMode::Coupled, EstimatorMode::Decoupled]
         .into_iter()
@@ -170,15 +175,7 @@ fn coupled_base_height_beats_decoupled_on_a_slope() {
 
 #[test]
 fn on_a_uniform_slope_the_plane_misfit_gate_never_opens() {
-    let mut walk = SyntheticWalk::new(WalkConfig {
-        ground: slope_plane(12.0),
-        velocity_xy: Vector2::new(0.4, 0.0),
-        accel_noise: 0.1,
-        foot_noise: 0.002,
-        foot_vel_noise: 0.03,
-        seed: 5,
-        ..WalkConfig::default()
-    });
+    let mut walk = SyntheticWalk::new(slope_walk());
     let mut est = started(EstimatorConfig::default(), &walk);
     let (_, out) = run(&mut est, &mut walk, 2500);
     assert!(out.plane_cells > 0);

@@ -18,7 +18,7 @@ pub mod point_update;
 
 use nalgebra::Vector3;
 
-use crate::error::{check_all_finite, check_finite, Error, Result};
+use crate::error::{check_all_finite, check_range, Error, Result};
 
 pub use drops::DropLayer;
 pub use footholds::FootholdMemory;
@@ -80,20 +80,13 @@ impl TerrainConfig {
         self.point_update.validate()?;
         self.local_slope.validate()?;
         self.plane.validate()?;
-        for (field, v, max) in [
-            ("terrain.foot_radius", self.foot_radius, 0.2),
-            ("terrain.foothold_min_prob", self.foothold_min_prob, 1.0),
-        ] {
-            check_finite(field, v)?;
-            if !(0.0..=max).contains(&v) {
-                return Err(Error::OutOfRange {
-                    field,
-                    value: v,
-                    min: 0.0,
-                    max,
-                });
-            }
-        }
+        check_range("terrain.foot_radius", self.foot_radius, 0.0, 0.2)?;
+        check_range(
+            "terrain.foothold_min_prob",
+            self.foothold_min_prob,
+            0.0,
+            1.0,
+        )?;
         Ok(())
     }
 }
