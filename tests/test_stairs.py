@@ -52,8 +52,8 @@ def test_climbing_finds_the_steps_by_touch_and_raises_the_swings(
 @pytest.mark.parametrize("direction", ["up", "down"])
 def test_the_estimator_finds_the_ground_under_the_feet_is_not_one_plane_on_the_steps(
         walks: dict[str, dict[str, Any]], direction: str) -> None:
-    # Feet on two treads misfit the support plane by more than the gate, so the foot-height
-    # rows of those feet are weakened (estimator::plane_misfit).
+    # Feet on a lower tread stand more than the gate below the support plane across the
+    # risers, so their foot-height rows are weakened (estimator::plane_misfit).
     r = walks[direction]
     assert r["plane_misfit_ticks"] > 0, r
 

@@ -9,7 +9,8 @@
 //! - foot height (1 row): z_i = (1 - P(c)_i) p_i,z^- + P(c)_i z_est,i with z_est,i the height of a
 //!   foot centre resting on the plane at the foot's xy, plane.height_at(x, y) + r_foot / n_z
 //!   (docs/paper_reading.md, "Plane height at a point": the sign of D corrected), noise
-//!   r_foot_height (1 + (1 - w_i,z) k) + m_i, m_i the plane's misfit near the foot (`plane_misfit`).
+//!   r_foot_height (1 + (1 - w_i,z) k) + m_i, m_i the extra variance where the ground near the
+//!   foot lies below the plane (`plane_misfit`).
 //!   The coupled filter passes the last support plane, the decoupled one flat ground z = 0.
 //!
 //! All 28 rows have diagonal noise and 1-2 non-zero entries in H, so they are applied as 28

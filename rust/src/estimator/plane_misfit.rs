@@ -15,8 +15,9 @@
 //! lower ground pulled up to the plane (the trunk estimate lifted with it; on stairs the same
 //! pull runs the climb's estimate ~2 cm high per step, docs/foot_sink.md); counting ground above
 //! the plane as well weakened the rows of feet on the upper treads too, and 4-step climbs then
-//! stopped short in 3 of 10 seeds (docs/stairs.md, "Seeds nobody tuned on"). It is the error of
-//! the row's target, and the same error every tick of a stance (the
+//! stopped short in 3 of 10 seeds (docs/stairs.md, "Seeds nobody tuned on").
+//!
+//! The misfit is the error of the row's target, and the same error every tick of a stance (the
 //! map is written by the same feet), so it counts once per stance and not once per tick: the
 //! row's variance grows by m_i^2 tau / dt, tau = `KfNoise::plane_misfit_time_s` (the trot's
 //! stance, 0.17 s). The growth is capped at q_v tau^2 / dt (q_v the stance foot's vertical
@@ -42,7 +43,8 @@ use crate::terrain::TerrainMap;
 pub const MISFIT_RING_CELLS: i64 = 1;
 
 /// Extra variance of each foot's height target, m^2: m_i^2 tau / dt, capped at q_v tau^2 / dt,
-/// and zero while no foot's misfit exceeds the gate (module doc). `feet` are foot centres (world, m); `plane` is the plane the rows use.
+/// and zero while no foot's misfit exceeds the gate (module doc). `feet` are foot centres
+/// (world, m); `plane` is the plane the rows use.
 pub fn foot_height_variance(
     map: &TerrainMap,
     plane: &Plane,
