@@ -146,6 +146,13 @@ def test_template_parameters_fill_the_scene_family():
     ({"campaign": {"experiment": "cliff"}, "axes": {"command.vx": [0.1]}}, "axes.command.vx"),
     ({"axes": {"command.vx": [3.0]}}, "vx"),
     ({"axis": {}}, "axis"),
+    ({"campaign": {"experiment": "stairs"}, "axes": {"stairs.rise": [0.1]}}, "axes.stairs.rise"),
+    ({"campaign": {"experiment": "stairs"}, "axes": {"stairs.steps": [2.5]}}, "axes.stairs.steps"),
+    ({"campaign": {"experiment": "stairs"}, "axes": {"stairs.direction": ["sideways"]}},
+     "direction"),
+    ({"campaign": {"experiment": "stairs"}, "axes": {"stairs.rise_m": [0.5]}}, "rise_m"),
+    ({"campaign": {"experiment": "stairs", "seconds": 5.0}}, "campaign.seconds"),
+    ({"campaign": {"experiment": "stairs"}, "axes": {"command.vx": [0.1]}}, "axes.command.vx"),
 ])
 def test_spec_errors_name_the_bad_key(data, key):
     with pytest.raises(SpecError) as e:
@@ -156,7 +163,8 @@ def test_spec_errors_name_the_bad_key(data, key):
 
 def test_shipped_example_specs_expand_and_validate():
     sizes = {p.stem: len(expand(load_spec(p))) for p in sorted(EXAMPLES.glob("*.toml"))}
-    assert sizes == {"ledge_cliff": 150, "ledge_speed": 32, "table1_cliff": 36}
+    assert sizes == {"ledge_cliff": 150, "ledge_speed": 32, "stairs_rates": 200,
+                     "table1_cliff": 36}
 
 
 # ---- backends, table, resume ------------------------------------------------------------------
@@ -336,6 +344,36 @@ def test_failing_run_is_an_error_row_with_the_exception():
                  {"experiment": "walk", "seconds": 1.0, "config": {}, "templates": {}})
     result = run_row(row)
     assert result["status"] == "error" and "nosuch_scene" in result["error"]
+
+
+def test_a_stairs_row_is_the_stairs_walk_with_its_configuration_and_counters():
+    from proprio_safe.experiments.stairs import run_stairs
+
+    spec = parse_spec({"campaign": {"experiment": "stairs"},
+                       "fixed": {"stairs.steps": 2, "stairs.direction": "up"},
+                       "axes": {"seed": [3]}}, source="stairs.toml")
+    (row,) = expand(spec)
+    result = run_row(row)
+    assert result["status"] == "ok", result["error"]
+    # the same walk as run_stairs with the stairs' own configuration (its swing clearance)
+    direct = run_stairs("up", 0.10, 3, steps=2, cbf=True)
+    assert (result["fell"], result["reached"], result["scuffs"]) == (
+        direct["fell"], direct["reached"], direct["scuffs"])
+    assert result["final_x"] == direct["final_position"][0]
+    assert result["reached"] and result["step_touchdowns"] >= 2, result
+    assert "mean_vx" not in result  # walk metrics do not apply: null in the table
+
+
+def test_a_stairs_campaign_counts_success_as_reaching_the_far_level(tmp_path):
+    spec = parse_spec({"campaign": {"experiment": "stairs", "name": "stairs_small"},
+                       "fixed": {"stairs.steps": 2, "seed": 3},
+                       "axes": {"stairs.direction": ["up", "down"]}}, source="stairs.toml")
+    report = run_campaign(spec, tmp_path / "out", LocalBackend(2), quiet=True)
+    assert report.statuses == {"ok": 2}
+    res = load_results(tmp_path / "out")
+    assert list(res.success()) == [r is True for r in res.columns["reached"]]
+    text = summary_text(res)
+    assert "by stairs.direction" in text and "(stairs)" in text
 
 
 # ---- summary and CLI --------------------------------------------------------------------------

@@ -19,7 +19,11 @@ Parameter keys (axis names, the spec columns):
   ``ideal``);
 * cliff only: ``cliff.<cbf|heading_deg|speed|height_m|approach_s|left_s>`` (the arguments of
   :func:`proprio_safe.experiments.safety.run_cliff`; ``height_m`` selects
-  :func:`~proprio_safe.experiments.safety.cliff_scene`).
+  :func:`~proprio_safe.experiments.safety.cliff_scene`);
+* stairs only: ``stairs.<direction|rise_m|steps|speed|cbf>`` (the arguments of
+  :func:`proprio_safe.experiments.stairs.run_stairs`: ``"up"`` or ``"down"``, rise in m, number
+  of steps, speed in m/s, both CBFs on or off; defaults up, 0.10 m, 8 steps, 0.3 m/s, CBFs on as
+  in the stairs acceptance of docs/stairs.md).
 """
 
 from __future__ import annotations
@@ -36,7 +40,7 @@ from ..sim.scene import Scene, load_scene
 from ..sim.sensors import SENSOR_PRESETS, SensorConfig, sensor_preset
 from .templates import fill
 
-EXPERIMENTS = ("walk", "cliff")
+EXPERIMENTS = ("walk", "cliff", "stairs")
 
 COMMAND_FIELDS = tuple(f.name for f in dataclasses.fields(Command))
 #: The cliff options and the column kinds they accept.
@@ -47,6 +51,14 @@ CLIFF_FIELDS = {
     "height_m": ("int", "float"),
     "approach_s": ("int", "float"),
     "left_s": ("int", "float"),
+}
+#: The stairs options and the column kinds they accept.
+STAIRS_FIELDS = {
+    "direction": ("str",),
+    "rise_m": ("int", "float"),
+    "steps": ("int",),
+    "speed": ("int", "float"),
+    "cbf": ("bool",),
 }
 #: The fault fields a ``sensors.<field>`` axis may set, and the column kinds they accept.
 SENSOR_FIELDS = {
@@ -92,13 +104,14 @@ def check_key(key: str, kind: str, experiment: str) -> None:
                     f"command.<{'|'.join(COMMAND_FIELDS)}>, sensors, "
                     f"sensors.<{'|'.join(SENSOR_FIELDS)}>")
     else:
-        if head == "cliff" and rest in CLIFF_FIELDS:
-            if kind not in CLIFF_FIELDS[rest]:
+        fields = CLIFF_FIELDS if experiment == "cliff" else STAIRS_FIELDS
+        if head == experiment and rest in fields:
+            if kind not in fields[rest]:
                 raise InputError(
-                    f"{where}: expected {' or '.join(CLIFF_FIELDS[rest])} values, got {kind}"
+                    f"{where}: expected {' or '.join(fields[rest])} values, got {kind}"
                 )
             return
-        expected = f"seed, config.<table>.<field>, cliff.<{'|'.join(CLIFF_FIELDS)}>"
+        expected = f"seed, config.<table>.<field>, {experiment}.<{'|'.join(fields)}>"
     raise InputError(f"{where}: not a parameter of a {experiment} campaign (expected {expected})")
 
 
@@ -117,8 +130,17 @@ def _deep_set(d: dict[str, Any], dotted: str, value: Any) -> None:
 
 
 def config_of(params: Mapping[str, Any], context: Mapping[str, Any]) -> ControllerConfig:
-    """The controller configuration: the spec's ``[config]`` with the row's ``config.*``."""
+    """The controller configuration: the spec's ``[config]`` with the row's ``config.*``; for
+    a stairs campaign over the stairs' swing clearance
+    (:data:`proprio_safe.experiments.stairs.STAIRS_CLEARANCE_M`, as ``run_stairs`` uses it)
+    unless the spec sets ``swing.clearance``."""
     data = _copy(context.get("config", {}))
+    if context.get("experiment") == "stairs":
+        from ..experiments.stairs import STAIRS_CLEARANCE_M
+
+        swing = data.setdefault("swing", {})
+        if isinstance(swing, dict):
+            swing.setdefault("clearance", STAIRS_CLEARANCE_M)
     for key, value in _sub(params, "config").items():
         _deep_set(data, key, value)
     try:
@@ -194,6 +216,13 @@ def cliff_options(params: Mapping[str, Any]) -> dict[str, Any]:
     return opts
 
 
+def stairs_options(params: Mapping[str, Any]) -> dict[str, Any]:
+    """The keyword arguments of ``run_stairs`` set by the row, over the stairs acceptance's
+    (up, 0.10 m, 8 steps, 0.3 m/s, CBFs on)."""
+    return {"direction": "up", "rise_m": 0.10, "steps": 8, "speed": 0.3, "cbf": True,
+            **_sub(params, "stairs")}
+
+
 def check_row(params: Mapping[str, Any], context: Mapping[str, Any]) -> None:
     """Builds every input of the row once; :class:`InputError` (or the builders' ValueError)
     naming the key if the row cannot run."""
@@ -202,6 +231,13 @@ def check_row(params: Mapping[str, Any], context: Mapping[str, Any]) -> None:
         scene_of(params, context)
         route_of(params, context)
         sensors_of(params, context)
+    elif context["experiment"] == "stairs":
+        from ..experiments.stairs import stairs_scene
+
+        opts = stairs_options(params)
+        stairs_scene(opts["rise_m"], opts["direction"], steps=opts["steps"])
+        if not 0.0 < opts["speed"] <= 1.0:
+            raise InputError(f"stairs.speed: {opts['speed']!r} (expected a speed in (0, 1] m/s)")
     else:
         from ..experiments.safety import cliff_route
 

@@ -15,7 +15,7 @@ import time
 import traceback
 from typing import Any, Callable, Mapping, Optional
 
-from .inputs import cliff_options, config_of, route_of, scene_of, sensors_of
+from .inputs import cliff_options, config_of, route_of, scene_of, sensors_of, stairs_options
 from .spec import RunRow
 
 #: The metric columns and their kinds, in table order. Units: s, m, m/s, rad/s, deg, N m, N.
@@ -59,6 +59,16 @@ METRICS: tuple[tuple[str, str], ...] = (
     ("left_final_speed_mps", "float"),
     ("left_hazard_fraction", "float"),
     ("max_abs_force_n", "float"),
+    # stairs runs only (docs/stairs.md): ended on the far level, swing feet that touched the
+    # terrain early in their swing, and the status counters of the stairs' mechanisms
+    ("reached", "bool"),
+    ("scuffs", "int"),
+    ("swing_raises", "int"),
+    ("step_touchdowns", "int"),
+    ("ground_probes", "int"),
+    ("ground_misses", "int"),
+    ("steps_down_found", "int"),
+    ("plane_misfit_ticks", "int"),
     # timing (depend on the machine and its load)
     ("mpc_solve_ms_median", "float"),
     ("mpc_solve_ms_p99", "float"),
@@ -91,8 +101,31 @@ def _num(v: Any) -> Optional[float]:
     return v if math.isfinite(v) else None
 
 
+#: The counters of a ``run_stairs`` result that are columns as they are.
+STAIRS_COUNTERS = ("scuffs", "swing_raises", "step_touchdowns", "ground_probes", "ground_misses",
+                   "steps_down_found", "plane_misfit_ticks")
+
+
+def flatten_stairs(result: Mapping[str, Any]) -> dict[str, Any]:
+    """The metric columns of a ``run_stairs`` result dict (the walk's other metrics are not in
+    it: their columns stay null)."""
+    out: dict[str, Any] = {
+        "fell": bool(result["fell"]),
+        "fell_at_s": _num(result["fell_at_s"]),
+        "reached": bool(result["reached"]),
+        "realtime_factor": _num(result.get("realtime_factor")),
+    }
+    for axis, name in enumerate("xyz"):
+        out[f"final_{name}"] = _num(result["final_position"][axis])
+    for name in STAIRS_COUNTERS:
+        out[name] = int(result[name])
+    return out
+
+
 def flatten_result(result: Mapping[str, Any]) -> dict[str, Any]:
-    """The metric columns of a ``run_walk`` / ``run_cliff`` result dict."""
+    """The metric columns of a ``run_walk`` / ``run_cliff`` / ``run_stairs`` result dict."""
+    if "scuffs_per_leg" in result:
+        return flatten_stairs(result)
     v, ms = result["mean_velocity"], result["mpc_solve_ms"]
     est, safety = result["estimation"], result["safety"]
     out: dict[str, Any] = {
@@ -149,6 +182,10 @@ def run_experiment(row: RunRow) -> dict[str, Any]:
         from ..experiments.safety import run_cliff
 
         return run_cliff(seed=seed, config=config, **cliff_options(params))
+    if ctx["experiment"] == "stairs":
+        from ..experiments.stairs import run_stairs
+
+        return run_stairs(seed=seed, config=config, **stairs_options(params))
     from ..experiments.walk import run_walk
 
     route, seconds = route_of(params, ctx)

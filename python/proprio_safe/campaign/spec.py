@@ -4,7 +4,7 @@
 
     [campaign]
     name = "ledge_speed"      # the default output folder is out/campaigns/<name>
-    experiment = "walk"       # "walk" (run_walk) or "cliff" (run_cliff)
+    experiment = "walk"       # "walk" (run_walk), "cliff" (run_cliff) or "stairs" (run_stairs)
     seconds = 6.0             # walk: simulated time per run, s (default: the route's, or 10)
     timeout_s = 600.0         # wall-clock limit of one run, s
     samples = 0               # draws of the sampled axes per grid point (>= 1 if any)
@@ -159,14 +159,16 @@ def _parse(data: Mapping[str, Any], source: str, base_dir: Optional[Path]) -> Ca
     for key in ("samples", "sample_seed", "subsample"):
         if c.get(key, 0) < 0:
             raise SpecError(f"{source}: campaign.{key}: {c[key]!r} (expected >= 0)")
-    if experiment == "cliff":
+    if experiment in ("cliff", "stairs"):
         for key in ("seconds", "route"):
             if key in c:
-                raise SpecError(f"{source}: campaign.{key}: not used by a cliff campaign "
+                raise SpecError(f"{source}: campaign.{key}: not used by a {experiment} campaign "
                                 "(its route is the experiment's)")
         if "scene" in data:
-            raise SpecError(f"{source}: scene: not used by a cliff campaign "
-                            "(use the cliff.height_m axis)")
+            instead = ("the cliff.height_m axis" if experiment == "cliff"
+                       else "the stairs.direction, stairs.rise_m and stairs.steps axes")
+            raise SpecError(f"{source}: scene: not used by a {experiment} campaign "
+                            f"(use {instead})")
     if "seconds" in c and c["seconds"] <= 0:
         raise SpecError(f"{source}: campaign.seconds: {c['seconds']!r} (expected > 0)")
 

@@ -1,8 +1,9 @@
 """``campaign summary DIR``: success rates and metric distributions against each axis, as
 text tables (rich) and a figure (matplotlib).
 
-A run succeeds when it finished (status "ok") and the robot did not fall. Metric
-distributions are over the finished runs: median and the 10-90 % range per axis value.
+A run succeeds when it finished (status "ok") and the robot did not fall (a stairs run: when it
+ended on the far level of the flight). Metric distributions are over the finished runs: median
+and the 10-90 % range per axis value.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ DEFAULT_METRICS = {
     "walk": ("mean_vx", "max_pitch_roll_error_deg", "est_pos_mae_z_m", "min_margin_to_edge_m"),
     "cliff": ("approach_min_margin_m", "left_min_margin_m", "approach_final_speed_mps",
               "cbf_active_fraction"),
+    "stairs": ("final_x", "scuffs", "ground_probes", "step_touchdowns"),
 }
 
 
@@ -43,7 +45,10 @@ class Results:
         return len(self.columns["run_id"])
 
     def success(self) -> np.ndarray:
-        """Per row: finished and did not fall."""
+        """Per row: finished and did not fall (a stairs run: finished on the far level)."""
+        if self.experiment == "stairs":
+            return np.array([s == "ok" and r is True
+                             for s, r in zip(self.columns["status"], self.columns["reached"])])
         return np.array([s == "ok" and f is False
                          for s, f in zip(self.columns["status"], self.columns["fell"])])
 
