@@ -161,6 +161,14 @@ def test_spec_errors_name_the_bad_key(data, key):
     assert "bad.toml" in str(e.value)
 
 
+def test_a_shipped_example_is_found_by_its_name():
+    from proprio_safe.cli.campaign import EXAMPLES_DIR, spec_path
+
+    assert EXAMPLES_DIR == EXAMPLES.resolve()
+    assert spec_path("stairs_rates") == EXAMPLES_DIR / "stairs_rates.toml"
+    assert spec_path("no_such_spec") == Path("no_such_spec")  # load_spec names the missing file
+
+
 def test_shipped_example_specs_expand_and_validate():
     sizes = {p.stem: len(expand(load_spec(p))) for p in sorted(EXAMPLES.glob("*.toml"))}
     assert sizes == {"ledge_cliff": 150, "ledge_speed": 32, "stairs_rates": 200,

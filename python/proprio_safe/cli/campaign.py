@@ -9,7 +9,16 @@ from pathlib import Path
 from ..campaign.deps import require
 from .args import positive_int
 
-EXAMPLES_DIR = Path(__file__).with_name("specs")
+#: The shipped example specs (package data of :mod:`proprio_safe.campaign`).
+EXAMPLES_DIR = Path(__file__).resolve().parents[1] / "campaign" / "specs"
+
+
+def spec_path(spec: str) -> Path:
+    """``spec`` as a path, or the shipped example of that name when no such file exists."""
+    path = Path(spec)
+    if not path.is_file() and (EXAMPLES_DIR / f"{spec}.toml").is_file():
+        return EXAMPLES_DIR / f"{spec}.toml"
+    return path
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -60,10 +69,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     from ..campaign.driver import describe, run_campaign
     from ..campaign.spec import load_spec
 
-    path = Path(args.spec)
-    if not path.is_file() and (EXAMPLES_DIR / f"{args.spec}.toml").is_file():
-        path = EXAMPLES_DIR / f"{args.spec}.toml"  # a shipped example by name
-    spec = load_spec(path)
+    spec = load_spec(spec_path(args.spec))
     out = Path(args.out) if args.out else Path("out/campaigns") / spec.name
     backend = make_backend(args.backend, jobs=args.jobs, address=args.address)
     report = run_campaign(spec, out, backend, retries=args.retries,
