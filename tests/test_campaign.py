@@ -381,7 +381,7 @@ def test_a_stairs_campaign_counts_success_as_reaching_the_far_level(tmp_path):
     res = load_results(tmp_path / "out")
     assert list(res.success()) == [r is True for r in res.columns["reached"]]
     text = summary_text(res)
-    assert "by stairs.direction" in text and "(stairs)" in text
+    assert "by stairs.direction" in text and "success (finished on the far level)" in text
 
 
 # ---- summary and CLI --------------------------------------------------------------------------

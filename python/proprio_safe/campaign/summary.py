@@ -29,6 +29,11 @@ DEFAULT_METRICS = {
 }
 
 
+#: What a success is, per experiment (:meth:`Results.success`).
+SUCCESS_TEXT = {"walk": "finished, no fall", "cliff": "finished, no fall",
+                "stairs": "finished on the far level"}
+
+
 @dataclass
 class Results:
     """A campaign folder's table as columns (lists), with its spec's axes and experiment."""
@@ -113,7 +118,8 @@ def summary_text(res: Results, metrics: Optional[Sequence[str]] = None,
     out.write(
         f"campaign {res.name} ({res.experiment}) in {res.folder}: {res.n} runs, {ok} finished, "
         f"{sum(s == 'error' for s in status)} errors, {sum(s == 'timeout' for s in status)} "
-        f"timeouts; success (finished, no fall) {succ.mean() if res.n else 0:.1%}\n"
+        f"timeouts; success ({SUCCESS_TEXT.get(res.experiment, SUCCESS_TEXT['walk'])}) "
+        f"{succ.mean() if res.n else 0:.1%}\n"
     )
     ok_mask = np.array([s == "ok" for s in status])
     for axis in res.varying_axes() or res.axes[:1]:
