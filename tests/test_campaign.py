@@ -164,8 +164,11 @@ def test_spec_errors_name_the_bad_key(data, key):
 def test_a_shipped_example_is_found_by_its_name():
     from proprio_safe.cli.campaign import EXAMPLES_DIR, spec_path
 
-    assert EXAMPLES_DIR == EXAMPLES.resolve()
-    assert spec_path("stairs_rates") == EXAMPLES_DIR / "stairs_rates.toml"
+    # the installed package's specs (site-packages in CI) are the repository's
+    assert sorted(p.name for p in EXAMPLES_DIR.glob("*.toml")) == sorted(
+        p.name for p in EXAMPLES.glob("*.toml"))
+    found = spec_path("stairs_rates")
+    assert found.is_file() and found.read_text() == (EXAMPLES / "stairs_rates.toml").read_text()
     assert spec_path("no_such_spec") == Path("no_such_spec")  # load_spec names the missing file
 
 
