@@ -232,12 +232,11 @@ def check_row(params: Mapping[str, Any], context: Mapping[str, Any]) -> None:
         route_of(params, context)
         sensors_of(params, context)
     elif context["experiment"] == "stairs":
-        from ..experiments.stairs import stairs_scene
+        from ..experiments.stairs import check_speed, stairs_scene
 
         opts = stairs_options(params)
         stairs_scene(opts["rise_m"], opts["direction"], steps=opts["steps"])
-        if not 0.0 < opts["speed"] <= 1.0:
-            raise InputError(f"stairs.speed: {opts['speed']!r} (expected a speed in (0, 1] m/s)")
+        check_speed(opts["speed"])
     else:
         from ..experiments.safety import cliff_route
 

@@ -118,7 +118,7 @@ def summary_text(res: Results, metrics: Optional[Sequence[str]] = None,
     out.write(
         f"campaign {res.name} ({res.experiment}) in {res.folder}: {res.n} runs, {ok} finished, "
         f"{sum(s == 'error' for s in status)} errors, {sum(s == 'timeout' for s in status)} "
-        f"timeouts; success ({SUCCESS_TEXT.get(res.experiment, SUCCESS_TEXT['walk'])}) "
+        f"timeouts; success ({SUCCESS_TEXT[res.experiment]}) "
         f"{succ.mean() if res.n else 0:.1%}\n"
     )
     ok_mask = np.array([s == "ok" for s in status])

@@ -145,6 +145,12 @@ def stairs_config() -> ControllerConfig:
     return cfg.replace(swing=dataclasses.replace(cfg.swing, clearance=STAIRS_CLEARANCE_M))
 
 
+def check_speed(speed: float) -> None:
+    """Raises ValueError naming ``speed`` unless it is a stairs walking speed, (0, 1] m/s."""
+    if not 0.0 < speed <= 1.0:
+        raise ValueError(f"speed: expected a speed in (0, 1] m/s, got {speed!r}")
+
+
 def run_stairs(
     direction: str, rise_m: float = 0.10, seed: int = 0, *, speed: float = 0.3,
     steps: int = 8, cbf: bool = False, config: Optional[ControllerConfig] = None,
@@ -165,8 +171,7 @@ def run_stairs(
         ``ground_probes``, ``steps_down_found`` and ``plane_misfit_ticks`` at the end, and
         ``realtime_factor``.
     """
-    if not 0.0 < speed <= 1.0:
-        raise ValueError(f"speed: expected a speed in (0, 1] m/s, got {speed!r}")
+    check_speed(speed)
     cfg = config or stairs_config()
     if not cbf:
         cfg = cfg.replace(safety=dataclasses.replace(cfg.safety, global_cbf=False,
